@@ -1,0 +1,49 @@
+cmake_minimum_required(VERSION 3.25)
+project(remapdp VERSION 0.1.0 DESCRIPTION "ReMAP-DP robot policies in native C++" LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(REMAPDP_BUILD_TESTS "Build the test suite" ON)
+option(REMAPDP_BUILD_BENCHMARKS "Build the Google Benchmark microbenchmarks" ON)
+option(REMAPDP_BUILD_TOOLS "Build the remapdp command-line tool" ON)
+option(REMAPDP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(GNUInstallDirs)
+include(RemapdpDependencies)
+
+# The SDK itself: headers only.
+add_library(remapdp INTERFACE)
+add_library(remapdp::remapdp ALIAS remapdp)
+target_include_directories(remapdp INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(remapdp INTERFACE cxx_std_17)
+target_link_libraries(remapdp INTERFACE ${REMAPDP_DEPENDENCY_TARGETS})
+
+# Flags for the code this project compiles itself (tools, tests, benchmarks, examples).
+add_library(remapdp_build_flags INTERFACE)
+target_compile_options(remapdp_build_flags INTERFACE -Wall -Wextra)
+if(REMAPDP_SANITIZE)
+  target_compile_options(remapdp_build_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
+                         -fno-sanitize-recover=undefined)
+  target_link_options(remapdp_build_flags INTERFACE -fsanitize=address,undefined)
+endif()
+
+if(REMAPDP_BUILD_TOOLS)
+  add_subdirectory(tools)
+endif()
+if(REMAPDP_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(REMAPDP_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()
+
+include(RemapdpInstall)

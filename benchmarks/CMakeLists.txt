@@ -1,0 +1,14 @@
+find_package(benchmark REQUIRED)
+
+# remapdp_add_benchmark(NAME src...): a Google Benchmark program built with the SDK's flags.
+function(remapdp_add_benchmark name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE remapdp::remapdp remapdp_build_flags benchmark::benchmark)
+  target_compile_options(${name} PRIVATE -march=native)
+endfunction()
+
+file(GLOB benchmark_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
+foreach(source ${benchmark_sources})
+  get_filename_component(name ${source} NAME_WE)
+  remapdp_add_benchmark(${name} ${source})
+endforeach()

@@ -1,0 +1,53 @@
+// AlignedBuffer<T>: owning, 64-byte aligned, fixed-size storage (one cache line, one AVX-512 register).
+#pragma once
+
+#include <cstddef>
+#include <cstdlib>
+#include <cstring>
+#include <memory>
+#include <new>
+
+namespace remapdp {
+
+inline constexpr std::size_t kCacheLine = 64;
+
+template <typename T>
+class AlignedBuffer {
+ public:
+  AlignedBuffer() = default;
+  explicit AlignedBuffer(std::size_t count) { resize(count); }
+
+  // Reallocates only when growing, so reusing a workspace never touches the heap.
+  void resize(std::size_t count) {
+    if (count <= capacity_) {
+      size_ = count;
+      return;
+    }
+    const std::size_t bytes = (count * sizeof(T) + kCacheLine - 1) / kCacheLine * kCacheLine;
+    void* memory = std::aligned_alloc(kCacheLine, bytes);
+    if (memory == nullptr) throw std::bad_alloc();
+    data_.reset(static_cast<T*>(memory));
+    size_ = capacity_ = count;
+  }
+  void zero() { std::memset(static_cast<void*>(data_.get()), 0, size_ * sizeof(T)); }
+
+  T* data() { return data_.get(); }
+  const T* data() const { return data_.get(); }
+  std::size_t size() const { return size_; }
+  T& operator[](std::size_t i) { return data_.get()[i]; }
+  const T& operator[](std::size_t i) const { return data_.get()[i]; }
+  T* begin() { return data(); }
+  T* end() { return data() + size_; }
+  const T* begin() const { return data(); }
+  const T* end() const { return data() + size_; }
+
+ private:
+  struct Free {
+    void operator()(T* p) const { std::free(p); }
+  };
+  std::unique_ptr<T, Free> data_;
+  std::size_t size_ = 0;
+  std::size_t capacity_ = 0;
+};
+
+}  // namespace remapdp

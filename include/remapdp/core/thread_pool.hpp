@@ -1,0 +1,141 @@
+// ThreadPool: a fixed set of workers that split index ranges statically.
+//
+// Static splitting means item i always runs the same code on the same data whatever the thread
+// count, so kernels that give each output to exactly one item are bit-identical for 1..N threads.
+// A dispatch does not allocate: the task is passed as a pointer to the caller's callable.
+#pragma once
+
+#include <algorithm>
+#include <atomic>
+#include <condition_variable>
+#include <cstddef>
+#include <exception>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "remapdp/core/error.hpp"
+
+namespace remapdp {
+
+class ThreadPool {
+ public:
+  // threads = 0 is refused; the caller's thread is one of the `threads`.
+  explicit ThreadPool(int threads = default_thread_count()) {
+    require(threads >= 1, "thread count must be at least 1, got ", threads);
+    for (int i = 1; i < threads; ++i) workers_.emplace_back([this, i] { worker_loop(i); });
+  }
+  ThreadPool(const ThreadPool&) = delete;
+  ThreadPool& operator=(const ThreadPool&) = delete;
+  ~ThreadPool() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stopping_ = true;
+      generation_.fetch_add(1, std::memory_order_release);
+    }
+    wake_.notify_all();
+    for (auto& worker : workers_) worker.join();
+  }
+
+  static int default_thread_count() {
+    return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  }
+  int size() const { return static_cast<int>(workers_.size()) + 1; }
+
+  // Calls body(begin, end) on disjoint blocks covering [0, count); thread t gets block t of an even
+  // split. Blocks are contiguous and in order, so per-item results never depend on the split.
+  template <typename Body>
+  void parallel_for(std::size_t count, Body&& body) {
+    if (count == 0) return;
+    const std::size_t parts = std::min<std::size_t>(count, static_cast<std::size_t>(size()));
+    if (parts == 1) {
+      body(std::size_t{0}, count);
+      return;
+    }
+    using BodyType = std::remove_reference_t<Body>;
+    Task task{&body, count, parts, [](void* ctx, std::size_t b, std::size_t e) {
+                (*static_cast<BodyType*>(ctx))(b, e);
+              }};
+    run(task);
+  }
+
+  // One call per thread index in [0, size()): body(thread_index, size()).
+  template <typename Body>
+  void for_each_thread(Body&& body) {
+    const std::size_t n = static_cast<std::size_t>(size());
+    parallel_for(n, [&](std::size_t begin, std::size_t end) {
+      for (std::size_t t = begin; t < end; ++t) body(static_cast<int>(t), static_cast<int>(n));
+    });
+  }
+
+ private:
+  struct Task {
+    void* context;
+    std::size_t count;
+    std::size_t parts;
+    void (*invoke)(void*, std::size_t, std::size_t);
+  };
+
+  static void run_part(const Task& task, std::size_t part) {
+    if (part >= task.parts) return;
+    const std::size_t begin = task.count * part / task.parts;
+    const std::size_t end = task.count * (part + 1) / task.parts;
+    task.invoke(task.context, begin, end);
+  }
+
+  void run(const Task& task) {
+    task_ = &task;
+    pending_.store(static_cast<int>(workers_.size()), std::memory_order_relaxed);
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      generation_.fetch_add(1, std::memory_order_release);
+    }
+    wake_.notify_all();
+    std::exception_ptr failure;
+    try {
+      run_part(task, 0);
+    } catch (...) {
+      failure = std::current_exception();
+    }
+    // Spin briefly: the parts are balanced, so the workers finish within microseconds of us.
+    while (pending_.load(std::memory_order_acquire) != 0) std::this_thread::yield();
+    if (!failure) failure = worker_failure_;
+    worker_failure_ = nullptr;
+    if (failure) std::rethrow_exception(failure);
+  }
+
+  void worker_loop(int index) {
+    unsigned seen = 0;
+    for (;;) {
+      unsigned now = generation_.load(std::memory_order_acquire);
+      for (int spin = 0; now == seen && spin < 20000; ++spin) {
+        now = generation_.load(std::memory_order_acquire);
+      }
+      if (now == seen) {
+        std::unique_lock<std::mutex> lock(mutex_);
+        wake_.wait(lock, [&] { return generation_.load(std::memory_order_acquire) != seen; });
+        now = generation_.load(std::memory_order_acquire);
+      }
+      seen = now;
+      if (stopping_) return;
+      try {
+        run_part(*task_, static_cast<std::size_t>(index));
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (!worker_failure_) worker_failure_ = std::current_exception();
+      }
+      pending_.fetch_sub(1, std::memory_order_acq_rel);
+    }
+  }
+
+  std::vector<std::thread> workers_;
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  std::atomic<unsigned> generation_{0};
+  std::atomic<int> pending_{0};
+  const Task* task_ = nullptr;
+  std::exception_ptr worker_failure_;
+  std::atomic<bool> stopping_{false};
+};
+
+}  // namespace remapdp

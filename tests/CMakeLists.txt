@@ -1,0 +1,8 @@
+include(RemapdpTesting)
+
+# One folder per architectural area; each registers its own tests.
+foreach(area core io geometry nn diffusion policy install)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
+    add_subdirectory(${area})
+  endif()
+endforeach()

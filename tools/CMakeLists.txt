@@ -1,0 +1,13 @@
+find_package(CLI11 REQUIRED)
+
+# The `remapdp` command-line tool: one file per subcommand under cli/.
+file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
+add_executable(remapdp_cli ${cli_sources})
+set_target_properties(remapdp_cli PROPERTIES OUTPUT_NAME remapdp)
+target_link_libraries(remapdp_cli PRIVATE remapdp::remapdp remapdp_build_flags CLI11::CLI11)
+install(TARGETS remapdp_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# The checkpoint converter and the PyTorch reference it imports, installed beside the tool.
+install(PROGRAMS convert_checkpoint.py DESTINATION ${CMAKE_INSTALL_BINDIR} RENAME remapdp-convert OPTIONAL)
+install(DIRECTORY reference/remapdp_reference DESTINATION ${CMAKE_INSTALL_DATADIR}/remapdp/python
+        PATTERN __pycache__ EXCLUDE)

@@ -1,0 +1,10 @@
+// Registration of the `remapdp` subcommands; each adds itself and its callback to the app.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace remapdp::cli {
+
+void add_reproject_command(CLI::App& app);
+
+}  // namespace remapdp::cli

@@ -1,0 +1,22 @@
+// `remapdp`: the SDK's command-line tool. Each subcommand lives in its own file.
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "commands.hpp"
+#include "remapdp/core/error.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"remapdp: ReMAP-DP robot policies in native C++"};
+  app.require_subcommand(1);
+  remapdp::cli::add_reproject_command(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    std::cerr << "remapdp: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
