@@ -1,0 +1,28 @@
+# cmake -P script: install, configure and build the consumer and the examples, run the consumer.
+function(run)
+  execute_process(COMMAND ${ARGN} RESULT_VARIABLE status OUTPUT_VARIABLE out ERROR_VARIABLE out)
+  if(NOT status EQUAL 0)
+    message(FATAL_ERROR "failed (${status}): ${ARGN}\n${out}")
+  endif()
+endfunction()
+
+file(REMOVE_RECURSE ${PREFIX} ${WORK}/consumer ${WORK}/examples)
+run(${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${PREFIX})
+foreach(tool bin/remapdp include/remapdp/core/error.hpp lib/cmake/remapdp/remapdpConfig.cmake)
+  if(NOT EXISTS ${PREFIX}/${tool})
+    message(FATAL_ERROR "install did not produce ${PREFIX}/${tool}")
+  endif()
+endforeach()
+
+foreach(project consumer examples)
+  if(project STREQUAL consumer)
+    set(source ${CONSUMER_SOURCE})
+  else()
+    set(source ${EXAMPLES_SOURCE})
+  endif()
+  run(${CMAKE_COMMAND} -S ${source} -B ${WORK}/${project} -DCMAKE_PREFIX_PATH=${PREFIX}
+      -DCMAKE_BUILD_TYPE=Release)
+  run(${CMAKE_COMMAND} --build ${WORK}/${project} -j2)
+endforeach()
+run(${WORK}/consumer/consumer ${WORK}/consumer/roundtrip.npy)
+message(STATUS "consumer and examples built against ${PREFIX}")
