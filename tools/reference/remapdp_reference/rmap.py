@@ -63,7 +63,7 @@ def write_rmap(path, model_config, tensors, dtype="f32", extra_metadata=None):
     """
     metadata = {"format": "remapdp.rmap", "model": model_config}
     metadata.update(extra_metadata or {})
-    meta_bytes = json.dumps(metadata, allow_nan=False, sort_keys=True).encode("utf-8")
+    meta_bytes = json.dumps(metadata, allow_nan=False, sort_keys=True, separators=(",", ":")).encode("utf-8")
 
     blobs = []  # unique payloads, in first-use order
     where = {}  # (dtype, crc32, size) -> indices into blobs with that key
