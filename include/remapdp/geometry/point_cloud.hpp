@@ -1,0 +1,49 @@
+// PointCloud: a coloured point cloud stored as structure of arrays (x, y, z float32 metres in the
+// world frame, r, g, b uint8), sized once and reused so the control loop does not allocate.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <utility>
+
+#include "remapdp/core/aligned_buffer.hpp"
+
+namespace remapdp::geometry {
+
+struct PointCloud {
+  AlignedBuffer<float> x, y, z;
+  AlignedBuffer<std::uint8_t> r, g, b;
+
+  std::size_t size() const { return size_; }
+  bool empty() const { return size_ == 0; }
+  std::size_t capacity() const { return capacity_; }
+
+  // Keeps the points; grows the storage (only) when `count` exceeds the capacity.
+  void reserve(std::size_t count) {
+    if (count <= capacity_) return;
+    grow(x, count), grow(y, count), grow(z, count), grow(r, count), grow(g, count), grow(b, count);
+    capacity_ = count;
+  }
+  void clear() { size_ = 0; }
+  // Sets the size after a kernel wrote points [old size, count) through the raw pointers.
+  void set_size(std::size_t count) { size_ = count; }
+
+  void push_back(float px, float py, float pz, std::uint8_t cr, std::uint8_t cg, std::uint8_t cb) {
+    if (size_ == capacity_) reserve(capacity_ == 0 ? 1024 : capacity_ * 2);
+    x[size_] = px, y[size_] = py, z[size_] = pz, r[size_] = cr, g[size_] = cg, b[size_] = cb;
+    ++size_;
+  }
+
+ private:
+  template <typename T>
+  void grow(AlignedBuffer<T>& buffer, std::size_t count) {
+    AlignedBuffer<T> bigger(count);
+    for (std::size_t i = 0; i < size_; ++i) bigger[i] = buffer[i];
+    buffer = std::move(bigger);
+  }
+
+  std::size_t size_ = 0;
+  std::size_t capacity_ = 0;
+};
+
+}  // namespace remapdp::geometry
