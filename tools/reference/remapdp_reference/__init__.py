@@ -1,0 +1,1 @@
+"""Python references of the published ReMAP-DP computations, used as oracles by the tests."""
