@@ -1,0 +1,219 @@
+// Conv1d and ConvTranspose1d at batch 1 over short sequences, weights packed once at load.
+//
+// At batch 1 a convolution is bound by reading its weights: every weight is read once per call,
+// for all output positions at once (conv1d_microkernels.hpp), and the blocks of 16 output channels
+// are split statically across the thread pool, so results do not depend on the thread count.
+// Activations are position-major, [length][channels] row-major, like a (T, D) action sequence.
+#pragma once
+
+#include <algorithm>
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+#include "remapdp/core/aligned_buffer.hpp"
+#include "remapdp/core/bf16.hpp"
+#include "remapdp/core/cpu_features.hpp"
+#include "remapdp/core/error.hpp"
+#include "remapdp/core/thread_pool.hpp"
+#include "remapdp/nn/kernels/conv1d_microkernels.hpp"
+#include "remapdp/nn/kernels/packed_matrix.hpp"
+
+namespace remapdp::nn {
+
+enum class Conv1dKind {
+  kSame,          // Conv1d(kernel K odd, stride 1, padding K / 2): length kept
+  kDownsample,    // Conv1d(kernel 3, stride 2, padding 1): length halved
+  kUpsample,      // ConvTranspose1d(kernel 4, stride 2, padding 1): length doubled
+};
+
+class PackedConv1d {
+ public:
+  PackedConv1d() = default;
+
+  // PyTorch Conv1d weight (out, in, K) row-major and bias (out); kind kSame or kDownsample.
+  static PackedConv1d conv(const float* weight, const float* bias, int out_channels, int in_channels, int kernel,
+                           Conv1dKind kind, WeightFormat format) {
+    require(kind != Conv1dKind::kUpsample, "PackedConv1d::conv: use conv_transpose for upsampling");
+    require(kind == Conv1dKind::kSame ? (kernel == 1 || kernel == 3 || kernel == 5) : kernel == 3,
+            "PackedConv1d: kernel size ", kernel, " is not supported (same: 1, 3 or 5; downsample: 3)");
+    PackedConv1d c(kind, out_channels, in_channels, kernel, format);
+    c.pack(weight, bias, [&](int o, int i, int k) { return (std::size_t(o) * in_channels + i) * kernel + k; });
+    return c;
+  }
+  // PyTorch Linear weight (out, in) and bias: a kernel-1 convolution.
+  static PackedConv1d linear(const float* weight, const float* bias, int out_features, int in_features,
+                             WeightFormat format, std::size_t row_stride = 0) {
+    PackedConv1d c(Conv1dKind::kSame, out_features, in_features, 1, format);
+    const std::size_t stride = row_stride ? row_stride : std::size_t(in_features);
+    c.pack(weight, bias, [&](int o, int i, int) { return std::size_t(o) * stride + i; });
+    return c;
+  }
+  // PyTorch ConvTranspose1d(kernel 4, stride 2, padding 1) weight (in, out, 4) and bias (out).
+  static PackedConv1d conv_transpose(const float* weight, const float* bias, int in_channels, int out_channels,
+                                     WeightFormat format) {
+    PackedConv1d c(Conv1dKind::kUpsample, out_channels, in_channels, 4, format);
+    c.pack(weight, bias, [&](int o, int i, int k) { return (std::size_t(i) * out_channels + o) * 4 + k; });
+    return c;
+  }
+
+  Conv1dKind kind() const { return kind_; }
+  int in_channels() const { return in_; }
+  int out_channels() const { return out_; }
+  int kernel() const { return kernel_; }
+  WeightFormat format() const { return format_; }
+  int padding() const { return kind_ == Conv1dKind::kSame ? kernel_ / 2 : 1; }
+  int output_length(int length) const {
+    if (kind_ == Conv1dKind::kDownsample) return (length - 1) / 2 + 1;
+    return kind_ == Conv1dKind::kUpsample ? 2 * length : length;
+  }
+  int blocks() const { return (out_ + conv1d_detail::kLanes - 1) / conv1d_detail::kLanes; }
+  // Bytes streamed per call (padding lanes included): the figure that bounds the call's time.
+  std::size_t weight_bytes() const { return block_elements() * blocks() * (format_ == WeightFormat::kBF16 ? 2 : 4); }
+  const void* block_weights(int block) const {
+    const std::size_t offset = block_elements() * std::size_t(block);
+    return format_ == WeightFormat::kBF16 ? static_cast<const void*>(bf16_.data() + offset)
+                                          : static_cast<const void*>(f32_.data() + offset);
+  }
+  const float* bias() const { return bias_.data(); }
+
+ private:
+  PackedConv1d(Conv1dKind kind, int out, int in, int kernel, WeightFormat format)
+      : kind_(kind), out_(out), in_(in), kernel_(kernel), format_(format) {
+    require(out >= 1 && in >= 1, "PackedConv1d: channel counts must be positive, got ", out, " x ", in);
+  }
+
+  std::size_t block_elements() const { return std::size_t(in_) * kernel_ * conv1d_detail::kLanes; }
+
+  template <typename Index>
+  void pack(const float* weight, const float* bias, Index index) {
+    const std::size_t total = block_elements() * blocks();
+    if (format_ == WeightFormat::kBF16) bf16_.resize(total); else f32_.resize(total);
+    std::size_t at = 0;
+    for (int b = 0; b < blocks(); ++b) {
+      for (int i = 0; i < in_; ++i) {
+        for (int k = 0; k < kernel_; ++k) {
+          for (int lane = 0; lane < conv1d_detail::kLanes; ++lane, ++at) {
+            const int o = b * conv1d_detail::kLanes + lane;
+            const float w = o < out_ ? weight[index(o, i, k)] : 0.0f;
+            if (format_ == WeightFormat::kBF16) bf16_[at] = float_to_bf16(w); else f32_[at] = w;
+          }
+        }
+      }
+    }
+    bias_.resize(std::size_t(out_));
+    std::copy(bias, bias + out_, bias_.begin());
+  }
+
+  Conv1dKind kind_ = Conv1dKind::kSame;
+  int out_ = 0, in_ = 0, kernel_ = 1;
+  WeightFormat format_ = WeightFormat::kF32;
+  AlignedBuffer<float> f32_;
+  AlignedBuffer<std::uint16_t> bf16_;
+  AlignedBuffer<float> bias_;
+};
+
+namespace conv1d_detail {
+
+inline int max_chunk(Isa isa) { return isa == Isa::kAvx2 ? 8 : 16; }
+
+template <typename Taps, typename W, int Chunk>
+Microkernel pick(Isa isa) {
+#if defined(REMAPDP_CONV1D_X86)
+  if (isa == Isa::kAvx512) return &microkernel_avx512<Taps, Chunk, W>;
+  if (isa == Isa::kAvx2) {
+    if constexpr (Chunk <= 8) return &microkernel_avx2<Taps, Chunk, W>;
+  }
+#endif
+  (void)isa;
+  return &microkernel_scalar<Taps, Chunk, W>;
+}
+
+template <typename Taps, typename W>
+Microkernel pick(Isa isa, int chunk) {
+  switch (chunk) {
+    case 16: return pick<Taps, W, 16>(isa);
+    case 8: return pick<Taps, W, 8>(isa);
+    case 4: return pick<Taps, W, 4>(isa);
+    case 2: return pick<Taps, W, 2>(isa);
+    default: return pick<Taps, W, 1>(isa);
+  }
+}
+
+template <typename W>
+Microkernel pick(const PackedConv1d& conv, Isa isa, int chunk) {
+  switch (conv.kind()) {
+    case Conv1dKind::kUpsample: return pick<UpsampleTaps, W>(isa, chunk);
+    case Conv1dKind::kDownsample: return pick<ConvTaps<3, 2>, W>(isa, chunk);
+    case Conv1dKind::kSame: break;
+  }
+  if (conv.kernel() == 5) return pick<ConvTaps<5, 1>, W>(isa, chunk);
+  if (conv.kernel() == 3) return pick<ConvTaps<3, 1>, W>(isa, chunk);
+  return pick<ConvTaps<1, 1>, W>(isa, chunk);
+}
+
+// First padded input row a chunk of outputs starting at `first` reads.
+inline int first_input(const PackedConv1d& conv, int first) {
+  if (conv.kind() == Conv1dKind::kUpsample) return UpsampleTaps::first_input(first);
+  return conv.kind() == Conv1dKind::kDownsample ? ConvTaps<3, 2>::first_input(first) : first;
+}
+
+}  // namespace conv1d_detail
+
+// Scratch of a conv1d call: the channel-major, zero-padded copy of its input.
+class Conv1dWorkspace {
+ public:
+  void reserve(const PackedConv1d& conv, int length) {
+    padded_.resize(std::max(padded_.size(), std::size_t(conv.in_channels()) * padded_length(conv, length)));
+  }
+  static std::size_t padded_length(const PackedConv1d& conv, int length) {
+    return std::size_t(length) + 2 * conv.padding();
+  }
+  float* padded(const PackedConv1d& conv, int length) {
+    require(padded_.size() >= std::size_t(conv.in_channels()) * padded_length(conv, length),
+            "Conv1dWorkspace: not reserved for ", conv.in_channels(), " channels x length ", length);
+    return padded_.data();
+  }
+
+ private:
+  AlignedBuffer<float> padded_;
+};
+
+// y[l][o] = bias[o] + conv(x)[l][o]; x is [length][in_channels], y [output_length][out_channels].
+// `isa` is for tests; every ISA gives the same bits.
+inline void conv1d(const PackedConv1d& conv, const float* x, int length, float* y, Conv1dWorkspace& workspace,
+                   ThreadPool& pool, Isa isa = cpu_features().best_isa()) {
+  using namespace conv1d_detail;
+  const std::size_t in = std::size_t(conv.in_channels());
+  const std::size_t out = std::size_t(conv.out_channels());
+  const std::size_t stride = Conv1dWorkspace::padded_length(conv, length);
+  const int pad = conv.padding();
+  float* padded = workspace.padded(conv, length);
+  for (std::size_t i = 0; i < in; ++i) {
+    float* row = padded + i * stride;
+    for (int p = 0; p < pad; ++p) row[p] = row[stride - 1 - p] = 0.0f;
+    for (int l = 0; l < length; ++l) row[pad + l] = x[std::size_t(l) * in + i];
+  }
+  const int out_length = conv.output_length(length);
+  pool.parallel_for(std::size_t(conv.blocks()), [&](std::size_t begin, std::size_t end) {
+    alignas(64) float acc[16 * kLanes];
+    for (std::size_t b = begin; b < end; ++b) {
+      const std::size_t o0 = b * kLanes;
+      const std::size_t lanes = std::min<std::size_t>(kLanes, out - o0);
+      for (int first = 0; first < out_length;) {
+        int chunk = max_chunk(isa);
+        while (chunk > out_length - first) chunk /= 2;
+        const Microkernel kernel = conv.format() == WeightFormat::kBF16 ? pick<std::uint16_t>(conv, isa, chunk)
+                                                                         : pick<float>(conv, isa, chunk);
+        kernel(conv.block_weights(int(b)), padded + first_input(conv, first), in, stride, acc);
+        for (int c = 0; c < chunk; ++c) {
+          float* row = y + std::size_t(first + c) * out + o0;
+          for (std::size_t lane = 0; lane < lanes; ++lane) row[lane] = acc[c * kLanes + lane] + conv.bias()[o0 + lane];
+        }
+        first += chunk;
+      }
+    }
+  });
+}
+
+}  // namespace remapdp::nn

@@ -1,0 +1,177 @@
+// Conv1d microkernels: one block of 16 output channels x a chunk of output positions, per ISA.
+//
+// Packed weights hold, per block of 16 output channels, [in_channel][tap][16 lanes]: the block is
+// one linear read, and each weight vector is used for every position of the chunk while it is in a
+// register. Inputs are channel-major and zero-padded ([in_channel][padded position]), so one input
+// row is a short contiguous run that each value of is broadcast once. Every output lane sums its
+// terms in the same order on every ISA (input channel, then input position, one fused multiply-add
+// each), so the AVX-512, AVX2 and scalar variants give bit-identical results.
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <utility>
+
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#define REMAPDP_CONV1D_X86 1
+#define REMAPDP_CONV1D_AVX512 __attribute__((target("avx512f,avx512bw,avx512dq,avx512vl,fma")))
+#define REMAPDP_CONV1D_AVX2 __attribute__((target("avx2,fma")))
+#endif
+
+namespace remapdp::nn::conv1d_detail {
+
+inline constexpr int kLanes = 16;  // output channels per packed block
+
+// Conv1d with K taps and stride S over an input padded by the conv's padding: output position l
+// (within a chunk) reads padded positions S*l + k; a chunk of C outputs reads S*(C-1) + K of them.
+template <int K, int S>
+struct ConvTaps {
+  static constexpr int kTaps = K;
+  static constexpr int inputs(int chunk) { return S * (chunk - 1) + K; }
+  static constexpr int output(int p, int k, int chunk) {
+    const int d = p - k;
+    return d >= 0 && d % S == 0 && d / S < chunk ? d / S : -1;
+  }
+  static constexpr int first_input(int first_output) { return S * first_output; }
+};
+
+// ConvTranspose1d(kernel 4, stride 2, padding 1) over an input padded by one zero on each side:
+// output m = 2 l - 1 + k, so an even-aligned chunk of C outputs starting at m0 reads padded
+// positions m0 / 2 .. m0 / 2 + C / 2 + 1, and padded position p feeds chunk output 2 p + k - 3.
+struct UpsampleTaps {
+  static constexpr int kTaps = 4;
+  static constexpr int inputs(int chunk) { return chunk / 2 + 2; }
+  static constexpr int output(int p, int k, int chunk) {
+    const int m = 2 * p + k - 3;
+    return m >= 0 && m < chunk ? m : -1;
+  }
+  static constexpr int first_input(int first_output) { return first_output / 2; }
+};
+
+// out[c * 16 + lane] = sum over i, p, k of w[i][k][lane] * x[i * x_stride + p] where
+// Taps::output(p, k, Chunk) == c. `W` is float or std::uint16_t (bfloat16 bits).
+using Microkernel = void (*)(const void* w, const float* x, std::size_t in_channels, std::size_t x_stride,
+                             float* out);
+
+inline float widen(float w) { return w; }
+inline float widen(std::uint16_t w) {
+  const std::uint32_t bits = std::uint32_t{w} << 16;
+  float f;
+  std::memcpy(&f, &bits, sizeof f);
+  return f;
+}
+
+template <typename Taps, int Chunk, typename W>
+void microkernel_scalar(const void* weights, const float* x, std::size_t in_channels, std::size_t x_stride,
+                        float* out) {
+  constexpr int K = Taps::kTaps;
+  const W* w = static_cast<const W*>(weights);
+  float acc[Chunk][kLanes] = {};
+  for (std::size_t i = 0; i < in_channels; ++i, w += K * kLanes, x += x_stride) {
+    for (int p = 0; p < Taps::inputs(Chunk); ++p) {
+      for (int k = 0; k < K; ++k) {
+        const int c = Taps::output(p, k, Chunk);
+        if (c < 0) continue;
+        for (int lane = 0; lane < kLanes; ++lane) {
+          acc[c][lane] = std::fma(widen(w[k * kLanes + lane]), x[p], acc[c][lane]);
+        }
+      }
+    }
+  }
+  std::memcpy(out, acc, sizeof acc);
+}
+
+#if defined(REMAPDP_CONV1D_X86)
+
+#define REMAPDP_CONV1D_INLINE inline __attribute__((always_inline))
+
+// The loops over input positions and taps are unrolled at compile time (index sequences), so each
+// accumulator stays in a register and taps that feed no output of the chunk cost nothing.
+REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE __m512 load16(const float* w) { return _mm512_loadu_ps(w); }
+REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE __m512 load16(const std::uint16_t* w) {
+  const __m256i half = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(w));
+  // The maskz forms: GCC 12 warns about the undefined source operand of the unmasked ones.
+  const __m512i wide = _mm512_maskz_cvtepu16_epi32(__mmask16(0xffff), half);
+  return _mm512_castsi512_ps(_mm512_maskz_slli_epi32(__mmask16(0xffff), wide, 16));
+}
+REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE __m256 load8(const float* w) { return _mm256_loadu_ps(w); }
+REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE __m256 load8(const std::uint16_t* w) {
+  const __m128i half = _mm_loadu_si128(reinterpret_cast<const __m128i*>(w));
+  return _mm256_castsi256_ps(_mm256_slli_epi32(_mm256_cvtepu16_epi32(half), 16));
+}
+
+template <int C>
+REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE void fma_at(__m512* acc, __m512 w, __m512 x) {
+  if constexpr (C >= 0) acc[C] = _mm512_fmadd_ps(w, x, acc[C]);
+}
+template <int C>
+REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE void fma_at(__m256* acc, __m256 w, __m256 x) {
+  if constexpr (C >= 0) acc[C] = _mm256_fmadd_ps(w, x, acc[C]);
+}
+
+template <typename Taps, int Chunk, int P, int... Ks>
+REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE void input_avx512(__m512* acc, const __m512* wk, float x,
+                                                               std::integer_sequence<int, Ks...>) {
+  const __m512 xp = _mm512_set1_ps(x);
+  (fma_at<Taps::output(P, Ks, Chunk)>(acc, wk[Ks], xp), ...);
+}
+template <typename Taps, int Chunk, int P, int... Ks>
+REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE void input_avx2(__m256* acc, const __m256* wk, float x,
+                                                          std::integer_sequence<int, Ks...>) {
+  const __m256 xp = _mm256_set1_ps(x);
+  (fma_at<Taps::output(P, Ks, Chunk)>(acc, wk[Ks], xp), ...);
+}
+
+template <typename Taps, int Chunk, typename W, int... Ks, int... Ps>
+REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE void channels_avx512(__m512* acc, const W* w, const float* x,
+                                                                  std::size_t in_channels, std::size_t x_stride,
+                                                                  std::integer_sequence<int, Ks...> taps,
+                                                                  std::integer_sequence<int, Ps...>) {
+  for (std::size_t i = 0; i < in_channels; ++i, w += sizeof...(Ks) * kLanes, x += x_stride) {
+    const __m512 wk[] = {load16(w + Ks * kLanes)...};
+    (input_avx512<Taps, Chunk, Ps>(acc, wk, x[Ps], taps), ...);
+  }
+}
+template <typename Taps, int Chunk, typename W, int... Ks, int... Ps>
+REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE void channels_avx2(__m256* acc, const W* w, const float* x,
+                                                             std::size_t in_channels, std::size_t x_stride,
+                                                             std::integer_sequence<int, Ks...> taps,
+                                                             std::integer_sequence<int, Ps...>) {
+  for (std::size_t i = 0; i < in_channels; ++i, w += sizeof...(Ks) * kLanes, x += x_stride) {
+    const __m256 wk[] = {load8(w + Ks * kLanes)...};
+    (input_avx2<Taps, Chunk, Ps>(acc, wk, x[Ps], taps), ...);
+  }
+}
+
+// Chunk <= 16: Chunk accumulators + K weight vectors + one broadcast fit in 32 registers.
+template <typename Taps, int Chunk, typename W>
+REMAPDP_CONV1D_AVX512 void microkernel_avx512(const void* weights, const float* x, std::size_t in_channels,
+                                               std::size_t x_stride, float* out) {
+  __m512 acc[Chunk];
+  for (int c = 0; c < Chunk; ++c) acc[c] = _mm512_setzero_ps();
+  channels_avx512<Taps, Chunk>(acc, static_cast<const W*>(weights), x, in_channels, x_stride,
+                               std::make_integer_sequence<int, Taps::kTaps>(),
+                               std::make_integer_sequence<int, Taps::inputs(Chunk)>());
+  for (int c = 0; c < Chunk; ++c) _mm512_storeu_ps(out + c * kLanes, acc[c]);
+}
+
+// Chunk <= 8 (16 registers); the two 8-lane halves of the block are two passes over its weights.
+template <typename Taps, int Chunk, typename W>
+REMAPDP_CONV1D_AVX2 void microkernel_avx2(const void* weights, const float* x, std::size_t in_channels,
+                                          std::size_t x_stride, float* out) {
+  for (int half = 0; half < 2; ++half) {
+    __m256 acc[Chunk];
+    for (int c = 0; c < Chunk; ++c) acc[c] = _mm256_setzero_ps();
+    channels_avx2<Taps, Chunk>(acc, static_cast<const W*>(weights) + half * 8, x, in_channels, x_stride,
+                               std::make_integer_sequence<int, Taps::kTaps>(),
+                               std::make_integer_sequence<int, Taps::inputs(Chunk)>());
+    for (int c = 0; c < Chunk; ++c) _mm256_storeu_ps(out + c * kLanes + half * 8, acc[c]);
+  }
+}
+
+#endif  // REMAPDP_CONV1D_X86
+
+}  // namespace remapdp::nn::conv1d_detail

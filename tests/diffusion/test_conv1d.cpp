@@ -1,0 +1,163 @@
+// Conv1d / ConvTranspose1d kernels: PyTorch parity, a float64 restatement of the definition, and
+// bit-identity across ISAs, weight formats and thread counts.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "remapdp/io/npy.hpp"
+#include "remapdp/nn/kernels/conv1d.hpp"
+
+namespace remapdp::nn {
+namespace {
+
+std::string golden(const std::string& name) {
+  return std::string(std::getenv("REMAPDP_TEST_DATA")) + "/conv1d/" + name + ".npy";
+}
+
+struct Case {
+  Conv1dKind kind;
+  int in, out, kernel, length;
+  std::vector<float> weight, bias, x;
+};
+
+Case random_case(Conv1dKind kind, int in, int out, int kernel, int length, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> normal;
+  Case c{kind, in, out, kernel, length, {}, {}, {}};
+  c.weight.resize(std::size_t(in) * out * kernel);
+  c.bias.resize(std::size_t(out));
+  c.x.resize(std::size_t(in) * length);
+  for (auto* v : {&c.weight, &c.bias, &c.x}) {
+    for (float& f : *v) f = normal(rng);
+  }
+  return c;
+}
+
+PackedConv1d pack(const Case& c, WeightFormat format) {
+  if (c.kind == Conv1dKind::kUpsample) return PackedConv1d::conv_transpose(c.weight.data(), c.bias.data(), c.in, c.out, format);
+  return PackedConv1d::conv(c.weight.data(), c.bias.data(), c.out, c.in, c.kernel, c.kind, format);
+}
+
+std::vector<float> run(const PackedConv1d& conv, const Case& c, int threads, Isa isa = cpu_features().best_isa()) {
+  ThreadPool pool(threads);
+  Conv1dWorkspace workspace;
+  workspace.reserve(conv, c.length);
+  std::vector<float> y(std::size_t(conv.output_length(c.length)) * c.out);
+  conv1d(conv, c.x.data(), c.length, y.data(), workspace, pool, isa);
+  return y;
+}
+
+// PyTorch's definitions, summed in double: the independent statement of what the kernels compute.
+std::vector<double> definition(const Case& c, const std::vector<float>& weight) {
+  const bool up = c.kind == Conv1dKind::kUpsample;
+  const int stride = c.kind == Conv1dKind::kSame ? 1 : 2;
+  const int pad = c.kind == Conv1dKind::kSame ? c.kernel / 2 : 1;
+  const int out_length = up ? 2 * c.length : (c.length + 2 * pad - c.kernel) / stride + 1;
+  std::vector<double> y(std::size_t(out_length) * c.out);
+  for (int o = 0; o < c.out; ++o) {
+    for (int m = 0; m < out_length; ++m) {
+      double sum = c.bias[std::size_t(o)];
+      for (int i = 0; i < c.in; ++i) {
+        for (int k = 0; k < c.kernel; ++k) {
+          if (up) {  // m = 2 l - 1 + k
+            const int twice = m + 1 - k;
+            if (twice < 0 || twice % 2 != 0 || twice / 2 >= c.length) continue;
+            sum += double(weight[(std::size_t(i) * c.out + o) * 4 + k]) * c.x[std::size_t(twice / 2) * c.in + i];
+          } else {
+            const int l = stride * m + k - pad;
+            if (l < 0 || l >= c.length) continue;
+            sum += double(weight[(std::size_t(o) * c.in + i) * c.kernel + k]) * c.x[std::size_t(l) * c.in + i];
+          }
+        }
+      }
+      y[std::size_t(m) * c.out + o] = sum;
+    }
+  }
+  return y;
+}
+
+double max_abs(const std::vector<float>& v) {
+  double m = 0;
+  for (float f : v) m = std::max(m, std::fabs(double(f)));
+  return m;
+}
+
+std::vector<Case> random_cases() {
+  return {random_case(Conv1dKind::kSame, 21, 14, 5, 16, 1), random_case(Conv1dKind::kSame, 64, 48, 3, 8, 2),
+          random_case(Conv1dKind::kSame, 17, 33, 1, 100, 3), random_case(Conv1dKind::kSame, 8, 16, 5, 1, 4),
+          random_case(Conv1dKind::kSame, 30, 20, 5, 23, 5), random_case(Conv1dKind::kDownsample, 40, 24, 3, 16, 6),
+          random_case(Conv1dKind::kDownsample, 16, 16, 3, 7, 7), random_case(Conv1dKind::kUpsample, 32, 40, 4, 4, 8),
+          random_case(Conv1dKind::kUpsample, 24, 16, 4, 13, 9)};
+}
+
+TEST(Conv1d, MatchesTorchConvAndConvTransposeOnEveryGoldenCase) {
+  const std::pair<const char*, Conv1dKind> cases[] = {
+      {"same_k5", Conv1dKind::kSame},         {"same_k3", Conv1dKind::kSame},    {"same_k1", Conv1dKind::kSame},
+      {"same_k5_long", Conv1dKind::kSame},    {"downsample", Conv1dKind::kDownsample},
+      {"upsample", Conv1dKind::kUpsample}};
+  for (const auto& [name, kind] : cases) {
+    const io::NpyArray w = io::read_npy(golden(std::string(name) + ".weight"));
+    const io::NpyArray x = io::read_npy(golden(std::string(name) + ".x"));
+    const std::vector<float> expected = io::read_npy(golden(std::string(name) + ".y")).to_vector<float>();
+    Case c{kind, int(x.shape[1]), int(kind == Conv1dKind::kUpsample ? w.shape[1] : w.shape[0]), int(w.shape[2]),
+           int(x.shape[0]), w.to_vector<float>(), io::read_npy(golden(std::string(name) + ".bias")).to_vector<float>(),
+           x.to_vector<float>()};
+    const std::vector<float> y = run(pack(c, WeightFormat::kF32), c, 2);
+    ASSERT_EQ(y.size(), expected.size()) << name;
+    const double tolerance = 1e-6 * max_abs(expected) * std::sqrt(double(c.in * c.kernel));
+    for (std::size_t j = 0; j < y.size(); ++j) ASSERT_NEAR(y[j], expected[j], tolerance) << name << " element " << j;
+  }
+}
+
+TEST(Conv1d, MatchesTheDefinitionInDoubleForOddSizesAndLengths) {
+  for (const Case& c : random_cases()) {
+    const std::vector<float> y = run(pack(c, WeightFormat::kF32), c, 1);
+    const std::vector<double> expected = definition(c, c.weight);
+    ASSERT_EQ(y.size(), expected.size());
+    for (std::size_t j = 0; j < y.size(); ++j) {
+      ASSERT_NEAR(y[j], expected[j], 2e-6 * std::sqrt(double(c.in * c.kernel)) * 4) << "in " << c.in << " element " << j;
+    }
+  }
+}
+
+TEST(Conv1d, Bf16WeightsGiveExactlyTheF32ResultOfTheRoundedWeights) {
+  for (Case c : random_cases()) {
+    const std::vector<float> from_bf16 = run(pack(c, WeightFormat::kBF16), c, 1);
+    for (float& w : c.weight) w = bf16_to_float(float_to_bf16(w));
+    EXPECT_EQ(from_bf16, run(pack(c, WeightFormat::kF32), c, 1)) << "in " << c.in << " out " << c.out;
+  }
+}
+
+TEST(Conv1d, EveryIsaGivesTheSameBits) {
+  std::vector<Isa> isas = {Isa::kScalar};
+  if (cpu_features().avx2_fma) isas.push_back(Isa::kAvx2);
+  if (cpu_features().avx512f) isas.push_back(Isa::kAvx512);
+  for (const Case& c : random_cases()) {
+    for (WeightFormat format : {WeightFormat::kF32, WeightFormat::kBF16}) {
+      const PackedConv1d conv = pack(c, format);
+      const std::vector<float> reference = run(conv, c, 1, Isa::kScalar);
+      for (Isa isa : isas) EXPECT_EQ(run(conv, c, 1, isa), reference) << isa_name(isa) << " in " << c.in;
+    }
+  }
+}
+
+TEST(Conv1d, OneTwoAndThreeThreadsGiveTheSameBits) {
+  const Case c = random_case(Conv1dKind::kSame, 70, 100, 5, 16, 11);
+  const PackedConv1d conv = pack(c, WeightFormat::kF32);
+  const std::vector<float> one = run(conv, c, 1);
+  EXPECT_EQ(run(conv, c, 2), one);
+  EXPECT_EQ(run(conv, c, 3), one);
+}
+
+TEST(Conv1d, RejectsKernelSizesItHasNoMicrokernelFor) {
+  const std::vector<float> w(4 * 4 * 7), b(4);
+  EXPECT_THROW(PackedConv1d::conv(w.data(), b.data(), 4, 4, 7, Conv1dKind::kSame, WeightFormat::kF32), Error);
+  EXPECT_THROW(PackedConv1d::conv(w.data(), b.data(), 4, 4, 5, Conv1dKind::kDownsample, WeightFormat::kF32), Error);
+}
+
+}  // namespace
+}  // namespace remapdp::nn
