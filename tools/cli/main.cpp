@@ -10,6 +10,8 @@ int main(int argc, char** argv) {
   CLI::App app{"remapdp: ReMAP-DP robot policies in native C++"};
   app.require_subcommand(1);
   remapdp::cli::add_reproject_command(app);
+  remapdp::cli::add_render_episode_command(app);
+  remapdp::cli::add_inspect_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

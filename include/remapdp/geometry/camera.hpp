@@ -93,6 +93,21 @@ REMAPDP_EXACT_FLOAT inline Eigen::Isometry3d rigid_inverse(const Eigen::Isometry
   return inverse;
 }
 
+// world_from_camera (OpenCV axes) of a camera at `eye` looking at `target`, with the world's `up`
+// pointing up the image: x = normalize(forward x up) (right), y = forward x x (down), z = forward.
+inline Eigen::Isometry3d look_at_pose(const Eigen::Vector3d& eye, const Eigen::Vector3d& target,
+                                      const Eigen::Vector3d& up) {
+  const Eigen::Vector3d forward = (target - eye).normalized();
+  const Eigen::Vector3d right = forward.cross(up);
+  require(right.norm() > 1e-9, "look_at_pose: up is parallel to the viewing direction");
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.linear().col(0) = right.normalized();
+  pose.linear().col(1) = forward.cross(pose.linear().col(0));
+  pose.linear().col(2) = forward;
+  pose.translation() = eye;
+  return pose;
+}
+
 // A virtual pinhole view looking from `position` at `lookat`, as REFERENCE.md 1.4 builds it, in
 // double precision:
 //   forward = normalize(lookat - position); right = normalize(forward x up) (up = (0, 1, 0) when

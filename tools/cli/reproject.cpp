@@ -1,0 +1,92 @@
+// `remapdp reproject`: one episode frame -> the rig's views, as images for people and .npy arrays
+// for the network (NAME.png, NAME_rgb.npy, NAME_pointmap.npy, NAME_pointmap.png per view).
+#include <algorithm>
+#include <cstddef>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "commands.hpp"
+#include "remapdp/geometry/rig.hpp"
+#include "remapdp/io/episode.hpp"
+#include "remapdp/io/npy.hpp"
+#include "remapdp/io/ply.hpp"
+#include "remapdp/io/rig_json.hpp"
+
+namespace remapdp::cli {
+namespace {
+
+struct ReprojectOptions {
+  std::string episode;
+  std::size_t frame = 0;
+  std::string out;
+  std::string rig;
+  std::string cloud;
+  bool discard_out_of_view = false;
+};
+
+// Each PointMap channel stretched over its valid range to 0..255; empty pixels black.
+cv::Mat pointmap_picture(const geometry::RenderedView& view) {
+  cv::Mat picture(view.pointmap.size(), CV_8UC3, cv::Scalar::all(0));
+  for (int c = 0; c < 3; ++c) {
+    cv::Mat channel;
+    cv::extractChannel(view.pointmap, channel, c);
+    double lo = 0, hi = 0;
+    cv::minMaxLoc(channel, &lo, &hi, nullptr, nullptr, view.valid);
+    cv::Mat scaled;
+    channel.convertTo(scaled, CV_8U, hi > lo ? 255.0 / (hi - lo) : 0.0, hi > lo ? -lo * 255.0 / (hi - lo) : 0.0);
+    scaled.setTo(0, view.valid == 0);
+    cv::insertChannel(scaled, picture, 2 - c);  // x red, y green, z blue (imwrite takes BGR)
+  }
+  return picture;
+}
+
+void write_view(const geometry::RenderedView& view, geometry::ChannelOrder order, const std::string& dir) {
+  const std::string stem = dir + "/" + view.name;
+  const std::size_t h = std::size_t(view.rgb.rows), w = std::size_t(view.rgb.cols);
+  io::write_npy(stem + "_rgb.npy", view.rgb.ptr<std::uint8_t>(), {h, w, 3});
+  io::write_npy(stem + "_pointmap.npy", view.pointmap.ptr<float>(), {h, w, 3});
+  cv::Mat bgr;
+  if (order == geometry::ChannelOrder::kBgr) bgr = view.rgb;
+  else cv::cvtColor(view.rgb, bgr, cv::COLOR_RGB2BGR);
+  require(cv::imwrite(stem + ".png", bgr), stem, ".png: cannot write");
+  require(cv::imwrite(stem + "_pointmap.png", pointmap_picture(view)), stem, "_pointmap.png: cannot write");
+}
+
+void reproject(const ReprojectOptions& options) {
+  const io::Episode episode = io::load_episode(options.episode);
+  require(!options.rig.empty() || episode.rig.has_value(), options.episode, ": episode has no rig; pass --rig");
+  geometry::Rig rig = options.rig.empty() ? *episode.rig : io::load_rig(options.rig);
+  const io::LoadedFrame frame = io::load_frame(episode, options.frame);
+  geometry::ObservationBuilder builder(
+      rig, options.discard_out_of_view ? geometry::OutOfView::kDiscard : geometry::OutOfView::kClampToBorder);
+  const auto& views = builder.build(frame.cameras);
+  std::filesystem::create_directories(options.out);
+  for (const geometry::RenderedView& view : views) write_view(view, rig.channel_order, options.out);
+  if (!options.cloud.empty()) io::write_ply(options.cloud, builder.cloud());
+  std::cout << "frame " << options.frame << ": " << builder.cloud().size() << " points in the workspace, "
+            << builder.voxels().size() << " voxels, " << views.size() << " views written to " << options.out << "\n";
+}
+
+}  // namespace
+
+void add_reproject_command(CLI::App& app) {
+  auto options = std::make_shared<ReprojectOptions>();
+  CLI::App* command = app.add_subcommand("reproject", "Render one episode frame into the rig's RGB and PointMap views");
+  command->add_option("--episode", options->episode, "Episode JSON")->required();
+  command->add_option("--frame", options->frame, "Frame index")->capture_default_str();
+  command->add_option("--out", options->out, "Output folder")->required();
+  command->add_option("--rig", options->rig, "Rig JSON (default: the episode's rig)");
+  command->add_option("--cloud", options->cloud, "Also write the fused, cropped cloud as PLY");
+  command->add_flag("--discard-out-of-view", options->discard_out_of_view,
+                    "Drop points outside a view instead of clamping them to its border (not the published behaviour)");
+  command->callback([options] { reproject(*options); });
+}
+
+}  // namespace remapdp::cli
