@@ -131,6 +131,9 @@ REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE void channels_avx512(__m512* acc, co
                                                                   std::integer_sequence<int, Ks...> taps,
                                                                   std::integer_sequence<int, Ps...>) {
   for (std::size_t i = 0; i < in_channels; ++i, w += sizeof...(Ks) * kLanes, x += x_stride) {
+#ifdef PF
+    (_mm_prefetch(reinterpret_cast<const char*>(w + Ks * kLanes) + PF, _MM_HINT_T0), ...);
+#endif
     const __m512 wk[] = {load16(w + Ks * kLanes)...};
     (input_avx512<Taps, Chunk, Ps>(acc, wk, x[Ps], taps), ...);
   }

@@ -1,0 +1,227 @@
+// GEMM microkernels: one register-blocked tile update per ISA, plus the scalar reference.
+//
+// A tile is C[0:m, 0:n] (+)= A[0:m, 0:kc] * B[0:kc, 0:n] (+ bias[0:n]) with m <= MR, n <= NR.
+// A is read in place (row-major, row stride lda); B is one packed panel: kc rows of NR values,
+// float32 or bfloat16 (widened to float32 on load, so activations and accumulation stay float32).
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <utility>
+
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#define REMAPDP_X86 1
+#endif
+
+#include "remapdp/core/bf16.hpp"
+#include "remapdp/core/cpu_features.hpp"
+
+namespace remapdp::nn::kernels {
+
+// The register tile of each ISA: MR rows of A broadcast against NR columns of B.
+struct TileShape {
+  int mr;
+  int nr;
+};
+constexpr TileShape tile_shape(Isa isa) {
+  return isa == Isa::kAvx512 ? TileShape{14, 32} : isa == Isa::kAvx2 ? TileShape{6, 16} : TileShape{4, 16};
+}
+
+struct MicroTile {
+  const float* a;          // m rows of A, stride lda, already offset to this K block
+  std::size_t lda;
+  const void* b;           // packed panel (float or std::uint16_t bf16), offset to this K block
+  float* c;                // stride ldc
+  std::size_t ldc;
+  std::size_t kc;
+  int m;
+  int n;
+  const float* bias;       // n values, or nullptr; added once (by the first K block)
+  bool accumulate;         // C += product instead of C = product
+};
+using Microkernel = void (*)(const MicroTile&);
+
+template <typename BType>
+inline float widen(BType v) {
+  if constexpr (std::is_same_v<BType, float>) return v;
+  else return bf16_to_float(v);
+}
+
+// The scalar reference for any tile shape: plain loops, used by the kScalar ISA and by the tests.
+template <typename BType>
+void microkernel_reference(const MicroTile& t, int nr) {
+  const BType* b = static_cast<const BType*>(t.b);
+  for (int i = 0; i < t.m; ++i) {
+    float* c = t.c + static_cast<std::size_t>(i) * t.ldc;
+    const float* a = t.a + static_cast<std::size_t>(i) * t.lda;
+    for (int j = 0; j < t.n; ++j) {
+      float acc = t.accumulate ? c[j] : 0.0f;
+      for (std::size_t k = 0; k < t.kc; ++k) acc += a[k] * widen(b[k * static_cast<std::size_t>(nr) + j]);
+      c[j] = t.bias != nullptr ? acc + t.bias[j] : acc;
+    }
+  }
+}
+
+template <typename BType>
+void microkernel_scalar(const MicroTile& t) {
+  microkernel_reference<BType>(t, tile_shape(Isa::kScalar).nr);
+}
+
+#ifdef REMAPDP_X86
+#define REMAPDP_TARGET_AVX512 __attribute__((target("avx512f,avx512bw,avx512dq,avx512vl,fma")))
+#define REMAPDP_TARGET_AVX2 __attribute__((target("avx2,fma")))
+// GCC 12's intrinsics headers initialise _mm512_undefined_* from themselves, which -Wall reports.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+
+REMAPDP_TARGET_AVX512 inline __m512 load16_avx512(const float* p) { return _mm512_loadu_ps(p); }
+REMAPDP_TARGET_AVX512 inline __m512 load16_avx512(const std::uint16_t* p) {
+  const __m256i h = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
+  // maskz forms: the plain ones trip GCC 12's -Wmaybe-uninitialized on _mm512_undefined_epi32.
+  const __m512i wide = _mm512_maskz_cvtepu16_epi32(__mmask16(0xffff), h);
+  return _mm512_castsi512_ps(_mm512_maskz_slli_epi32(__mmask16(0xffff), wide, 16));
+}
+
+// AVX-512: M (<= 14) rows x 32 columns in 2M zmm accumulators; columns past n are masked.
+template <int M, typename BType>
+REMAPDP_TARGET_AVX512 void microkernel_avx512(const MicroTile& t) {
+  constexpr int kNr = 32;
+  const __mmask16 mask0 = t.n >= 16 ? __mmask16(0xffff) : __mmask16((1u << t.n) - 1u);
+  const __mmask16 mask1 = t.n >= 32 ? __mmask16(0xffff) : t.n > 16 ? __mmask16((1u << (t.n - 16)) - 1u) : 0;
+  __m512 acc0[M];
+  __m512 acc1[M];
+#pragma GCC unroll 14
+  for (int i = 0; i < M; ++i) {
+    acc0[i] = _mm512_setzero_ps();
+    acc1[i] = _mm512_setzero_ps();
+  }
+  const BType* b = static_cast<const BType*>(t.b);
+  const float* a = t.a;
+  const std::size_t lda = t.lda;
+  for (std::size_t k = 0; k < t.kc; ++k) {
+    const __m512 b0 = load16_avx512(b + k * kNr);
+    const __m512 b1 = load16_avx512(b + k * kNr + 16);
+#pragma GCC unroll 14
+    for (int i = 0; i < M; ++i) {
+      const __m512 ai = _mm512_set1_ps(a[static_cast<std::size_t>(i) * lda + k]);
+      acc0[i] = _mm512_fmadd_ps(ai, b0, acc0[i]);
+      acc1[i] = _mm512_fmadd_ps(ai, b1, acc1[i]);
+    }
+  }
+  __m512 bias0 = _mm512_setzero_ps();
+  __m512 bias1 = _mm512_setzero_ps();
+  if (t.bias != nullptr) {
+    bias0 = _mm512_maskz_loadu_ps(mask0, t.bias);
+    bias1 = _mm512_maskz_loadu_ps(mask1, t.bias + 16);
+  }
+#pragma GCC unroll 14
+  for (int i = 0; i < M; ++i) {
+    float* c = t.c + static_cast<std::size_t>(i) * t.ldc;
+    __m512 r0 = acc0[i];
+    __m512 r1 = acc1[i];
+    if (t.accumulate) {
+      r0 = _mm512_add_ps(_mm512_maskz_loadu_ps(mask0, c), r0);
+      r1 = _mm512_add_ps(_mm512_maskz_loadu_ps(mask1, c + 16), r1);
+    }
+    if (t.bias != nullptr) {
+      r0 = _mm512_add_ps(r0, bias0);
+      r1 = _mm512_add_ps(r1, bias1);
+    }
+    _mm512_mask_storeu_ps(c, mask0, r0);
+    _mm512_mask_storeu_ps(c + 16, mask1, r1);
+  }
+}
+
+REMAPDP_TARGET_AVX2 inline __m256 load8_avx2(const float* p) { return _mm256_loadu_ps(p); }
+REMAPDP_TARGET_AVX2 inline __m256 load8_avx2(const std::uint16_t* p) {
+  const __m128i h = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
+  return _mm256_castsi256_ps(_mm256_slli_epi32(_mm256_cvtepu16_epi32(h), 16));
+}
+
+// Lane mask for columns [base, base + 8) of a tile n wide.
+REMAPDP_TARGET_AVX2 inline __m256i lane_mask_avx2(int n, int base) {
+  const __m256i lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  return _mm256_cmpgt_epi32(_mm256_set1_epi32(n - base), lanes);
+}
+
+// AVX2 + FMA: M (<= 6) rows x 16 columns in 2M ymm accumulators.
+template <int M, typename BType>
+REMAPDP_TARGET_AVX2 void microkernel_avx2(const MicroTile& t) {
+  constexpr int kNr = 16;
+  const __m256i mask0 = lane_mask_avx2(t.n, 0);
+  const __m256i mask1 = lane_mask_avx2(t.n, 8);
+  __m256 acc0[M];
+  __m256 acc1[M];
+#pragma GCC unroll 6
+  for (int i = 0; i < M; ++i) {
+    acc0[i] = _mm256_setzero_ps();
+    acc1[i] = _mm256_setzero_ps();
+  }
+  const BType* b = static_cast<const BType*>(t.b);
+  for (std::size_t k = 0; k < t.kc; ++k) {
+    const __m256 b0 = load8_avx2(b + k * kNr);
+    const __m256 b1 = load8_avx2(b + k * kNr + 8);
+#pragma GCC unroll 6
+    for (int i = 0; i < M; ++i) {
+      const __m256 ai = _mm256_broadcast_ss(t.a + static_cast<std::size_t>(i) * t.lda + k);
+      acc0[i] = _mm256_fmadd_ps(ai, b0, acc0[i]);
+      acc1[i] = _mm256_fmadd_ps(ai, b1, acc1[i]);
+    }
+  }
+  __m256 bias0 = _mm256_setzero_ps();
+  __m256 bias1 = _mm256_setzero_ps();
+  if (t.bias != nullptr) {
+    bias0 = _mm256_maskload_ps(t.bias, mask0);
+    bias1 = _mm256_maskload_ps(t.bias + 8, mask1);
+  }
+#pragma GCC unroll 6
+  for (int i = 0; i < M; ++i) {
+    float* c = t.c + static_cast<std::size_t>(i) * t.ldc;
+    __m256 r0 = acc0[i];
+    __m256 r1 = acc1[i];
+    if (t.accumulate) {
+      r0 = _mm256_add_ps(_mm256_maskload_ps(c, mask0), r0);
+      r1 = _mm256_add_ps(_mm256_maskload_ps(c + 8, mask1), r1);
+    }
+    if (t.bias != nullptr) {
+      r0 = _mm256_add_ps(r0, bias0);
+      r1 = _mm256_add_ps(r1, bias1);
+    }
+    _mm256_maskstore_ps(c, mask0, r0);
+    _mm256_maskstore_ps(c + 8, mask1, r1);
+  }
+}
+
+template <typename BType, std::size_t... Rows>
+constexpr std::array<Microkernel, sizeof...(Rows)> avx512_table(std::index_sequence<Rows...>) {
+  return {&microkernel_avx512<static_cast<int>(Rows) + 1, BType>...};
+}
+template <typename BType, std::size_t... Rows>
+constexpr std::array<Microkernel, sizeof...(Rows)> avx2_table(std::index_sequence<Rows...>) {
+  return {&microkernel_avx2<static_cast<int>(Rows) + 1, BType>...};
+}
+#pragma GCC diagnostic pop
+#endif  // REMAPDP_X86
+
+// The microkernel of `isa` for tiles of m rows (1 <= m <= MR); B packed as BType.
+template <typename BType>
+Microkernel select_microkernel(Isa isa, int m) {
+#ifdef REMAPDP_X86
+  if (isa == Isa::kAvx512) {
+    static constexpr auto table = avx512_table<BType>(std::make_index_sequence<14>());
+    return table[static_cast<std::size_t>(m - 1)];
+  }
+  if (isa == Isa::kAvx2) {
+    static constexpr auto table = avx2_table<BType>(std::make_index_sequence<6>());
+    return table[static_cast<std::size_t>(m - 1)];
+  }
+#endif
+  (void)m;
+  (void)isa;
+  return &microkernel_scalar<BType>;
+}
+
+}  // namespace remapdp::nn::kernels

@@ -1,0 +1,194 @@
+// Transformer layers on token matrices (tokens x channels): Linear, LayerNorm, exact GELU, softmax,
+// multi-head attention, patch embedding, residual adds.
+//
+// Weights are packed at construction; forward calls write into caller-provided matrices and
+// workspaces sized at load time, so they never touch the heap. Row kernels split rows across the
+// pool and GEMMs split output tiles, so every result is bit-identical for any thread count.
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+#include <vector>
+
+#include "remapdp/core/cpu_features.hpp"
+#include "remapdp/core/error.hpp"
+#include "remapdp/core/thread_pool.hpp"
+#include "remapdp/nn/kernels/gemm.hpp"
+#include "remapdp/nn/kernels/packed_matrix.hpp"
+#include "remapdp/nn/kernels/vector_math.hpp"
+#include "remapdp/nn/tensor.hpp"
+
+namespace remapdp::nn {
+
+// Where a forward call runs: the pool (nullptr: the calling thread) and the row kernels' ISA.
+struct Context {
+  ThreadPool* pool = nullptr;
+  Isa isa = cpu_features().best_isa();
+};
+
+// How weights are packed at load: the GEMM's ISA and the stored precision.
+struct PackingOptions {
+  Isa isa = cpu_features().best_isa();
+  WeightFormat format = WeightFormat::kF32;
+};
+
+// body(r) for every row r, rows split statically across the pool.
+template <typename Body>
+void for_each_row(const Context& ctx, std::size_t rows, Body&& body) {
+  auto range = [&](std::size_t begin, std::size_t end) {
+    for (std::size_t r = begin; r < end; ++r) body(r);
+  };
+  if (ctx.pool != nullptr && ctx.pool->size() > 1) ctx.pool->parallel_for(rows, range);
+  else range(0, rows);
+}
+
+// y = x W^T + b, PyTorch's nn.Linear with W of out x in.
+class Linear {
+ public:
+  Linear() = default;
+  Linear(ConstMatrixRef weight, std::vector<float> bias, const PackingOptions& packing = {})
+      : weight_(PackedMatrix::from_weight(weight, packing.isa, packing.format)), bias_(std::move(bias)) {
+    require(bias_.empty() || bias_.size() == weight.rows, "Linear: bias has ", bias_.size(), " values, weight has ",
+            weight.rows, " rows");
+  }
+  std::size_t in_features() const { return weight_.k(); }
+  std::size_t out_features() const { return weight_.n(); }
+  const PackedMatrix& weight() const { return weight_; }
+
+  void forward(ConstMatrixRef x, MatrixRef y, const Context& ctx) const {
+    gemm(x, weight_, bias_.empty() ? nullptr : bias_.data(), y, ctx.pool);
+  }
+
+ private:
+  PackedMatrix weight_;
+  std::vector<float> bias_;
+};
+
+// y = (x - mean) / sqrt(var + eps) * gamma + beta over each row (x and y may alias).
+class LayerNorm {
+ public:
+  LayerNorm() = default;
+  LayerNorm(std::vector<float> gamma, std::vector<float> beta, float eps)
+      : gamma_(std::move(gamma)), beta_(std::move(beta)), eps_(eps) {
+    require(gamma_.size() == beta_.size(), "LayerNorm: weight has ", gamma_.size(), " values, bias has ",
+            beta_.size());
+  }
+  std::size_t width() const { return gamma_.size(); }
+
+  void forward(ConstMatrixRef x, MatrixRef y, const Context& ctx) const {
+    require(x.cols == width() && y.cols == width() && y.rows == x.rows, "LayerNorm: input is ", x.rows, "x", x.cols,
+            ", output ", y.rows, "x", y.cols, ", width ", width());
+    for_each_row(ctx, x.rows, [&](std::size_t r) {
+      kernels::layer_norm_row(ctx.isa, x.row(r), y.row(r), width(), gamma_.data(), beta_.data(), eps_);
+    });
+  }
+
+ private:
+  std::vector<float> gamma_;
+  std::vector<float> beta_;
+  float eps_ = 1e-5f;
+};
+
+// x = GELU(x), the exact (erf) form.
+inline void gelu(MatrixRef x, const Context& ctx) {
+  for_each_row(ctx, x.rows, [&](std::size_t r) { kernels::gelu_row(ctx.isa, x.row(r), x.cols); });
+}
+
+// Each row of x = softmax(scale * row).
+inline void softmax_rows(MatrixRef x, float scale, const Context& ctx) {
+  for_each_row(ctx, x.rows, [&](std::size_t r) { kernels::softmax_row(ctx.isa, x.row(r), x.cols, scale); });
+}
+
+// x += y, or x += scale * y with one scale per column (LayerScale) when scale is not nullptr.
+inline void residual_add(MatrixRef x, ConstMatrixRef y, const float* scale, const Context& ctx) {
+  require(x.rows == y.rows && x.cols == y.cols, "residual_add: ", x.rows, "x", x.cols, " += ", y.rows, "x", y.cols);
+  for_each_row(ctx, x.rows, [&](std::size_t r) { kernels::residual_add_row(ctx.isa, x.row(r), y.row(r), scale, x.cols); });
+}
+
+// Per-head scratch of attention: one head's scores and its packed keys and values.
+struct AttentionWorkspace {
+  AttentionWorkspace() = default;
+  AttentionWorkspace(std::size_t max_tokens, std::size_t heads, std::size_t head_dim, Isa isa) {
+    for (std::size_t h = 0; h < heads; ++h) {
+      scores.emplace_back(std::vector<std::size_t>{max_tokens, max_tokens});
+      keys.emplace_back(isa, WeightFormat::kF32);
+      keys.back().reserve(head_dim, max_tokens);
+      values.emplace_back(isa, WeightFormat::kF32);
+      values.back().reserve(max_tokens, head_dim);
+    }
+  }
+  std::vector<Tensor> scores;
+  std::vector<PackedMatrix> keys;
+  std::vector<PackedMatrix> values;
+};
+
+// out[:, head h] = softmax(scale * Q_h K_h^T) V_h, with Q, K, V the three column blocks of qkv
+// (tokens x 3D, heads contiguous in each block, as PyTorch's fused projections lay them out).
+// Heads run in parallel, each on its own scratch, so only one head's scores exist per thread.
+inline void multi_head_attention(ConstMatrixRef qkv, std::size_t heads, float scale, MatrixRef out,
+                                 AttentionWorkspace& ws, const Context& ctx) {
+  const std::size_t tokens = qkv.rows;
+  const std::size_t width = qkv.cols / 3;
+  const std::size_t head_dim = width / heads;
+  require(qkv.cols == 3 * width && width == heads * head_dim, "attention: qkv has ", qkv.cols,
+          " columns, not 3 x ", heads, " heads");
+  require(out.rows == tokens && out.cols == width, "attention: output is ", out.rows, "x", out.cols, ", expected ",
+          tokens, "x", width);
+  require(ws.scores.size() >= heads && ws.scores[0].dim(0) >= tokens, "attention: workspace holds ",
+          ws.scores.size(), " heads, needs ", heads, " for ", tokens, " tokens");
+  auto run_head = [&](std::size_t h) {
+    ws.keys[h].pack_transposed(qkv.block(0, tokens, width + h * head_dim, head_dim));
+    ws.values[h].pack(qkv.block(0, tokens, 2 * width + h * head_dim, head_dim));
+    MatrixRef scores(ws.scores[h].data(), tokens, tokens);
+    gemm(qkv.block(0, tokens, h * head_dim, head_dim), ws.keys[h], nullptr, scores);
+    for (std::size_t r = 0; r < tokens; ++r) kernels::softmax_row(ctx.isa, scores.row(r), tokens, scale);
+    gemm(scores, ws.values[h], nullptr, out.block(0, tokens, h * head_dim, head_dim));
+  };
+  for_each_row(ctx, heads, run_head);
+}
+
+// Conv2d with kernel = stride = patch (no padding) as im2col + GEMM: (C, H, W) image ->
+// (H/p * W/p) x out tokens, patches row-major; weight is PyTorch's (out, C, p, p).
+class PatchEmbedding {
+ public:
+  PatchEmbedding() = default;
+  PatchEmbedding(ConstMatrixRef weight, std::vector<float> bias, std::size_t channels, std::size_t patch,
+                 const PackingOptions& packing = {})
+      : proj_(weight, std::move(bias), packing), channels_(channels), patch_(patch) {
+    require(weight.cols == channels * patch * patch, "PatchEmbedding: weight has ", weight.cols,
+            " inputs per output, expected ", channels, "x", patch, "x", patch);
+  }
+  std::size_t patch() const { return patch_; }
+  std::size_t out_features() const { return proj_.out_features(); }
+  std::size_t patches(std::size_t height, std::size_t width) const { return (height / patch_) * (width / patch_); }
+
+  // columns: scratch of at least patches(height, width) x C p^2 floats.
+  void forward(const float* image, std::size_t height, std::size_t width, MatrixRef tokens, Tensor& columns,
+               const Context& ctx) const {
+    require(height % patch_ == 0 && width % patch_ == 0, "PatchEmbedding: image ", height, "x", width,
+            " is not a multiple of the patch size ", patch_);
+    const std::size_t grid_w = width / patch_;
+    const std::size_t count = patches(height, width);
+    const std::size_t depth = channels_ * patch_ * patch_;
+    require(columns.numel() >= count * depth, "PatchEmbedding: column scratch too small");
+    MatrixRef cols(columns.data(), count, depth);
+    for_each_row(ctx, count, [&](std::size_t p) {
+      const std::size_t y0 = (p / grid_w) * patch_;
+      const std::size_t x0 = (p % grid_w) * patch_;
+      float* out = cols.row(p);
+      for (std::size_t c = 0; c < channels_; ++c)
+        for (std::size_t ky = 0; ky < patch_; ++ky) {
+          const float* src = image + (c * height + y0 + ky) * width + x0;
+          for (std::size_t kx = 0; kx < patch_; ++kx) *out++ = src[kx];
+        }
+    });
+    proj_.forward(cols, tokens, ctx);
+  }
+
+ private:
+  Linear proj_;
+  std::size_t channels_ = 0;
+  std::size_t patch_ = 0;
+};
+
+}  // namespace remapdp::nn

@@ -1,0 +1,8 @@
+# nn: GEMM kernels, layers, the three transformers and the observation encoder.
+set(nn_scripts ${CMAKE_CURRENT_SOURCE_DIR})
+
+remapdp_add_test(nn_gemm SOURCES test_gemm.cpp)
+
+remapdp_add_python_step(nn_layer_goldens SCRIPT ${nn_scripts}/make_layer_goldens.py
+  ARGS ${REMAPDP_TEST_DATA}/nn_layers FIXTURE nn_layer_goldens)
+remapdp_add_test(nn_layers SOURCES test_layers.cpp FIXTURES nn_layer_goldens)

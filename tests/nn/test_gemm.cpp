@@ -1,0 +1,164 @@
+// GEMM: every microkernel against the scalar reference, the driver against a naive triple loop,
+// and bit-identical results for 1, 2 and 3 threads.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+#include <vector>
+
+#include "remapdp/nn/kernels/gemm.hpp"
+
+namespace remapdp::nn {
+namespace {
+
+std::vector<float> random_values(std::size_t count, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> dist(-1.0f, 1.0f);
+  std::vector<float> v(count);
+  for (float& x : v) x = dist(rng);
+  return v;
+}
+
+std::vector<Isa> available_isas() {
+  std::vector<Isa> isas{Isa::kScalar};
+  if (cpu_features().avx2_fma) isas.push_back(Isa::kAvx2);
+  if (cpu_features().avx512f) isas.push_back(Isa::kAvx512);
+  return isas;
+}
+
+struct Case {
+  Isa isa;
+  WeightFormat format;
+};
+std::vector<Case> all_cases() {
+  std::vector<Case> cases;
+  for (Isa isa : available_isas())
+    for (WeightFormat f : {WeightFormat::kF32, WeightFormat::kBF16}) cases.push_back({isa, f});
+  return cases;
+}
+
+// The value B holds after packing in `format`.
+float stored(float v, WeightFormat format) { return format == WeightFormat::kBF16 ? bf16_to_float(float_to_bf16(v)) : v; }
+
+TEST(Microkernel, EveryTileShapeMatchesTheScalarReference) {
+  for (const Case& c : all_cases()) {
+    const kernels::TileShape tile = kernels::tile_shape(c.isa);
+    for (std::size_t kc : {1u, 7u, 64u}) {
+      const std::size_t lda = kc + 3;
+      const auto a = random_values(tile.mr * lda, 1);
+      const auto w = random_values(static_cast<std::size_t>(tile.nr) * kc, 2);
+      const auto bias = random_values(tile.nr, 3);
+      const PackedMatrix b = PackedMatrix::from_weight(ConstMatrixRef(w.data(), tile.nr, kc), c.isa, c.format);
+      for (int m = 1; m <= tile.mr; ++m)
+        for (int n : {1, tile.nr / 2 + 1, tile.nr})
+          for (bool accumulate : {false, true}) {
+            const std::size_t ldc = tile.nr + 5;
+            std::vector<float> got = random_values(tile.mr * ldc, 4);
+            std::vector<float> want = got;
+            kernels::MicroTile t{a.data(), lda, b.panel(0, 0), got.data(), ldc, kc, m, n, bias.data(), accumulate};
+            const bool bf16 = c.format == WeightFormat::kBF16;
+            (bf16 ? kernels::select_microkernel<std::uint16_t>(c.isa, m) : kernels::select_microkernel<float>(c.isa, m))(t);
+            t.c = want.data();
+            if (bf16) kernels::microkernel_reference<std::uint16_t>(t, tile.nr);
+            else kernels::microkernel_reference<float>(t, tile.nr);
+            for (std::size_t i = 0; i < got.size(); ++i)
+              ASSERT_NEAR(got[i], want[i], 1e-5f * (1.0f + std::abs(want[i])))
+                  << isa_name(c.isa) << " " << weight_format_name(c.format) << " m=" << m << " n=" << n
+                  << " kc=" << kc << " at " << i;
+          }
+    }
+  }
+}
+
+// C = A W^T + bias by a double-precision triple loop over A (m x k, row stride lda).
+void check_against_naive(std::size_t m, std::size_t k, std::size_t n, const Case& c) {
+  const std::size_t lda = k + 1;
+  const auto a = random_values(m * lda, 11);
+  const auto w = random_values(n * k, 12);
+  const auto bias = random_values(n, 13);
+  const PackedMatrix b = PackedMatrix::from_weight(ConstMatrixRef(w.data(), n, k), c.isa, c.format);
+  std::vector<float> out(m * n, NAN);
+  gemm(ConstMatrixRef(a.data(), m, k, lda), b, bias.data(), MatrixRef(out.data(), m, n));
+  for (std::size_t i = 0; i < m; ++i)
+    for (std::size_t j = 0; j < n; ++j) {
+      double sum = bias[j];
+      double magnitude = std::abs(bias[j]);
+      for (std::size_t kk = 0; kk < k; ++kk) {
+        const double term = double(a[i * lda + kk]) * stored(w[j * k + kk], c.format);
+        sum += term;
+        magnitude += std::abs(term);
+      }
+      ASSERT_NEAR(out[i * n + j], sum, 1e-5 * magnitude + 1e-7)
+          << isa_name(c.isa) << " " << weight_format_name(c.format) << " " << m << "x" << k << "x" << n << " at (" << i
+          << ", " << j << ")";
+    }
+}
+
+TEST(Gemm, OneByOneMatchesNaiveProduct) {
+  for (const Case& c : all_cases()) check_against_naive(1, 1, 1, c);
+}
+
+TEST(Gemm, TransformerShapeMatchesNaiveProduct) {
+  for (const Case& c : all_cases()) check_against_naive(257, 384, 1152, c);
+}
+
+TEST(Gemm, PrimeShapesAcrossKBlocksMatchNaiveProduct) {
+  for (const Case& c : all_cases()) {
+    check_against_naive(13, 17, 19, c);
+    check_against_naive(101, 389, 37, c);
+    check_against_naive(7, 193, 131, c);
+  }
+}
+
+TEST(Gemm, AccumulateAddsToTheOutput) {
+  const std::size_t m = 29, k = 211, n = 45;
+  const auto a = random_values(m * k, 21);
+  const auto w = random_values(n * k, 22);
+  const PackedMatrix b = PackedMatrix::from_weight(ConstMatrixRef(w.data(), n, k));
+  std::vector<float> product(m * n);
+  gemm(ConstMatrixRef(a.data(), m, k), b, nullptr, MatrixRef(product.data(), m, n));
+  std::vector<float> acc = random_values(m * n, 23);
+  const std::vector<float> before = acc;
+  gemm(ConstMatrixRef(a.data(), m, k), b, nullptr, MatrixRef(acc.data(), m, n), nullptr, true);
+  for (std::size_t i = 0; i < acc.size(); ++i) EXPECT_NEAR(acc[i], before[i] + product[i], 1e-5f);
+}
+
+TEST(Gemm, PackingKByNEqualsPackingTheTransposedWeight) {
+  const std::size_t k = 67, n = 41;
+  const auto w = random_values(n * k, 31);
+  std::vector<float> wt(k * n);
+  for (std::size_t j = 0; j < n; ++j)
+    for (std::size_t kk = 0; kk < k; ++kk) wt[kk * n + j] = w[j * k + kk];
+  PackedMatrix from_kn;
+  from_kn.pack(ConstMatrixRef(wt.data(), k, n));
+  const PackedMatrix from_nk = PackedMatrix::from_weight(ConstMatrixRef(w.data(), n, k));
+  ASSERT_EQ(from_kn.bytes(), from_nk.bytes());
+  EXPECT_EQ(std::memcmp(from_kn.panel(0, 0), from_nk.panel(0, 0), from_kn.bytes()), 0);
+}
+
+TEST(Gemm, ResultsAreBitIdenticalForOneTwoAndThreeThreads) {
+  struct Shape {
+    std::size_t m, k, n;
+  };
+  for (const Case& c : all_cases())
+    for (Shape s : {Shape{257, 384, 1152}, Shape{257, 1536, 128}, Shape{31, 200, 64}}) {
+      const auto a = random_values(s.m * s.k, 41);
+      const auto w = random_values(s.n * s.k, 42);
+      const auto bias = random_values(s.n, 43);
+      const PackedMatrix b = PackedMatrix::from_weight(ConstMatrixRef(w.data(), s.n, s.k), c.isa, c.format);
+      std::vector<std::vector<float>> results;
+      for (int threads : {1, 2, 3}) {
+        ThreadPool pool(threads);
+        results.emplace_back(s.m * s.n);
+        gemm(ConstMatrixRef(a.data(), s.m, s.k), b, bias.data(), MatrixRef(results.back().data(), s.m, s.n), &pool);
+      }
+      for (std::size_t t = 1; t < results.size(); ++t)
+        EXPECT_EQ(std::memcmp(results[0].data(), results[t].data(), results[0].size() * sizeof(float)), 0)
+            << isa_name(c.isa) << " " << weight_format_name(c.format) << " " << s.m << "x" << s.k << "x" << s.n
+            << ": " << t + 1 << " threads differ from 1";
+    }
+}
+
+}  // namespace
+}  // namespace remapdp::nn

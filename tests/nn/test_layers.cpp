@@ -1,0 +1,121 @@
+// Layers against torch.nn on random data (golden .npy files from make_layer_goldens.py).
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+#include "nn_test_util.hpp"
+#include "remapdp/nn/layers.hpp"
+
+namespace remapdp::nn {
+namespace {
+
+using test::Golden;
+using test::load;
+using test::scaled_max_diff;
+
+Golden golden(const std::string& name) { return load(test::test_data("nn_layers/" + name + ".npy")); }
+
+Linear linear(const std::string& prefix) {
+  const Golden w = golden(prefix + "_weight");
+  return Linear(w.matrix(), golden(prefix + "_bias").values);
+}
+
+TEST(Layers, LinearMatchesTorchLinear) {
+  const Golden x = golden("tokens");
+  const Linear layer = linear("linear");
+  Tensor y{x.shape[0], layer.out_features()};
+  layer.forward(x.matrix(), y.matrix(), Context{});
+  EXPECT_LE(scaled_max_diff(y.matrix(), golden("linear_out")), 1e-6);
+}
+
+TEST(Layers, LayerNormMatchesTorchLayerNorm) {
+  const Golden x = golden("layer_norm_in");
+  const LayerNorm norm(golden("layer_norm_weight").values, golden("layer_norm_bias").values, 1e-6f);
+  for (Isa isa : {Isa::kScalar, cpu_features().best_isa()}) {
+    Tensor y{x.shape[0], x.shape[1]};
+    norm.forward(x.matrix(), y.matrix(), Context{nullptr, isa});
+    EXPECT_LE(scaled_max_diff(y.matrix(), golden("layer_norm_out")), 1e-6) << isa_name(isa);
+  }
+}
+
+TEST(Layers, GeluIsTheExactErfFormOfTorch) {
+  for (Isa isa : {Isa::kScalar, cpu_features().best_isa()}) {
+    Golden x = golden("gelu_in");
+    MatrixRef m(x.values.data(), x.shape[0], x.shape[1]);
+    gelu(m, Context{nullptr, isa});
+    EXPECT_LE(scaled_max_diff(m, golden("gelu_out")), 1e-6) << isa_name(isa);
+  }
+}
+
+TEST(Layers, SoftmaxMatchesTorchSoftmaxOfScaledRows) {
+  for (Isa isa : {Isa::kScalar, cpu_features().best_isa()}) {
+    Golden x = golden("softmax_in");
+    MatrixRef m(x.values.data(), x.shape[0], x.shape[1]);
+    softmax_rows(m, 0.125f, Context{nullptr, isa});
+    EXPECT_LE(scaled_max_diff(m, golden("softmax_out")), 1e-6) << isa_name(isa);
+  }
+}
+
+// out = proj(attention(qkv(x))) through our layers.
+Tensor attend(const Golden& x, const Linear& qkv, const Linear& proj, std::size_t heads, ThreadPool* pool) {
+  const std::size_t tokens = x.shape[0];
+  const std::size_t width = x.shape[1];
+  Context ctx{pool};
+  Tensor qkv_out{tokens, 3 * width};
+  Tensor mixed{tokens, width};
+  Tensor out{tokens, width};
+  AttentionWorkspace ws(tokens, heads, width / heads, qkv.weight().isa());
+  qkv.forward(x.matrix(), qkv_out.matrix(), ctx);
+  multi_head_attention(qkv_out.matrix(), heads, 1.0f / std::sqrt(float(width / heads)), mixed.matrix(), ws, ctx);
+  proj.forward(mixed.matrix(), out.matrix(), ctx);
+  return out;
+}
+
+TEST(Layers, AttentionMatchesDinoV2Attention) {
+  const Tensor out = attend(golden("tokens"), linear("dino_attn_qkv"), linear("dino_attn_proj"), 6, nullptr);
+  EXPECT_LE(scaled_max_diff(out.matrix(), golden("dino_attn_out")), 1e-5);
+}
+
+TEST(Layers, AttentionMatchesTorchMultiheadAttention) {
+  const Golden x = golden("mha_in");
+  const Linear in_proj(golden("mha_in_proj_weight").matrix(), golden("mha_in_proj_bias").values);
+  const Linear out_proj(golden("mha_out_proj_weight").matrix(), golden("mha_out_proj_bias").values);
+  const Tensor out = attend(x, in_proj, out_proj, 4, nullptr);
+  EXPECT_LE(scaled_max_diff(out.matrix(), golden("mha_out")), 1e-5);
+}
+
+TEST(Layers, AttentionIsBitIdenticalForOneTwoAndThreeThreads) {
+  const Golden x = golden("tokens");
+  const Linear qkv = linear("dino_attn_qkv");
+  const Linear proj = linear("dino_attn_proj");
+  const Tensor one = attend(x, qkv, proj, 6, nullptr);
+  for (int threads : {2, 3}) {
+    ThreadPool pool(threads);
+    const Tensor many = attend(x, qkv, proj, 6, &pool);
+    EXPECT_EQ(std::memcmp(one.data(), many.data(), one.numel() * sizeof(float)), 0) << threads << " threads";
+  }
+}
+
+TEST(Layers, PatchEmbeddingMatchesTorchConv2d) {
+  const Golden image = golden("patch_image");
+  const Golden weight = golden("patch_weight");
+  const PatchEmbedding embed(weight.matrix(), golden("patch_bias").values, 3, 14);
+  Tensor tokens{embed.patches(224, 224), embed.out_features()};
+  Tensor columns{embed.patches(224, 224), 3 * 14 * 14};
+  embed.forward(image.values.data(), 224, 224, tokens.matrix(), columns, Context{});
+  EXPECT_LE(scaled_max_diff(tokens.matrix(), golden("patch_out")), 1e-6);
+}
+
+TEST(Layers, ResidualAddRoundsTheLayerScaleProductFirst) {
+  std::vector<float> x{1.0f, 2.0f, 3.0f};
+  const std::vector<float> y{0.5f, -1.0f, 4.0f};
+  const std::vector<float> gamma{2.0f, 0.25f, -1.0f};
+  for (Isa isa : {Isa::kScalar, cpu_features().best_isa()}) {
+    std::vector<float> out = x;
+    residual_add(MatrixRef(out.data(), 1, 3), ConstMatrixRef(y.data(), 1, 3), gamma.data(), Context{nullptr, isa});
+    EXPECT_EQ(out, (std::vector<float>{2.0f, 1.75f, -1.0f})) << isa_name(isa);
+  }
+}
+
+}  // namespace
+}  // namespace remapdp::nn
