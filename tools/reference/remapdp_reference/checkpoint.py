@@ -91,7 +91,8 @@ def fit_normalizer(policy, rng):
 
 
 def randomize(module, generator):
-    """Moves norms, biases and LayerScale gammas off their constant inits so tests see every tensor."""
+    """Moves norms, biases, LayerScale gammas and zero-initialised tokens off their constant inits, so
+    tests see every tensor."""
     with torch.no_grad():
         for name, p in module.named_parameters():
             if name.startswith("normalizer."):
@@ -101,12 +102,23 @@ def randomize(module, generator):
                 p.copy_(0.1 + 0.05 * noise)
             elif p.dim() == 1 and name.endswith("weight"):
                 p.copy_(1 + 0.1 * noise)
-            elif p.dim() == 1:
+            elif p.dim() == 1 or not p.any():  # biases; zero-initialised tokens and embeddings
                 p.copy_(0.02 * noise)
 
 
+def is_unused_published(name, model_cfg):
+    """Whether `name` belongs to a published module the policy never reads (REFERENCE.md 2): the
+    DINOv2 mask_token, the rgb wrapper's attn_pool and proj, the PointMap ViT's head."""
+    for key in model_cfg["rgb_keys"]:
+        p = f"obs_encoder.key_model_map.{key}."
+        if name == p + "backbone.mask_token" or name.startswith((p + "attn_pool.", p + "proj.")):
+            return True
+    return any(name.startswith(f"obs_encoder.key_model_map.{key}.head.") for key in model_cfg["pointmap_keys"])
+
+
 def unused_published_tensors(model_cfg, generator):
-    """Tensors the published checkpoint carries but the policy never reads (REFERENCE.md 2)."""
+    """The unused tensors with the published names and shapes (attn_pool = Linear(D, 1) + Softmax,
+    proj = Linear(D, fusion width), head = Linear(E, fusion width))."""
     d = model_cfg["dino"]["embed_dim"]
     out = model_cfg["fusion"]["d_model"]
     e = model_cfg["pointmap_vit"]["embed_dim"]
@@ -139,10 +151,11 @@ def random_policy(model_cfg, seed=0):
 
 
 def published_state_dict(policy, seed=0):
-    """The policy's state dict plus the unused published tensors, as the training code saves it."""
-    state = {k: v.detach().clone() for k, v in policy.state_dict().items()}
-    for name, value in unused_published_tensors(policy.model_cfg, torch.Generator().manual_seed(seed + 2)).items():
-        state.setdefault(name, value)
+    """The policy's state dict as the training code saves it: the used tensors, and the unused ones
+    with their published names and shapes."""
+    cfg = policy.model_cfg
+    state = {k: v.detach().clone() for k, v in policy.state_dict().items() if not is_unused_published(k, cfg)}
+    state.update(unused_published_tensors(cfg, torch.Generator().manual_seed(seed + 2)))
     return state
 
 

@@ -1,0 +1,358 @@
+#!/usr/bin/python3
+"""remapdp-convert: a published ReMAP-DP checkpoint -> one .rmap file for the C++ SDK (docs/format.md).
+
+    remapdp-convert CHECKPOINT OUT.rmap [--rig RIG.json] [--dtype f32|bf16] [--weights ema|model]
+                    [--config CFG.yaml]
+
+CHECKPOINT is a training-workspace checkpoint (torch.save + dill: cfg, state_dicts, pickles) or a
+plain state dict (then --config gives the training cfg, YAML or JSON). Every tensor is checked
+against the reference model the configuration describes; unknown, missing or mis-shaped tensors
+are refused by name. Loading a checkpoint unpickles it: convert only checkpoints you trust.
+"""
+
+import argparse
+import ast
+import copy
+import json
+import math
+import operator
+import os
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+# The reference package beside this script (source tree) or in <prefix>/share/remapdp/python.
+for candidate in (os.path.join(HERE, "reference"), os.path.join(HERE, "..", "share", "remapdp", "python")):
+    if os.path.isdir(os.path.join(candidate, "remapdp_reference")):
+        sys.path.insert(0, os.path.abspath(candidate))
+        break
+
+import dill  # noqa: E402
+import torch  # noqa: E402
+from omegaconf import DictConfig, OmegaConf  # noqa: E402
+from tqdm import tqdm  # noqa: E402
+
+from remapdp_reference.checkpoint import is_unused_published  # noqa: E402
+from remapdp_reference.encoder import resize_pos_embed  # noqa: E402
+from remapdp_reference.rmap import storage_dtype, write_rmap  # noqa: E402
+
+# The published RoboTwin rig (REFERENCE.md 1.4-1.5), used when neither --rig nor the installed
+# robotwin_rig.json is found.
+PUBLISHED_RIG = {
+    "views": [{"name": "xy", "pos": [-0.032, -0.6, 1.55], "lookat": [-0.032, 0.15, 0.55], "up": [0, 0.8, 0.6]},
+              {"name": "xz", "pos": [-0.05, -0.9, 0.9], "lookat": [-0.05, 0, 0.9], "up": [0, 0, 1]},
+              {"name": "yz", "pos": [1.0, 0, 0.9], "lookat": [-0.05, 0, 0.9], "up": [0, 0, 1]}],
+    "workspace_bounds": [[-0.6, 0.6], [-0.5, 0.38], [0.6, 1.5]],
+    "voxel_size": 0.005, "fov_deg": 37, "image_size": [224, 224], "point_size": 2, "channel_order": "bgr",
+}
+RIG_FILES = [os.path.join(HERE, "..", "examples", "data", "robotwin_rig.json"),
+             os.path.join(HERE, "..", "share", "remapdp", "robotwin_rig.json")]
+
+# Sizes the published code takes from torch.hub's dinov2_vits14 and hard-codes in SpatialEncoder.
+DINO_DEFAULTS = {"embed_dim": 384, "depth": 12, "num_heads": 6, "mlp_dim": 1536, "patch_size": 14}
+DINO_LN_EPS = 1e-6
+DINO_INTERPOLATE_OFFSET = 0.1
+FUSION_DEFAULTS = {"d_model": 256, "nhead": 4, "dim_feedforward": 1024, "num_layers": 2}
+TORCH_LN_EPS = 1e-5
+
+
+class ConversionError(Exception):
+    pass
+
+
+def fail(message):
+    raise ConversionError(message)
+
+
+# ----- the training cfg -----
+
+_ARITHMETIC = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv,
+               ast.FloorDiv: operator.floordiv, ast.USub: operator.neg}
+
+
+def safe_eval(text):
+    """The training code's ${eval:...} resolver, restricted to integer/float arithmetic."""
+    def value(node):
+        if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)):
+            return node.value
+        if isinstance(node, ast.BinOp) and type(node.op) in _ARITHMETIC:
+            return _ARITHMETIC[type(node.op)](value(node.left), value(node.right))
+        if isinstance(node, ast.UnaryOp) and type(node.op) in _ARITHMETIC:
+            return _ARITHMETIC[type(node.op)](value(node.operand))
+        fail(f"cfg: ${{eval:...}} may only hold arithmetic, got '{text}'")
+    return value(ast.parse(str(text), mode="eval").body)
+
+
+def resolve_cfg(cfg):
+    if not OmegaConf.has_resolver("eval"):
+        OmegaConf.register_new_resolver("eval", safe_eval)
+    if not isinstance(cfg, DictConfig):
+        cfg = OmegaConf.create(cfg)
+    return OmegaConf.to_container(cfg, resolve=True)
+
+
+def need(tree, dotted):
+    node = tree
+    for part in dotted.split("."):
+        if not isinstance(node, dict) or part not in node:
+            fail(f"cfg: missing '{dotted}'")
+        node = node[part]
+    return node
+
+
+def get(tree, dotted, default):
+    node = tree
+    for part in dotted.split("."):
+        if not isinstance(node, dict) or part not in node or node[part] is None:
+            return default
+        node = node[part]
+    return node
+
+
+def image_hw(key, shape):
+    """(H, W) of an image observation stored as [H, W, 3] (published) or [3, H, W]."""
+    shape = list(shape)
+    if len(shape) == 3 and shape[2] == 3:
+        return shape[0], shape[1]
+    if len(shape) == 3 and shape[0] == 3:
+        return shape[1], shape[2]
+    fail(f"cfg: shape_meta.obs.{key}.shape {shape} is not [H, W, 3] or [3, H, W]")
+
+
+def model_config_from_cfg(cfg, state, rig):
+    """The model config of docs/model-config.md from the training cfg, the state dict and the rig."""
+    obs = need(cfg, "shape_meta.obs")
+    by_type = {"rgb": [], "pointmap": [], "low_dim": []}
+    for key, attr in obs.items():
+        kind = attr.get("type", "low_dimx")
+        kind = "low_dim" if kind in ("low_dim", "low_dimx") else kind
+        if kind not in by_type:
+            fail(f"cfg: shape_meta.obs.{key}.type '{kind}' is not rgb, pointmap or low_dim")
+        by_type[kind].append(key)
+    rgb, pmp, lowdim = (sorted(by_type[k]) for k in ("rgb", "pointmap", "low_dim"))
+    sizes = {image_hw(key, obs[key]["shape"]) for key in rgb + pmp}
+    if len(sizes) != 1:
+        fail(f"cfg: rgb and pointmap observations must share one image size, got {sorted(sizes)}")
+    (h, w), = sizes
+
+    policy = need(cfg, "policy")
+    encoder = need(policy, "obs_encoder")
+    if not (get(encoder, "use_spatial_attention", False) and get(encoder, "pointmap_cfg.model_type", "") == "vit"
+            and "dinov2" in str(get(encoder, "rgb_model.name", "")) and not get(encoder, "share_rgb_model", True)):
+        fail("cfg: policy.obs_encoder is not ReMAP-DP's spatial-attention encoder (DINOv2 per rgb key, "
+             "PointMap ViT, use_spatial_attention); this SDK runs only that one")
+    dino = {k: int(get(encoder, f"rgb_model.{k}", v)) for k, v in DINO_DEFAULTS.items()}
+    pos_rows = tensor_shape(state, f"obs_encoder.key_model_map.{rgb[0]}.backbone.pos_embed")[1] if rgb else 1
+    grid = int(round(math.sqrt(pos_rows - 1)))
+    if grid * grid != pos_rows - 1:
+        fail(f"obs_encoder.key_model_map.{rgb[0]}.backbone.pos_embed: {pos_rows - 1} patch rows are not a square grid")
+    dino.update({"ln_eps": DINO_LN_EPS, "pos_embed_grid": grid, "interpolate_offset": DINO_INTERPOLATE_OFFSET})
+    pm = need(encoder, "pointmap_cfg")
+    pm_embed = int(get(pm, "embed_dim", 128))
+    pointmap_vit = {"embed_dim": pm_embed, "depth": int(get(pm, "depth", 4)), "num_heads": int(get(pm, "num_heads", 4)),
+                    "ff_dim": int(pm_embed * float(get(pm, "mlp_ratio", 4.0))), "patch_size": int(get(pm, "patch_size", 8)),
+                    "ln_eps": TORCH_LN_EPS}
+    fu = {k: int(get(encoder, f"fusion.{k}", v)) for k, v in FUSION_DEFAULTS.items()}
+    fusion = {"d_model": fu["d_model"], "depth": fu["num_layers"], "num_heads": fu["nhead"],
+              "ff_dim": fu["dim_feedforward"], "ln_eps": TORCH_LN_EPS}
+
+    lowdim_dims = [int(need(obs, f"{key}.shape")[0]) for key in lowdim]
+    action_dim = int(need(cfg, "shape_meta.action.shape")[0])
+    n_obs_steps = int(need(policy, "n_obs_steps"))
+    step_embed = int(get(policy, "diffusion_step_embed_dim", 256))
+    sched = need(policy, "noise_scheduler")
+    target = str(get(sched, "_target_", "DDPMScheduler"))
+    if "DDPMScheduler" not in target and "DDIMScheduler" not in target:
+        fail(f"cfg: policy.noise_scheduler._target_ '{target}' is neither DDPMScheduler nor DDIMScheduler")
+    train_steps = int(get(sched, "num_train_timesteps", 1000))
+    scheduler = {"type": "ddpm" if "DDPM" in target else "ddim", "num_train_timesteps": train_steps,
+                 "beta_schedule": str(get(sched, "beta_schedule", "linear")),
+                 "clip_sample": bool(get(sched, "clip_sample", True)),
+                 "clip_sample_range": float(get(sched, "clip_sample_range", 1.0)),
+                 "prediction_type": str(get(sched, "prediction_type", "epsilon")),
+                 "variance_type": str(get(sched, "variance_type", "fixed_small")),
+                 "num_inference_steps": int(get(policy, "num_inference_steps", train_steps))}
+    model = {
+        "horizon": int(need(policy, "horizon")), "n_obs_steps": n_obs_steps,
+        "n_action_steps": int(need(policy, "n_action_steps")), "action_dim": action_dim,
+        "rgb_keys": rgb, "pointmap_keys": pmp, "lowdim_keys": lowdim, "lowdim_dims": lowdim_dims,
+        "image_size": [h, w], "dino": dino, "pointmap_vit": pointmap_vit, "fusion": fusion,
+        "unet": {"input_dim": action_dim,
+                 "global_cond_dim": n_obs_steps * (len(rgb) * fusion["d_model"] + sum(lowdim_dims)),
+                 "step_embed_dim": step_embed, "down_dims": [int(d) for d in get(policy, "down_dims", [256, 512, 1024])],
+                 "kernel_size": int(get(policy, "kernel_size", 5)), "n_groups": int(get(policy, "n_groups", 8)),
+                 "cond_predict_scale": bool(get(policy, "cond_predict_scale", True))},
+        "scheduler": scheduler,
+        "preprocess": {"mode": "published", "rgb_input": "uint8/255", "channel_order": rig.get("channel_order")},
+    }
+    model["normalizer"] = normalizer_config(state, rgb + pmp + lowdim + ["action"])
+    check_rig(rig, model)
+    model["rig"] = rig
+    return model
+
+
+# ----- tensors -----
+
+def tensor_shape(state, name):
+    if name not in state:
+        fail(f"checkpoint: missing tensor '{name}'")
+    return list(state[name].shape)
+
+
+def normalizer_config(state, keys):
+    """normalizer.params_dict.<key>.scale/offset as float32 values, one list per key."""
+    out = {}
+    for key in keys:
+        entry = {}
+        for field in ("scale", "offset"):
+            name = f"normalizer.params_dict.{key}.{field}"
+            if name not in state:
+                fail(f"checkpoint: missing tensor '{name}' (the normaliser of '{key}')")
+            entry[field] = [float(v) for v in state[name].detach().to(torch.float32).reshape(-1)]
+        out[key] = entry
+    return out
+
+
+def normalizer_names(state, keys):
+    names = set()
+    for key in keys:
+        prefix = f"normalizer.params_dict.{key}."
+        names |= {name for name in state if name.startswith(prefix)}
+    return names
+
+
+def reference_shapes(model):
+    """Name -> shape of every tensor the reference policy built from `model` holds (normaliser excluded)."""
+    from remapdp_reference.policy import ReMAPDPPolicy
+    policy = ReMAPDPPolicy(copy.deepcopy(model))
+    return {name: list(t.shape) for name, t in policy.state_dict().items() if not name.startswith("normalizer.")}
+
+
+def select_tensors(state, model):
+    """The tensors to store: checked against the reference model, pos_embed resized, unused skipped."""
+    expected = {name: shape for name, shape in reference_shapes(model).items() if not is_unused_published(name, model)}
+    normalizers = normalizer_names(state, model["rgb_keys"] + model["pointmap_keys"] + model["lowdim_keys"] + ["action"])
+    for name in state:
+        if name not in expected and not is_unused_published(name, model) and name not in normalizers:
+            fail(f"checkpoint: unknown tensor '{name}' {list(state[name].shape)}: not part of the model the cfg describes")
+    h, w = model["image_size"]
+    dino = model["dino"]
+    tensors = {}
+    for name in tqdm(sorted(expected), desc="converting", unit="tensor", file=sys.stderr):
+        if name not in state:
+            fail(f"checkpoint: missing tensor '{name}' {expected[name]}")
+        value = state[name]
+        if not torch.is_tensor(value) or not value.is_floating_point():
+            fail(f"checkpoint: tensor '{name}' is not a floating-point tensor")
+        if list(value.shape) != expected[name]:
+            fail(f"checkpoint: tensor '{name}' has shape {list(value.shape)}, the cfg implies {expected[name]}")
+        value = value.detach().to(torch.float32)
+        if name.endswith(".backbone.pos_embed"):
+            # DINOv2's interpolate_pos_encoding, run once here instead of on every call.
+            value = resize_pos_embed(value, h // dino["patch_size"], w // dino["patch_size"], dino["interpolate_offset"])
+        tensors[name] = value.contiguous()
+    skipped = sorted(name for name in state if is_unused_published(name, model))
+    return tensors, skipped
+
+
+# ----- the rig -----
+
+def load_rig(path):
+    if path is None:
+        path = next((p for p in RIG_FILES if os.path.isfile(p)), None)
+        if path is None:
+            return copy.deepcopy(PUBLISHED_RIG), "published RoboTwin rig (built in)"
+    with open(path) as f:
+        return json.load(f), path
+
+
+def check_rig(rig, model):
+    for field in PUBLISHED_RIG:
+        if field not in rig:
+            fail(f"rig: missing '{field}'")
+    names = [view["name"] for view in rig["views"]]
+    rgb = sorted(f"{n}_plane" for n in names)
+    pmp = sorted(f"pmp_{n}_plane" for n in names)
+    if rgb != model["rgb_keys"] or pmp != model["pointmap_keys"]:
+        fail(f"rig: views {names} feed {rgb} and {pmp}, the checkpoint has {model['rgb_keys']} and "
+             f"{model['pointmap_keys']}")
+    h, w = model["image_size"]
+    if list(rig["image_size"]) != [w, h]:
+        fail(f"rig: image_size {rig['image_size']} (width, height) differs from the checkpoint's {w}x{h}")
+    if rig["channel_order"] not in ("rgb", "bgr"):
+        fail(f"rig: channel_order must be rgb or bgr, got {rig['channel_order']}")
+
+
+# ----- the checkpoint -----
+
+def load_checkpoint(path, config_path, weights):
+    """(resolved cfg, state dict, which weights were taken)."""
+    payload = torch.load(path, map_location="cpu", pickle_module=dill)
+    if isinstance(payload, dict) and "state_dicts" in payload:
+        cfg = resolve_cfg(OmegaConf.load(config_path) if config_path else payload.get("cfg"))
+        state_dicts = payload["state_dicts"]
+        if weights is None:
+            weights = "ema" if get(cfg, "training.use_ema", False) else "model"
+        name = "ema_model" if weights == "ema" else "model"
+        if name not in state_dicts:
+            fail(f"{path}: no state_dicts['{name}'] in the checkpoint (have {sorted(state_dicts)})")
+        return cfg, state_dicts[name], name
+    if isinstance(payload, dict) and payload and all(torch.is_tensor(v) for v in payload.values()):
+        if config_path is None:
+            fail(f"{path}: a plain state dict carries no cfg; give the training cfg with --config")
+        return resolve_cfg(OmegaConf.load(config_path)), payload, "plain state dict"
+    fail(f"{path}: neither a training-workspace checkpoint nor a state dict")
+
+
+def summary(out, model, tensors, entries, skipped, taken, rig_source, dtype):
+    unique = {e["offset"]: e["size"] for e in entries}
+    params = sum(t.numel() for t in tensors.values())
+    narrow = sum(1 for e in entries if e["dtype"] != "f32")
+    lines = [
+        f"remapdp-convert: wrote {out} ({os.path.getsize(out) / 1e6:.1f} MB)",
+        f"  weights        {taken}, dtype {dtype} ({narrow} matrices narrowed, the rest f32)",
+        f"  observations   rgb {model['rgb_keys']}, pointmap {model['pointmap_keys']}, "
+        f"low-dim {dict(zip(model['lowdim_keys'], model['lowdim_dims']))}, image {model['image_size']}",
+        f"  action         {model['action_dim']} x horizon {model['horizon']}, n_obs_steps {model['n_obs_steps']}, "
+        f"n_action_steps {model['n_action_steps']}",
+        f"  U-Net          down_dims {model['unet']['down_dims']}, global cond {model['unet']['global_cond_dim']}",
+        f"  tensors        {len(entries)} ({params / 1e6:.1f} M parameters), {len(unique)} stored "
+        f"({sum(unique.values()) / 1e6:.1f} MB; identical tensors stored once)",
+        f"  rig            {rig_source}, channel order {model['rig']['channel_order']}",
+        f"  skipped        {len(skipped)} unused published tensors (mask_token, attn_pool, proj, head)",
+    ]
+    print("\n".join(lines))
+
+
+def convert(checkpoint, out, rig_path=None, dtype="f32", weights=None, config_path=None):
+    cfg, state, taken = load_checkpoint(checkpoint, config_path, weights)
+    rig, rig_source = load_rig(rig_path)
+    model = model_config_from_cfg(cfg, state, rig)
+    tensors, skipped = select_tensors(state, model)
+    storage_dtype("", [], dtype)  # refuses an unknown dtype before writing
+    converter = {"source": os.path.basename(checkpoint), "weights": taken, "dtype": dtype, "skipped": skipped}
+    entries = write_rmap(out, model, tensors, dtype=dtype, extra_metadata={"converter": converter})
+    summary(out, model, tensors, entries, skipped, taken, rig_source, dtype)
+    return model
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="remapdp-convert", description=__doc__.splitlines()[0])
+    parser.add_argument("checkpoint", help="training-workspace checkpoint (.ckpt) or plain state dict")
+    parser.add_argument("out", help="the .rmap file to write")
+    parser.add_argument("--rig", help="rig JSON (default: the published RoboTwin rig)")
+    parser.add_argument("--dtype", choices=["f32", "bf16"], default="f32",
+                        help="bf16 stores Linear/Conv weights in bfloat16, everything else in f32")
+    parser.add_argument("--weights", choices=["ema", "model"],
+                        help="which state dict to take (default: ema_model when cfg.training.use_ema)")
+    parser.add_argument("--config", help="training cfg (YAML/JSON); required for a plain state dict")
+    args = parser.parse_args(argv)
+    try:
+        convert(args.checkpoint, args.out, args.rig, args.dtype, args.weights, args.config)
+    except (ConversionError, OSError) as e:
+        print(f"remapdp-convert: error: {e}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
