@@ -91,8 +91,8 @@ def fit_normalizer(policy, rng):
 
 
 def randomize(module, generator):
-    """Moves norms, biases, LayerScale gammas and zero-initialised tokens off their constant inits, so
-    tests see every tensor."""
+    """Redraws every tensor (matrices with PyTorch's default spread, norms near 1, small biases), so no
+    two tensors are equal by construction and tests see each one."""
     with torch.no_grad():
         for name, p in module.named_parameters():
             if name.startswith("normalizer."):
@@ -104,6 +104,8 @@ def randomize(module, generator):
                 p.copy_(1 + 0.1 * noise)
             elif p.dim() == 1 or not p.any():  # biases; zero-initialised tokens and embeddings
                 p.copy_(0.02 * noise)
+            else:  # nn.TransformerEncoder deep-copies one layer: make every layer's matrices distinct
+                p.copy_(noise * (3 * p[0].numel()) ** -0.5)
 
 
 def is_unused_published(name, model_cfg):
