@@ -144,12 +144,12 @@ class DinoV2Backbone(nn.Module):
 class DinoV2Encoder(nn.Module):
     """The published wrapper: RGB chain steps 2-4 on the batch, then the frozen backbone."""
 
-    def __init__(self, cfg):
+    def __init__(self, cfg, out_dim):
         super().__init__()
         dim = cfg["embed_dim"]
         self.backbone = DinoV2Backbone(cfg)
-        self.attn_pool = nn.MultiheadAttention(dim, cfg["num_heads"], batch_first=True)  # unused
-        self.proj = nn.Linear(dim, dim)  # unused
+        self.attn_pool = nn.Sequential(nn.Linear(dim, 1))  # unused by the published forward
+        self.proj = nn.Linear(dim, out_dim)  # unused by the published forward
         self.register_buffer("mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1))
         self.register_buffer("std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1))
 
@@ -166,7 +166,7 @@ def post_norm_encoder(d_model, num_heads, ff_dim, depth, eps):
 class PointMapViT(nn.Module):
     """Patch embedding + class token + pos_embed, post-norm TransformerEncoder, final norm."""
 
-    def __init__(self, cfg, image_size):
+    def __init__(self, cfg, image_size, out_dim):
         super().__init__()
         dim, patch = cfg["embed_dim"], cfg["patch_size"]
         tokens = (image_size[0] // patch) * (image_size[1] // patch)
@@ -175,7 +175,7 @@ class PointMapViT(nn.Module):
         self.pos_embed = nn.Parameter(torch.zeros(1, 1 + tokens, dim))
         self.blocks = post_norm_encoder(dim, cfg["num_heads"], cfg["ff_dim"], cfg["depth"], cfg["ln_eps"])
         self.norm = nn.LayerNorm(dim, eps=cfg["ln_eps"])
-        self.head = nn.Linear(dim, dim)  # unused
+        self.head = nn.Linear(dim, out_dim)  # unused by the published forward
 
     def forward(self, x):
         x = self.patch_embed(x).flatten(2).transpose(1, 2)
@@ -192,12 +192,12 @@ class ObsEncoder(nn.Module):
         self.pointmap_keys = sorted(model_cfg["pointmap_keys"])
         self.lowdim_keys = list(model_cfg["lowdim_keys"])
         dino, pmp, fusion = model_cfg["dino"], model_cfg["pointmap_vit"], model_cfg["fusion"]
+        d = fusion["d_model"]
         self.key_model_map = nn.ModuleDict()
         for key in self.rgb_keys:
-            self.key_model_map[key] = DinoV2Encoder(dino)
+            self.key_model_map[key] = DinoV2Encoder(dino, d)
         for key in self.pointmap_keys:
-            self.key_model_map[key] = PointMapViT(pmp, model_cfg["image_size"])
-        d = fusion["d_model"]
+            self.key_model_map[key] = PointMapViT(pmp, model_cfg["image_size"], d)
         self.rgb_proj = nn.Linear(dino["embed_dim"], d)
         self.pmp_proj = nn.Linear(pmp["embed_dim"], d)
         self.modality_embed = nn.Parameter(torch.zeros(1, 2, d))

@@ -1,0 +1,99 @@
+// The fusion stage shared by all views (REFERENCE.md 2, prefix obs_encoder.):
+//   x = [rgb_proj(rgb tokens) + modality_embed[0, 0] | pmp_proj(pmp tokens) + modality_embed[0, 1]]
+//   x = fusion_transformer(x)   (post-norm nn.TransformerEncoderLayer blocks)
+//   feature = mean of x over its tokens.
+#pragma once
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "remapdp/core/aligned_buffer.hpp"
+#include "remapdp/nn/layers.hpp"
+#include "remapdp/nn/tensor.hpp"
+#include "remapdp/nn/transformer_block.hpp"
+#include "remapdp/nn/weight_loader.hpp"
+
+namespace remapdp::nn {
+
+struct FusionShape {
+  std::size_t rgb_tokens;
+  std::size_t rgb_width;
+  std::size_t pmp_tokens;
+  std::size_t pmp_width;
+  BlockShape block;  // tokens = rgb_tokens + pmp_tokens
+  std::size_t depth;
+  float eps;
+};
+
+struct FusionWorkspace {
+  FusionWorkspace() = default;
+  FusionWorkspace(const FusionShape& s, Isa isa)
+      : x{s.block.tokens, s.block.width}, column_sums(s.block.width), blocks(s.block, isa) {}
+  Tensor x;
+  AlignedBuffer<double> column_sums;
+  TransformerWorkspace blocks;
+};
+
+class Fusion {
+ public:
+  Fusion() = default;
+  Fusion(const WeightLoader& w, const FusionShape& s)
+      : shape_(s),
+        rgb_proj_(w.linear("obs_encoder.rgb_proj.", s.block.width, s.rgb_width)),
+        pmp_proj_(w.linear("obs_encoder.pmp_proj.", s.block.width, s.pmp_width)),
+        modality_embed_(w.values("obs_encoder.modality_embed", {1, 2, std::int64_t(s.block.width)})) {
+    require(s.block.tokens == s.rgb_tokens + s.pmp_tokens, "fusion: token count mismatch");
+    for (std::size_t i = 0; i < s.depth; ++i)
+      blocks_.emplace_back(w, "obs_encoder.fusion_transformer.layers." + std::to_string(i) + ".", s.block, s.eps);
+  }
+
+  // The "fusion" config block with the two token matrices' sizes.
+  static FusionShape shape_from_config(const nlohmann::json& fusion, std::size_t rgb_tokens, std::size_t rgb_width,
+                                       std::size_t pmp_tokens, std::size_t pmp_width) {
+    const std::size_t d = fusion.at("d_model").get<std::size_t>();
+    const std::size_t heads = fusion.at("num_heads").get<std::size_t>();
+    require(heads > 0 && d % heads == 0, "model config: fusion d_model ", d, " is not a multiple of ", heads,
+            " heads");
+    return FusionShape{rgb_tokens, rgb_width, pmp_tokens, pmp_width,
+                       BlockShape{rgb_tokens + pmp_tokens, d, heads, fusion.at("ff_dim").get<std::size_t>()},
+                       fusion.at("depth").get<std::size_t>(), fusion.at("ln_eps").get<float>()};
+  }
+
+  const FusionShape& shape() const { return shape_; }
+  std::size_t width() const { return shape_.block.width; }
+
+  // feature (width() values) from one view's rgb tokens and pointmap tokens.
+  void forward(ConstMatrixRef rgb, ConstMatrixRef pmp, float* feature, FusionWorkspace& ws, const Context& ctx) const {
+    const std::size_t d = width();
+    MatrixRef x = ws.x.matrix();
+    MatrixRef top = x.middle_rows(0, shape_.rgb_tokens);
+    MatrixRef bottom = x.middle_rows(shape_.rgb_tokens, shape_.pmp_tokens);
+    rgb_proj_.forward(rgb, top, ctx);
+    pmp_proj_.forward(pmp, bottom, ctx);
+    add_to_rows(top, modality_embed_.data(), ctx);
+    add_to_rows(bottom, modality_embed_.data() + d, ctx);
+    for (const PostNormBlock& block : blocks_) block.forward(x, ws.blocks, ctx);
+    // Column means accumulated in double: one rounding, independent of the thread count.
+    double* sums = ws.column_sums.data();
+    for (std::size_t c = 0; c < d; ++c) sums[c] = 0.0;
+    for (std::size_t r = 0; r < x.rows; ++r)
+      for (std::size_t c = 0; c < d; ++c) sums[c] += x(r, c);
+    for (std::size_t c = 0; c < d; ++c) feature[c] = static_cast<float>(sums[c] / static_cast<double>(x.rows));
+  }
+
+ private:
+  static void add_to_rows(MatrixRef m, const float* row, const Context& ctx) {
+    for_each_row(ctx, m.rows, [&](std::size_t r) { kernels::residual_add_row(ctx.isa, m.row(r), row, nullptr, m.cols); });
+  }
+
+  FusionShape shape_{};
+  Linear rgb_proj_;
+  Linear pmp_proj_;
+  std::vector<float> modality_embed_;
+  std::vector<PostNormBlock> blocks_;
+};
+
+}  // namespace remapdp::nn

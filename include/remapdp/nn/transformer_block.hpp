@@ -1,0 +1,140 @@
+// Transformer encoder blocks on a residual stream x (tokens x d), in the two published forms:
+//
+//   PreNormBlock  (DINOv2):  x += ls1 * attn(norm1(x));  x += ls2 * mlp(norm2(x))
+//   PostNormBlock (PyTorch's nn.TransformerEncoderLayer, norm_first=False):
+//                            x = norm1(x + attn(x));     x = norm2(x + ff(x))
+//
+// attention is fused-qkv multi-head self-attention with an output projection; mlp / ff is
+// Linear, exact GELU, Linear. Both write only into a TransformerWorkspace sized at load time.
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "remapdp/nn/layers.hpp"
+#include "remapdp/nn/tensor.hpp"
+#include "remapdp/nn/weight_loader.hpp"
+
+namespace remapdp::nn {
+
+struct BlockShape {
+  std::size_t tokens;
+  std::size_t width;
+  std::size_t heads;
+  std::size_t hidden;  // feed-forward width
+};
+
+// Scratch of one block at a time; a model's blocks run in sequence and share it.
+struct TransformerWorkspace {
+  TransformerWorkspace() = default;
+  TransformerWorkspace(const BlockShape& s, Isa isa)
+      : h{s.tokens, s.width}, qkv{s.tokens, 3 * s.width}, mixed{s.tokens, s.width}, hidden{s.tokens, s.hidden},
+        attention(s.tokens, s.heads, s.width / s.heads, isa) {}
+  Tensor h;
+  Tensor qkv;
+  Tensor mixed;
+  Tensor hidden;
+  AttentionWorkspace attention;
+};
+
+namespace detail {
+inline MatrixRef rows_of(Tensor& t, std::size_t rows) { return t.matrix().middle_rows(0, rows); }
+
+// ws.h = proj(attention(qkv(in))) for the first in.rows tokens.
+inline void self_attention(ConstMatrixRef in, const Linear& qkv, const Linear& proj, std::size_t heads,
+                           TransformerWorkspace& ws, const Context& ctx) {
+  const std::size_t t = in.rows;
+  const float scale = 1.0f / std::sqrt(static_cast<float>(in.cols / heads));
+  qkv.forward(in, rows_of(ws.qkv, t), ctx);
+  multi_head_attention(rows_of(ws.qkv, t), heads, scale, rows_of(ws.mixed, t), ws.attention, ctx);
+  proj.forward(rows_of(ws.mixed, t), rows_of(ws.h, t), ctx);
+}
+
+// ws.h = fc2(gelu(fc1(in))).
+inline void feed_forward(ConstMatrixRef in, const Linear& fc1, const Linear& fc2, TransformerWorkspace& ws,
+                         const Context& ctx) {
+  const std::size_t t = in.rows;
+  fc1.forward(in, rows_of(ws.hidden, t), ctx);
+  gelu(rows_of(ws.hidden, t), ctx);
+  fc2.forward(rows_of(ws.hidden, t), rows_of(ws.h, t), ctx);
+}
+}  // namespace detail
+
+class PreNormBlock {
+ public:
+  PreNormBlock() = default;
+  // DINOv2 names under `prefix` (e.g. "...backbone.blocks.3."): norm1, attn.qkv, attn.proj,
+  // ls1.gamma, norm2, mlp.fc1, mlp.fc2, ls2.gamma.
+  PreNormBlock(const WeightLoader& w, const std::string& prefix, const BlockShape& s, float eps)
+      : norm1_(w.layer_norm(prefix + "norm1.", s.width, eps)),
+        qkv_(w.linear(prefix + "attn.qkv.", 3 * s.width, s.width)),
+        proj_(w.linear(prefix + "attn.proj.", s.width, s.width)),
+        ls1_(w.values(prefix + "ls1.gamma", {std::int64_t(s.width)})),
+        norm2_(w.layer_norm(prefix + "norm2.", s.width, eps)),
+        fc1_(w.linear(prefix + "mlp.fc1.", s.hidden, s.width)),
+        fc2_(w.linear(prefix + "mlp.fc2.", s.width, s.hidden)),
+        ls2_(w.values(prefix + "ls2.gamma", {std::int64_t(s.width)})),
+        heads_(s.heads) {}
+
+  void forward(MatrixRef x, TransformerWorkspace& ws, const Context& ctx) const {
+    const std::size_t t = x.rows;
+    MatrixRef h = detail::rows_of(ws.h, t);
+    norm1_.forward(x, h, ctx);
+    detail::self_attention(h, qkv_, proj_, heads_, ws, ctx);
+    residual_add(x, h, ls1_.data(), ctx);
+    norm2_.forward(x, h, ctx);
+    detail::feed_forward(h, fc1_, fc2_, ws, ctx);
+    residual_add(x, h, ls2_.data(), ctx);
+  }
+
+ private:
+  LayerNorm norm1_;
+  Linear qkv_;
+  Linear proj_;
+  std::vector<float> ls1_;
+  LayerNorm norm2_;
+  Linear fc1_;
+  Linear fc2_;
+  std::vector<float> ls2_;
+  std::size_t heads_ = 1;
+};
+
+class PostNormBlock {
+ public:
+  PostNormBlock() = default;
+  // nn.TransformerEncoderLayer names under `prefix` (e.g. "...blocks.layers.0."): self_attn.in_proj_*,
+  // self_attn.out_proj, linear1, linear2, norm1, norm2.
+  PostNormBlock(const WeightLoader& w, const std::string& prefix, const BlockShape& s, float eps)
+      : in_proj_(w.linear(prefix + "self_attn.in_proj_weight", prefix + "self_attn.in_proj_bias", 3 * s.width,
+                          s.width)),
+        out_proj_(w.linear(prefix + "self_attn.out_proj.", s.width, s.width)),
+        linear1_(w.linear(prefix + "linear1.", s.hidden, s.width)),
+        linear2_(w.linear(prefix + "linear2.", s.width, s.hidden)),
+        norm1_(w.layer_norm(prefix + "norm1.", s.width, eps)),
+        norm2_(w.layer_norm(prefix + "norm2.", s.width, eps)),
+        heads_(s.heads) {}
+
+  void forward(MatrixRef x, TransformerWorkspace& ws, const Context& ctx) const {
+    const std::size_t t = x.rows;
+    MatrixRef h = detail::rows_of(ws.h, t);
+    detail::self_attention(x, in_proj_, out_proj_, heads_, ws, ctx);
+    residual_add(h, x, nullptr, ctx);
+    norm1_.forward(h, x, ctx);
+    detail::feed_forward(x, linear1_, linear2_, ws, ctx);
+    residual_add(h, x, nullptr, ctx);
+    norm2_.forward(h, x, ctx);
+  }
+
+ private:
+  Linear in_proj_;
+  Linear out_proj_;
+  Linear linear1_;
+  Linear linear2_;
+  LayerNorm norm1_;
+  LayerNorm norm2_;
+  std::size_t heads_ = 1;
+};
+
+}  // namespace remapdp::nn

@@ -1,0 +1,126 @@
+// The two vision transformers of the observation encoder (REFERENCE.md 2):
+//
+//   DINOv2 ViT-S/14 (rgb keys, prefix ...key_model_map.<key>.backbone.): pre-norm blocks with
+//     LayerScale, LayerNorm eps from the config (1e-6); pos_embed as the converter stored it,
+//     already resized to the image's patch grid.
+//   PointMap ViT (pointmap keys, prefix ...key_model_map.<key>.): PyTorch's post-norm
+//     nn.TransformerEncoderLayer blocks, eps 1e-5.
+//
+// Both: tokens = norm(blocks([cls | patch_embed(image)] + pos_embed))[1:], image (3, H, W).
+// Sizes come from the model config ("dino" and "pointmap_vit" of docs/model-config.md).
+#pragma once
+
+#include <cstddef>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "remapdp/nn/layers.hpp"
+#include "remapdp/nn/tensor.hpp"
+#include "remapdp/nn/transformer_block.hpp"
+#include "remapdp/nn/weight_loader.hpp"
+
+namespace remapdp::nn {
+
+struct VitShape {
+  std::size_t image_height;
+  std::size_t image_width;
+  std::size_t patch;
+  std::size_t width;
+  std::size_t depth;
+  std::size_t heads;
+  std::size_t hidden;
+  float eps;
+
+  std::size_t patches() const { return (image_height / patch) * (image_width / patch); }
+  BlockShape block() const { return BlockShape{patches() + 1, width, heads, hidden}; }
+
+  // From a "dino" or "pointmap_vit" config block and the model's image_size [H, W].
+  static VitShape from_config(const nlohmann::json& vit, const nlohmann::json& image_size) {
+    const std::string hidden_key = vit.contains("mlp_dim") ? "mlp_dim" : "ff_dim";
+    VitShape s{image_size.at(0).get<std::size_t>(), image_size.at(1).get<std::size_t>(),
+               vit.at("patch_size").get<std::size_t>(), vit.at("embed_dim").get<std::size_t>(),
+               vit.at("depth").get<std::size_t>(), vit.at("num_heads").get<std::size_t>(),
+               vit.at(hidden_key).get<std::size_t>(), vit.at("ln_eps").get<float>()};
+    require(s.patch > 0 && s.image_height % s.patch == 0 && s.image_width % s.patch == 0, "model config: image ",
+            s.image_height, "x", s.image_width, " is not a multiple of patch_size ", s.patch);
+    require(s.heads > 0 && s.width % s.heads == 0, "model config: embed_dim ", s.width, " is not a multiple of ",
+            s.heads, " heads");
+    return s;
+  }
+};
+
+// Scratch of one transformer forward: the residual stream, im2col columns and block scratch.
+struct VitWorkspace {
+  VitWorkspace() = default;
+  VitWorkspace(const VitShape& s, Isa isa)
+      : x{s.patches() + 1, s.width}, columns{s.patches(), 3 * s.patch * s.patch}, blocks(s.block(), isa) {}
+  Tensor x;
+  Tensor columns;
+  TransformerWorkspace blocks;
+};
+
+// Where a transformer's tensors live under its prefix.
+struct VitNames {
+  std::string patch_embed;  // "patch_embed.proj." (DINOv2) or "patch_embed." (PointMap ViT)
+  std::string blocks;       // "blocks." or "blocks.layers."
+};
+
+template <typename Block>
+class VisionTransformer {
+ public:
+  VisionTransformer() = default;
+  VisionTransformer(const WeightLoader& w, const std::string& prefix, const VitNames& names, const VitShape& s)
+      : shape_(s),
+        patch_embed_(w.patch_embedding(prefix + names.patch_embed, s.width, s.patch)),
+        cls_token_(w.values(prefix + "cls_token", {1, 1, std::int64_t(s.width)})),
+        pos_embed_(w.values(prefix + "pos_embed", {1, std::int64_t(s.patches() + 1), std::int64_t(s.width)})),
+        norm_(w.layer_norm(prefix + "norm.", s.width, s.eps)) {
+    for (std::size_t i = 0; i < s.depth; ++i)
+      blocks_.emplace_back(w, prefix + names.blocks + std::to_string(i) + ".", s.block(), s.eps);
+  }
+
+  const VitShape& shape() const { return shape_; }
+
+  // image: (3, H, W) float32 as the model sees it; tokens: patches x width.
+  void forward(const float* image, MatrixRef tokens, VitWorkspace& ws, const Context& ctx) const {
+    require(tokens.rows == shape_.patches() && tokens.cols == shape_.width, "vit: output is ", tokens.rows, "x",
+            tokens.cols, ", expected ", shape_.patches(), "x", shape_.width);
+    MatrixRef x = ws.x.matrix();
+    std::memcpy(x.row(0), cls_token_.data(), shape_.width * sizeof(float));
+    patch_embed_.forward(image, shape_.image_height, shape_.image_width, x.middle_rows(1, shape_.patches()),
+                         ws.columns, ctx);
+    residual_add(x, ConstMatrixRef(pos_embed_.data(), x.rows, x.cols), nullptr, ctx);
+    for (const Block& block : blocks_) block.forward(x, ws.blocks, ctx);
+    norm_.forward(x.middle_rows(1, shape_.patches()), tokens, ctx);  // row-wise, so the class row is skipped
+  }
+
+ private:
+  VitShape shape_{};
+  PatchEmbedding patch_embed_;
+  std::vector<float> cls_token_;
+  std::vector<float> pos_embed_;
+  std::vector<Block> blocks_;
+  LayerNorm norm_;
+};
+
+using DinoV2 = VisionTransformer<PreNormBlock>;
+using PointMapViT = VisionTransformer<PostNormBlock>;
+
+// DINOv2 of rgb key `key`: tensors obs_encoder.key_model_map.<key>.backbone.*
+inline DinoV2 load_dinov2(const WeightLoader& w, const std::string& key) {
+  const nlohmann::json& model = w.model_config();
+  return DinoV2(w, "obs_encoder.key_model_map." + key + ".backbone.", VitNames{"patch_embed.proj.", "blocks."},
+                VitShape::from_config(model.at("dino"), model.at("image_size")));
+}
+
+// PointMap ViT of pointmap key `key`: tensors obs_encoder.key_model_map.<key>.*
+inline PointMapViT load_pointmap_vit(const WeightLoader& w, const std::string& key) {
+  const nlohmann::json& model = w.model_config();
+  return PointMapViT(w, "obs_encoder.key_model_map." + key + ".", VitNames{"patch_embed.", "blocks.layers."},
+                     VitShape::from_config(model.at("pointmap_vit"), model.at("image_size")));
+}
+
+}  // namespace remapdp::nn

@@ -1,0 +1,53 @@
+// WeightLoader: layers built from the published state-dict names of a .rmap file, shapes checked.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "remapdp/io/weights.hpp"
+#include "remapdp/nn/layers.hpp"
+#include "remapdp/nn/tensor.hpp"
+
+namespace remapdp::nn {
+
+class WeightLoader {
+ public:
+  WeightLoader(const io::Weights& weights, PackingOptions packing) : weights_(weights), packing_(packing) {}
+  const PackingOptions& packing() const { return packing_; }
+  const nlohmann::json& model_config() const { return weights_.model_config(); }
+
+  // The values of `name`, which must have exactly `shape`, widened to float32.
+  std::vector<float> values(const std::string& name, const std::vector<std::int64_t>& shape) const {
+    return weights_.tensor(name, shape).to_f32();
+  }
+
+  // nn.Linear `prefix`.weight [out, in] and `prefix`.bias [out].
+  Linear linear(const std::string& prefix, std::size_t out, std::size_t in) const {
+    return linear(prefix + "weight", prefix + "bias", out, in);
+  }
+  Linear linear(const std::string& weight, const std::string& bias, std::size_t out, std::size_t in) const {
+    const std::vector<float> w = values(weight, {std::int64_t(out), std::int64_t(in)});
+    return Linear(ConstMatrixRef(w.data(), out, in), values(bias, {std::int64_t(out)}), packing_);
+  }
+
+  // nn.LayerNorm `prefix`.weight and `prefix`.bias of `width`.
+  LayerNorm layer_norm(const std::string& prefix, std::size_t width, float eps) const {
+    return LayerNorm(values(prefix + "weight", {std::int64_t(width)}), values(prefix + "bias", {std::int64_t(width)}),
+                     eps);
+  }
+
+  // nn.Conv2d(3, out, patch, stride=patch) `prefix`.weight [out, 3, p, p] as a patch embedding.
+  PatchEmbedding patch_embedding(const std::string& prefix, std::size_t out, std::size_t patch) const {
+    const std::int64_t p = static_cast<std::int64_t>(patch);
+    const std::vector<float> w = values(prefix + "weight", {std::int64_t(out), 3, p, p});
+    return PatchEmbedding(ConstMatrixRef(w.data(), out, 3 * patch * patch), values(prefix + "bias", {std::int64_t(out)}),
+                          3, patch, packing_);
+  }
+
+ private:
+  const io::Weights& weights_;
+  PackingOptions packing_;
+};
+
+}  // namespace remapdp::nn

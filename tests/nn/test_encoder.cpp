@@ -1,0 +1,208 @@
+// DINOv2, PointMap ViT, fusion, the RGB chain and the whole observation encoder against the
+// PyTorch reference (golden data from make_encoder_goldens.py).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+
+#include "nn_test_util.hpp"
+#include "remapdp/nn/observation_encoder.hpp"
+
+namespace remapdp::nn {
+namespace {
+
+using test::Golden;
+using test::scaled_max_diff;
+
+constexpr double kParity = 1e-4;  // max abs difference relative to the output's scale
+
+std::string case_dir(const std::string& name) { return test::test_data("nn_encoder/" + name + "/"); }
+Golden golden(const std::string& c, const std::string& name) { return test::load(case_dir(c) + name + ".npy"); }
+
+// Frame f's slice of a golden array with frames on the first axis.
+const float* frame_of(const Golden& g, std::size_t f) { return g.values.data() + f * (g.values.size() / g.shape[0]); }
+ConstMatrixRef frame_matrix(const Golden& g, std::size_t f) {
+  return ConstMatrixRef(frame_of(g, f), g.shape[1], g.shape.back());
+}
+
+struct Case {
+  std::string name;
+  io::Weights weights;
+  explicit Case(const std::string& n) : name(n), weights(io::Weights::open(case_dir(n) + "model.rmap")) {}
+};
+
+TEST(DinoV2, PublishedSizeMatchesPyTorch) {
+  const Case c("published_view");
+  const DinoV2 dino = load_dinov2(WeightLoader(c.weights, {}), "xy_plane");
+  VitWorkspace ws(dino.shape(), cpu_features().best_isa());
+  const Golden image = golden(c.name, "view0_rgb_chain");
+  const Golden want = golden(c.name, "view0_rgb_tokens");
+  Tensor tokens{dino.shape().patches(), dino.shape().width};
+  for (std::size_t f = 0; f < 2; ++f) {
+    dino.forward(frame_of(image, f), tokens.matrix(), ws, Context{});
+    Golden frame{std::vector<float>(frame_of(want, f), frame_of(want, f) + tokens.numel()), {}};
+    EXPECT_LE(scaled_max_diff(tokens.matrix(), frame), kParity) << "frame " << f;
+  }
+}
+
+TEST(PointMapViT, MatchesPyTorchPostNormEncoder) {
+  const Case c("published_view");
+  const WeightLoader loader(c.weights, {});
+  const PointMapViT vit = load_pointmap_vit(loader, "pmp_xy_plane");
+  VitWorkspace ws(vit.shape(), cpu_features().best_isa());
+  const Golden raw = golden(c.name, "pmp_xy_plane");
+  const Golden want = golden(c.name, "view0_pointmap_tokens");
+  const Normalizer norm = Normalizer::from_config(c.weights.model_config(), "pmp_xy_plane", 3);
+  std::vector<float> image(raw.values.size() / 2);
+  Tensor tokens{vit.shape().patches(), vit.shape().width};
+  norm.apply_planes(frame_of(raw, 0), image.size() / 3, image.data());
+  vit.forward(image.data(), tokens.matrix(), ws, Context{});
+  Golden frame{std::vector<float>(frame_of(want, 0), frame_of(want, 0) + tokens.numel()), {}};
+  EXPECT_LE(scaled_max_diff(tokens.matrix(), frame), kParity);
+}
+
+TEST(Fusion, MatchesPyTorchOnTheReferenceTokens) {
+  const Case c("published_view");
+  const WeightLoader loader(c.weights, {});
+  const Golden rgb = golden(c.name, "view0_rgb_tokens");
+  const Golden pmp = golden(c.name, "view0_pointmap_tokens");
+  const Golden want = golden(c.name, "view0_fused");
+  const Fusion fusion(loader, Fusion::shape_from_config(c.weights.model_config().at("fusion"), rgb.shape[1],
+                                                         rgb.shape[2], pmp.shape[1], pmp.shape[2]));
+  FusionWorkspace ws(fusion.shape(), cpu_features().best_isa());
+  std::vector<float> feature(2 * fusion.width());
+  for (std::size_t f = 0; f < 2; ++f)
+    fusion.forward(frame_matrix(rgb, f), frame_matrix(pmp, f), feature.data() + f * fusion.width(), ws, Context{});
+  EXPECT_LE(scaled_max_diff(ConstMatrixRef(feature.data(), 2, fusion.width()), want), kParity);
+}
+
+// Frame f of a case's raw inputs, keys in the encoder's order.
+struct Inputs {
+  std::vector<Golden> rgb, pointmaps, lowdim;
+  Inputs(const std::string& c, const ObservationEncoder& enc) {
+    for (const auto& k : enc.rgb_keys()) rgb.push_back(golden(c, k));
+    for (const auto& k : enc.pointmap_keys()) pointmaps.push_back(golden(c, k));
+    for (const auto& k : enc.lowdim_keys()) lowdim.push_back(golden(c, k));
+  }
+  std::size_t frames() const { return rgb[0].shape[0]; }
+  FrameObservation frame(std::size_t f) const {
+    FrameObservation o;
+    for (const Golden& g : rgb) o.rgb.push_back(frame_of(g, f));
+    for (const Golden& g : pointmaps) o.pointmaps.push_back(frame_of(g, f));
+    for (const Golden& g : lowdim) o.lowdim.push_back(frame_of(g, f));
+    return o;
+  }
+  std::vector<FrameObservation> all() const {
+    std::vector<FrameObservation> out;
+    for (std::size_t f = 0; f < frames(); ++f) out.push_back(frame(f));
+    return out;
+  }
+};
+
+Tensor encode_batch(const Case& c, ThreadPool* pool = nullptr) {
+  ObservationEncoder enc(c.weights);
+  const Inputs in(c.name, enc);
+  Tensor features{in.frames(), enc.feature_dim()};
+  enc.encode_batch(in.all(), features.matrix(), Context{pool});
+  return features;
+}
+
+TEST(ObservationEncoder, PublishedViewBatchMatchesPyTorch) {
+  const Case c("published_view");
+  EXPECT_LE(scaled_max_diff(encode_batch(c).matrix(), golden(c.name, "features")), kParity);
+}
+
+TEST(ObservationEncoder, ThreeViewsInSortedKeyOrderMatchPyTorch) {
+  const Case c("three_views");
+  const ObservationEncoder enc(c.weights);
+  EXPECT_EQ(enc.rgb_keys(), (std::vector<std::string>{"xy_plane", "xz_plane", "yz_plane"}));
+  EXPECT_EQ(enc.pointmap_keys(), (std::vector<std::string>{"pmp_xy_plane", "pmp_xz_plane", "pmp_yz_plane"}));
+  EXPECT_EQ(enc.feature_dim(), 3u * 256u + 28u);
+  EXPECT_LE(scaled_max_diff(encode_batch(c).matrix(), golden(c.name, "features")), kParity);
+}
+
+TEST(ObservationEncoder, RgbChainIsBitExactWithPyTorch) {
+  const Case c("three_views");
+  ObservationEncoder enc(c.weights);
+  const Inputs in(c.name, enc);
+  const nlohmann::json& model = c.weights.model_config();
+  for (std::size_t v = 0; v < enc.views(); ++v) {
+    const WeightLoader loader(c.weights, {});
+    const std::string prefix = "obs_encoder.key_model_map." + enc.rgb_keys()[v] + ".";
+    const auto mean = loader.values(prefix + "mean", {1, 3, 1, 1});
+    const auto std_ = loader.values(prefix + "std", {1, 3, 1, 1});
+    const RgbChain chain(Normalizer::from_config(model, enc.rgb_keys()[v], 3), {mean[0], mean[1], mean[2]},
+                         {std_[0], std_[1], std_[2]});
+    RgbStatistics batch;
+    for (std::size_t f = 0; f < in.frames(); ++f)
+      batch = batch.merged(chain.statistics(frame_of(in.rgb[v], f), enc.image_pixels()));
+    const Golden want = golden(c.name, "view" + std::to_string(v) + "_rgb_chain");
+    std::vector<float> got(want.values.size());
+    const std::size_t per_frame = got.size() / in.frames();
+    for (std::size_t f = 0; f < in.frames(); ++f)
+      chain.apply(frame_of(in.rgb[v], f), enc.image_pixels(), batch.decisions(), got.data() + f * per_frame);
+    EXPECT_EQ(std::memcmp(got.data(), want.values.data(), got.size() * sizeof(float)), 0) << "view " << v;
+  }
+}
+
+TEST(ObservationEncoder, FramesEncodedOnceWithCombinedDecisionsEqualTheBatch) {
+  const Case c("three_views");
+  ObservationEncoder enc(c.weights);
+  const Inputs in(c.name, enc);
+  std::vector<RgbStatistics> combined(enc.views());
+  std::vector<RgbStatistics> frame(enc.views());
+  for (std::size_t f = 0; f < in.frames(); ++f) {
+    enc.statistics(in.frame(f), frame.data());
+    for (std::size_t v = 0; v < enc.views(); ++v) combined[v] = combined[v].merged(frame[v]);
+  }
+  std::vector<RgbDecisions> decisions;
+  for (const RgbStatistics& s : combined) decisions.push_back(s.decisions());
+  Tensor one_by_one{in.frames(), enc.feature_dim()};
+  for (std::size_t f = 0; f < in.frames(); ++f)
+    enc.encode_frame(in.frame(f), decisions.data(), one_by_one.matrix().row(f), Context{});
+  const Tensor batch = encode_batch(c);
+  EXPECT_EQ(std::memcmp(one_by_one.data(), batch.data(), batch.numel() * sizeof(float)), 0);
+}
+
+TEST(ObservationEncoder, FeaturesAreBitIdenticalForOneTwoAndThreeThreads) {
+  const Case c("three_views");
+  const Tensor one = encode_batch(c);
+  for (int threads : {2, 3}) {
+    ThreadPool pool(threads);
+    const Tensor many = encode_batch(c, &pool);
+    EXPECT_EQ(std::memcmp(one.data(), many.data(), one.numel() * sizeof(float)), 0) << threads << " threads";
+  }
+}
+
+TEST(ObservationEncoder, Bf16WeightsStayCloseToFloat32) {
+  const Case c("three_views");
+  ObservationEncoder enc(c.weights, PackingOptions{cpu_features().best_isa(), WeightFormat::kBF16});
+  const Inputs in(c.name, enc);
+  Tensor features{in.frames(), enc.feature_dim()};
+  enc.encode_batch(in.all(), features.matrix(), Context{});
+  const double diff = scaled_max_diff(features.matrix(), golden(c.name, "features"));
+  EXPECT_LE(diff, 3e-2);
+  EXPECT_GT(diff, 1e-6);  // the weights really are rounded
+}
+
+TEST(RgbChain, NormalisedMaximumExactlyOneTakesPyTorchsBranch) {
+  const std::string c = "exact_one";
+  const Golden image = golden(c, "image");
+  const Golden scale = golden(c, "scale");
+  const Golden offset = golden(c, "offset");
+  const Golden want = golden(c, "chain");
+  const std::size_t pixels = image.shape[2] * image.shape[3];
+  const float pixel = frame_of(image, 1)[5 * image.shape[3] + 7];
+  ASSERT_GT(std::fma(pixel, scale.values[0], offset.values[0]), 1.0f) << "a fused multiply-add would exceed 1.0";
+  const RgbChain chain(Normalizer{scale.values, offset.values}, kImagenetMean, kImagenetStd);
+  const RgbStatistics stats = chain.statistics(frame_of(image, 0), pixels).merged(chain.statistics(frame_of(image, 1), pixels));
+  EXPECT_EQ(stats.normalized_max, 1.0f);
+  EXPECT_FALSE(stats.decisions().divide_input);
+  EXPECT_TRUE(stats.decisions().divide_imagenet);
+  std::vector<float> got(want.values.size());
+  for (std::size_t f = 0; f < 2; ++f) chain.apply(frame_of(image, f), pixels, stats.decisions(), got.data() + f * 3 * pixels);
+  EXPECT_EQ(std::memcmp(got.data(), want.values.data(), got.size() * sizeof(float)), 0);
+}
+
+}  // namespace
+}  // namespace remapdp::nn
