@@ -1,0 +1,114 @@
+"""Golden data for the end-to-end policy tests: a seeded reference checkpoint, its .rmap from
+remapdp-convert, and the reference policy's outputs on the bundled sample episode.
+
+    make_policy_goldens.py OUT_DIR SOURCE_DIR SIZE   (SIZE: small | published)
+
+Writes OUT_DIR/SIZE/: model.rmap, rig.json, noise.npy (100 draws), views_fK_NAME_{rgb,pointmap}.npy
+for each episode frame K, and for each call of a control loop over the episode (history rules of
+REFERENCE.md 2: the oldest frame repeated while fewer than n_obs_steps exist) the reference's
+call_C_{action,horizon,features}.npy; call_C uses frames `calls.json`[C]. ddim10_* repeats the
+last call with a 10-step DDIM scheduler.
+"""
+
+import json
+import os
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+import torch
+
+from remapdp_reference import geometry
+from remapdp_reference.checkpoint import model_config, random_policy, save_checkpoint
+from remapdp_reference.scheduler import DDIMScheduler
+
+
+def load_episode(path):
+    with open(path) as f:
+        episode = json.load(f)
+    root = os.path.dirname(path)
+    frames = []
+    for frame in episode["frames"]:
+        cameras = []
+        for cam in frame["cameras"]:
+            bgr = cv2.imread(os.path.join(root, cam["rgb"]), cv2.IMREAD_COLOR)
+            depth = cv2.imread(os.path.join(root, cam["depth"]), cv2.IMREAD_UNCHANGED)
+            cameras.append({"rgb": bgr[:, :, ::-1].copy(), "depth": depth, "depth_scale": cam["depth_scale"],
+                            "K": np.asarray(cam["K"], dtype=np.float64),
+                            "world_to_camera": np.asarray(cam["world_to_camera"], dtype=np.float64)})
+        frames.append((cameras, np.asarray(frame["state"], dtype=np.float32)))
+    return frames
+
+
+def obs_dict(policy, history):
+    """history: list of (views, state) of n_obs_steps frames -> the reference's obs_dict (B = 1)."""
+    obs = {}
+    for rgb_key, pmp_key in zip(policy.rgb_keys, policy.pointmap_keys):
+        name = rgb_key[:-len("_plane")]
+        rgb = np.stack([v[name]["rgb"] for v, _ in history]).astype(np.float32) / np.float32(255)
+        pmp = np.stack([v[name]["pointmap"] for v, _ in history]).astype(np.float32)
+        obs[rgb_key] = rgb.transpose(0, 3, 1, 2)[None]
+        obs[pmp_key] = pmp.transpose(0, 3, 1, 2)[None]
+    obs[policy.lowdim_keys[0]] = np.stack([s for _, s in history])[None]
+    return obs
+
+
+def run_call(policy, history, noise, prefix, out):
+    obs = obs_dict(policy, history)
+    result = policy.predict_action(obs, noise=noise)
+    features = policy.global_cond(obs).reshape(len(history), -1)
+    np.save(os.path.join(out, prefix + "_action.npy"), result["action"][0].numpy().astype(np.float32))
+    np.save(os.path.join(out, prefix + "_horizon.npy"), result["action_pred"][0].numpy().astype(np.float32))
+    np.save(os.path.join(out, prefix + "_features.npy"), features.numpy().astype(np.float32))
+
+
+def main():
+    out_root, source, size = sys.argv[1], sys.argv[2], sys.argv[3]
+    out = os.path.join(out_root, size)
+    os.makedirs(out, exist_ok=True)
+    torch.set_num_threads(2)
+
+    with open(os.path.join(source, "examples/data/robotwin_rig.json")) as f:
+        rig = json.load(f)
+    cfg = model_config(size)
+    rig["image_size"] = list(cfg["image_size"])[::-1]  # [width, height]
+    with open(os.path.join(out, "rig.json"), "w") as f:
+        json.dump(rig, f, indent=1)
+
+    policy = random_policy(cfg, seed=7)
+    checkpoint = os.path.join(out, "model.ckpt")
+    save_checkpoint(checkpoint, policy, seed=7, published_sizes=size == "published")
+    subprocess.run([sys.executable, os.path.join(source, "tools/convert_checkpoint.py"), checkpoint,
+                    os.path.join(out, "model.rmap"), "--rig", os.path.join(out, "rig.json")], check=True)
+    os.remove(checkpoint)
+
+    frames = load_episode(os.path.join(source, "examples/data/sample_episode/episode.json"))
+    views = [geometry.observation(cameras, rig) for cameras, _ in frames]
+    for k, frame_views in enumerate(views):
+        for name, view in frame_views.items():
+            np.save(os.path.join(out, f"views_f{k}_{name}_rgb.npy"), view["rgb"])
+            np.save(os.path.join(out, f"views_f{k}_{name}_pointmap.npy"), view["pointmap"].astype(np.float32))
+
+    noise = np.random.default_rng(11).standard_normal((100, cfg["horizon"], cfg["action_dim"])).astype(np.float32)
+    np.save(os.path.join(out, "noise.npy"), noise)
+
+    # A control loop over the episode: call C sees frames [max(C-1, 0), C] (published size: the last call only).
+    n_obs = cfg["n_obs_steps"]
+    calls = [[max(c - i, 0) for i in reversed(range(n_obs))] for c in range(len(frames))]
+    if size == "published":
+        calls = calls[-1:]
+    for c, frame_ids in enumerate(calls):
+        history = [(views[k], frames[k][1]) for k in frame_ids]
+        run_call(policy, history, noise, f"call_{c}", out)
+    with open(os.path.join(out, "calls.json"), "w") as f:
+        json.dump(calls, f)
+
+    policy.noise_scheduler = DDIMScheduler(num_train_timesteps=100, beta_schedule="squaredcos_cap_v2",
+                                           clip_sample=True, prediction_type="epsilon")
+    policy.noise_scheduler.set_timesteps(10)
+    run_call(policy, [(views[k], frames[k][1]) for k in calls[-1]], noise, "ddim10", out)
+
+
+if __name__ == "__main__":
+    main()
