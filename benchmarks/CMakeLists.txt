@@ -12,3 +12,10 @@ foreach(source ${benchmark_sources})
   get_filename_component(name ${source} NAME_WE)
   remapdp_add_benchmark(${name} ${source})
 endforeach()
+
+# bench_gemm compares against OpenBLAS sgemm when the library is installed (only that benchmark links it).
+find_library(REMAPDP_OPENBLAS_LIBRARY NAMES openblas)
+if(REMAPDP_OPENBLAS_LIBRARY AND TARGET bench_gemm)
+  target_link_libraries(bench_gemm PRIVATE ${REMAPDP_OPENBLAS_LIBRARY})
+  target_compile_definitions(bench_gemm PRIVATE REMAPDP_HAVE_OPENBLAS=1)
+endif()

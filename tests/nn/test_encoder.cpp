@@ -2,11 +2,28 @@
 // PyTorch reference (golden data from make_encoder_goldens.py).
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
+#include <new>
 
 #include "nn_test_util.hpp"
 #include "remapdp/nn/observation_encoder.hpp"
+
+// Counts heap allocations while `counting` is set, to show encode calls never allocate.
+static std::atomic<bool> counting{false};
+static std::atomic<long> allocations{0};
+void* operator new(std::size_t size) {
+  if (counting) ++allocations;
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"  // malloc/free back the replaced operators
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#pragma GCC diagnostic pop
 
 namespace remapdp::nn {
 namespace {
@@ -172,6 +189,23 @@ TEST(ObservationEncoder, FeaturesAreBitIdenticalForOneTwoAndThreeThreads) {
     const Tensor many = encode_batch(c, &pool);
     EXPECT_EQ(std::memcmp(one.data(), many.data(), one.numel() * sizeof(float)), 0) << threads << " threads";
   }
+}
+
+TEST(ObservationEncoder, EncodingAfterConstructionNeverTouchesTheHeap) {
+  const Case c("three_views");
+  ObservationEncoder enc(c.weights);
+  const Inputs in(c.name, enc);
+  const std::vector<FrameObservation> frames = in.all();
+  Tensor features{in.frames(), enc.feature_dim()};
+  ThreadPool pool(2);
+  std::vector<RgbStatistics> stats(enc.views());
+  const std::vector<RgbDecisions> decisions(enc.views());
+  counting = true;
+  enc.encode_batch(frames, features.matrix(), Context{&pool});
+  enc.statistics(frames[0], stats.data());
+  enc.encode_frame(frames[0], decisions.data(), features.matrix().row(0), Context{});
+  counting = false;
+  EXPECT_EQ(allocations.load(), 0);
 }
 
 TEST(ObservationEncoder, Bf16WeightsStayCloseToFloat32) {

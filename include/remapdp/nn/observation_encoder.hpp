@@ -76,6 +76,9 @@ class ObservationEncoder {
     dino_ws_ = VitWorkspace(rgb, isa);
     pointmap_ws_ = VitWorkspace(pmp, isa);
     fusion_ws_ = FusionWorkspace(fusion_.shape(), isa);
+    frame_statistics_.resize(views());
+    batch_statistics_.resize(views());
+    batch_decisions_.resize(views());
   }
 
   const std::vector<std::string>& rgb_keys() const { return rgb_keys_; }
@@ -118,15 +121,14 @@ class ObservationEncoder {
   void encode_batch(const std::vector<FrameObservation>& frames, MatrixRef features, const Context& ctx) {
     require(features.rows == frames.size() && features.cols == feature_dim(), "encode_batch: features are ",
             features.rows, "x", features.cols, ", expected ", frames.size(), "x", feature_dim());
-    std::vector<RgbStatistics> batch(views());
-    std::vector<RgbStatistics> frame(views());
+    std::fill(batch_statistics_.begin(), batch_statistics_.end(), RgbStatistics{});
     for (const FrameObservation& f : frames) {
-      statistics(f, frame.data());
-      for (std::size_t i = 0; i < views(); ++i) batch[i] = batch[i].merged(frame[i]);
+      statistics(f, frame_statistics_.data());
+      for (std::size_t i = 0; i < views(); ++i) batch_statistics_[i] = batch_statistics_[i].merged(frame_statistics_[i]);
     }
-    std::vector<RgbDecisions> decisions(views());
-    for (std::size_t i = 0; i < views(); ++i) decisions[i] = batch[i].decisions();
-    for (std::size_t f = 0; f < frames.size(); ++f) encode_frame(frames[f], decisions.data(), features.row(f), ctx);
+    for (std::size_t i = 0; i < views(); ++i) batch_decisions_[i] = batch_statistics_[i].decisions();
+    for (std::size_t f = 0; f < frames.size(); ++f)
+      encode_frame(frames[f], batch_decisions_.data(), features.row(f), ctx);
   }
 
  private:
@@ -162,6 +164,9 @@ class ObservationEncoder {
   VitWorkspace dino_ws_;
   VitWorkspace pointmap_ws_;
   FusionWorkspace fusion_ws_;
+  std::vector<RgbStatistics> frame_statistics_;
+  std::vector<RgbStatistics> batch_statistics_;
+  std::vector<RgbDecisions> batch_decisions_;
 };
 
 }  // namespace remapdp::nn

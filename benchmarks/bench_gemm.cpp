@@ -1,0 +1,174 @@
+// GEMM on the transformer shapes (M = 257 tokens; K, N the layers' widths), one core, against the
+// FMA peak this benchmark measures and against OpenBLAS sgemm in the same run.
+//
+// OpenBLAS picks its kernels when the library loads, from OPENBLAS_CORETYPE: run this program once
+// as the environment has it and once with it unset to see both (docs/benchmarks-nn.md).
+#include <benchmark/benchmark.h>
+
+#include <time.h>
+
+#include <algorithm>
+#include <random>
+#include <vector>
+
+#include "remapdp/nn/kernels/gemm.hpp"
+
+#ifdef REMAPDP_HAVE_OPENBLAS
+extern "C" {
+// The three OpenBLAS entry points used here (cblas enums are ints: 101 row-major, 111/112 no/trans).
+void cblas_sgemm(int order, int trans_a, int trans_b, int m, int n, int k, float alpha, const float* a, int lda,
+                 const float* b, int ldb, float beta, float* c, int ldc);
+void openblas_set_num_threads(int threads);
+char* openblas_get_corename(void);
+}
+#endif
+
+namespace {
+
+using namespace remapdp;
+
+constexpr std::size_t kTokens = 257;
+
+// CPU time of this thread: the machine is shared, so rates are per second of CPU actually received.
+double thread_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
+// One core's FMA throughput: 12 independent accumulator chains (more than latency x issue width),
+// the FMAs written in asm so the compiler can neither fold nor spill them.
+#define REMAPDP_FMA12(reg)                                                                              \
+  "vfmadd231ps %[b], %[c], %[a0]\n vfmadd231ps %[b], %[c], %[a1]\n vfmadd231ps %[b], %[c], %[a2]\n"  \
+  "vfmadd231ps %[b], %[c], %[a3]\n vfmadd231ps %[b], %[c], %[a4]\n vfmadd231ps %[b], %[c], %[a5]\n"  \
+  "vfmadd231ps %[b], %[c], %[a6]\n vfmadd231ps %[b], %[c], %[a7]\n vfmadd231ps %[b], %[c], %[a8]\n"  \
+  "vfmadd231ps %[b], %[c], %[a9]\n vfmadd231ps %[b], %[c], %[a10]\n vfmadd231ps %[b], %[c], %[a11]\n"
+
+template <typename Vec>
+double fma_peak_gflops(Vec zero, int lanes) {
+  Vec a0 = zero, a1 = zero, a2 = zero, a3 = zero, a4 = zero, a5 = zero, a6 = zero, a7 = zero, a8 = zero, a9 = zero,
+      a10 = zero, a11 = zero;
+  const Vec b = zero, c = zero;
+  const long iterations = 20'000'000;
+  const double start = thread_seconds();
+  for (long i = 0; i < iterations; ++i) {
+    asm volatile(REMAPDP_FMA12()
+                 : [a0] "+v"(a0), [a1] "+v"(a1), [a2] "+v"(a2), [a3] "+v"(a3), [a4] "+v"(a4), [a5] "+v"(a5),
+                   [a6] "+v"(a6), [a7] "+v"(a7), [a8] "+v"(a8), [a9] "+v"(a9), [a10] "+v"(a10), [a11] "+v"(a11)
+                 : [b] "v"(b), [c] "v"(c));
+  }
+  const double seconds = thread_seconds() - start;
+  return 2.0 * lanes * 12 * double(iterations) / seconds * 1e-9;
+}
+
+__attribute__((target("avx512f"))) double avx512_fma_peak_once() {
+  return fma_peak_gflops(_mm512_setzero_ps(), 16);
+}
+__attribute__((target("avx2"))) double avx2_fma_peak_once() { return fma_peak_gflops(_mm256_setzero_ps(), 8); }
+
+// The best of three runs, measured once per program.
+double avx512_peak() {
+  static const double peak = [] {
+    double best = 0.0;
+    for (int r = 0; r < 3; ++r) best = std::max(best, avx512_fma_peak_once());
+    return best;
+  }();
+  return peak;
+}
+
+void BM_FmaPeak_Avx512(benchmark::State& state) {
+  if (!cpu_features().avx512f) return state.SkipWithError("no AVX-512");
+  for (auto _ : state) benchmark::DoNotOptimize(avx512_fma_peak_once());
+  state.counters["GFLOP/s"] = avx512_peak();
+}
+BENCHMARK(BM_FmaPeak_Avx512)->Iterations(1)->Unit(benchmark::kMillisecond);
+
+void BM_FmaPeak_Avx2(benchmark::State& state) {
+  if (!cpu_features().avx2_fma) return state.SkipWithError("no AVX2+FMA");
+  double best = 0.0;
+  for (auto _ : state) best = std::max(best, avx2_fma_peak_once());
+  state.counters["GFLOP/s"] = best;
+}
+BENCHMARK(BM_FmaPeak_Avx2)->Iterations(3)->Unit(benchmark::kMillisecond);
+
+std::vector<float> random_values(std::size_t count) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> dist(-1.0f, 1.0f);
+  std::vector<float> v(count);
+  for (float& x : v) x = dist(rng);
+  return v;
+}
+
+// GFLOP/s per second of this thread's CPU time, and that as a fraction of the measured peak.
+void report(benchmark::State& state, std::size_t k, std::size_t n, double cpu_seconds) {
+  const double flops = 2.0 * kTokens * k * n;
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(flops));
+  const double gflops = flops * double(state.iterations()) / cpu_seconds * 1e-9;
+  state.counters["GFLOP/s"] = gflops;
+  if (cpu_features().avx512f) state.counters["of_avx512_peak"] = gflops / avx512_peak();
+}
+
+// C (257 x N) = A (257 x K) W^T + b, as nn::Linear runs it; args K, N; arg 3: 0 f32, 1 bf16 weights.
+void BM_Gemm(benchmark::State& state) {
+  const std::size_t k = static_cast<std::size_t>(state.range(0));
+  const std::size_t n = static_cast<std::size_t>(state.range(1));
+  const nn::WeightFormat format = state.range(2) ? nn::WeightFormat::kBF16 : nn::WeightFormat::kF32;
+  const auto a = random_values(kTokens * k);
+  const auto w = random_values(n * k);
+  const auto bias = random_values(n);
+  std::vector<float> c(kTokens * n);
+  const nn::PackedMatrix b = nn::PackedMatrix::from_weight(nn::ConstMatrixRef(w.data(), n, k),
+                                                           cpu_features().best_isa(), format);
+  const double start = thread_seconds();
+  for (auto _ : state) {
+    nn::gemm(nn::ConstMatrixRef(a.data(), kTokens, k), b, bias.data(), nn::MatrixRef(c.data(), kTokens, n));
+    benchmark::DoNotOptimize(c.data());
+  }
+  report(state, k, n, thread_seconds() - start);
+  state.SetLabel(std::string(isa_name(b.isa())) + " " + nn::weight_format_name(format));
+}
+
+#ifdef REMAPDP_HAVE_OPENBLAS
+void BM_OpenBlasSgemm(benchmark::State& state) {
+  const std::size_t k = static_cast<std::size_t>(state.range(0));
+  const std::size_t n = static_cast<std::size_t>(state.range(1));
+  const auto a = random_values(kTokens * k);
+  const auto w = random_values(n * k);
+  std::vector<float> c(kTokens * n);
+  openblas_set_num_threads(1);
+  const double start = thread_seconds();
+  for (auto _ : state) {
+    cblas_sgemm(101, 111, 112, int(kTokens), int(n), int(k), 1.0f, a.data(), int(k), w.data(), int(k), 0.0f, c.data(),
+                int(n));
+    benchmark::DoNotOptimize(c.data());
+  }
+  report(state, k, n, thread_seconds() - start);
+  state.SetLabel(std::string("openblas ") + openblas_get_corename());
+}
+#endif
+
+// The (K, N) pairs of the encoder's layers: DINOv2 qkv, proj, fc1, fc2; PointMap ViT in_proj,
+// linear1, linear2; fusion rgb_proj, in_proj, linear1, linear2; and the rest of the issue's grid.
+void transformer_shapes(benchmark::internal::Benchmark* b, bool with_format) {
+  const int shapes[][2] = {{384, 1152}, {384, 384},  {384, 1536}, {1536, 384}, {128, 384},  {128, 512},
+                           {512, 128},  {384, 256},  {256, 768},  {256, 1024}, {1024, 256}, {768, 768}};
+  for (const auto& s : shapes) {
+    if (with_format) {
+      b->Args({s[0], s[1], 0});
+      b->Args({s[0], s[1], 1});
+    } else {
+      b->Args({s[0], s[1]});
+    }
+  }
+}
+
+BENCHMARK(BM_Gemm)->Apply([](auto* b) { transformer_shapes(b, true); })->ArgNames({"K", "N", "bf16"})
+    ->Unit(benchmark::kMicrosecond);
+#ifdef REMAPDP_HAVE_OPENBLAS
+BENCHMARK(BM_OpenBlasSgemm)->Apply([](auto* b) { transformer_shapes(b, false); })->ArgNames({"K", "N"})
+    ->Unit(benchmark::kMicrosecond);
+#endif
+
+}  // namespace
+
+BENCHMARK_MAIN();

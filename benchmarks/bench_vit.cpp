@@ -1,0 +1,125 @@
+// The observation encoder's transformers at the published sizes (seeded untrained weights made by
+// io::write_seeded_model from examples/data/published_model_config.json): one DINOv2 view, one
+// PointMap ViT view, the fusion stage and a whole frame (3 views), with 1 and 2 threads.
+#include <benchmark/benchmark.h>
+
+#include <time.h>
+
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "remapdp/io/seeded_model.hpp"
+#include "remapdp/io/weights.hpp"
+#include "remapdp/nn/observation_encoder.hpp"
+
+namespace {
+
+using namespace remapdp;
+
+// The published encoder with a tiny U-Net (not benchmarked here), written once per program.
+const io::Weights& published_encoder_weights() {
+  static const io::Weights weights = [] {
+    const std::string source = std::string(__FILE__).substr(0, std::string(__FILE__).rfind("/benchmarks/"));
+    std::ifstream in(source + "/examples/data/published_model_config.json");
+    nlohmann::json model = nlohmann::json::parse(in).at("model");
+    model["unet"]["down_dims"] = {8, 16, 32};
+    model["unet"]["n_groups"] = 4;
+    const std::string path = "/tmp/remapdp_bench_vit_" + std::to_string(::getpid()) + ".rmap";
+    io::write_seeded_model(model, 1, io::DType::kF32, path);
+    io::Weights w = io::Weights::open(path, io::Weights::Load::kRead);
+    std::remove(path.c_str());
+    return w;
+  }();
+  return weights;
+}
+
+std::vector<float> random_image(std::size_t count, float lo, float hi) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> dist(lo, hi);
+  std::vector<float> v(count);
+  for (float& x : v) x = dist(rng);
+  return v;
+}
+
+// Multiply-adds of one pre/post-norm transformer layer over t tokens, d wide, ff hidden, in FLOPs.
+double layer_flops(double t, double d, double ff) { return 2.0 * t * d * (3 * d + d + 2 * ff) + 4.0 * t * t * d; }
+
+double vit_flops(const nn::VitShape& s) {
+  const double t = double(s.patches() + 1);
+  return 2.0 * double(s.patches()) * 3 * s.patch * s.patch * s.width + s.depth * layer_flops(t, s.width, s.hidden);
+}
+
+void set_rates(benchmark::State& state, double flops_per_iteration) {
+  state.SetItemsProcessed(state.iterations());
+  state.counters["GFLOP/s"] =
+      benchmark::Counter(flops_per_iteration * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+}
+
+std::unique_ptr<ThreadPool> pool_for(const benchmark::State& state) {
+  return state.range(0) > 1 ? std::make_unique<ThreadPool>(static_cast<int>(state.range(0))) : nullptr;
+}
+
+void BM_DinoV2View(benchmark::State& state) {
+  const nn::DinoV2 dino = nn::load_dinov2(nn::WeightLoader(published_encoder_weights(), {}), "xy_plane");
+  const nn::VitShape& s = dino.shape();
+  nn::VitWorkspace ws(s, cpu_features().best_isa());
+  const auto image = random_image(3 * s.image_height * s.image_width, -2.0f, 2.0f);
+  nn::Tensor tokens{s.patches(), s.width};
+  const auto pool = pool_for(state);
+  const nn::Context ctx{pool.get()};
+  for (auto _ : state) dino.forward(image.data(), tokens.matrix(), ws, ctx);
+  set_rates(state, vit_flops(s));
+}
+BENCHMARK(BM_DinoV2View)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_PointMapViTView(benchmark::State& state) {
+  const nn::PointMapViT vit = nn::load_pointmap_vit(nn::WeightLoader(published_encoder_weights(), {}), "pmp_xy_plane");
+  const nn::VitShape& s = vit.shape();
+  nn::VitWorkspace ws(s, cpu_features().best_isa());
+  const auto image = random_image(3 * s.image_height * s.image_width, -1.0f, 1.0f);
+  nn::Tensor tokens{s.patches(), s.width};
+  const auto pool = pool_for(state);
+  const nn::Context ctx{pool.get()};
+  for (auto _ : state) vit.forward(image.data(), tokens.matrix(), ws, ctx);
+  set_rates(state, vit_flops(s));
+}
+BENCHMARK(BM_PointMapViTView)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// One whole frame: 3 x (RGB chain + DINOv2 + normaliser + PointMap ViT + fusion) + low-dim.
+void BM_EncodeFrame(benchmark::State& state) {
+  const nn::PackingOptions packing{cpu_features().best_isa(),
+                                   state.range(1) ? nn::WeightFormat::kBF16 : nn::WeightFormat::kF32};
+  nn::ObservationEncoder encoder(published_encoder_weights(), packing);
+  const std::size_t pixels = encoder.image_pixels();
+  const auto rgb = random_image(3 * pixels, 0.0f, 1.0f);
+  const auto pointmap = random_image(3 * pixels, -0.6f, 1.5f);
+  const auto lowdim = random_image(28, -1.0f, 1.0f);
+  nn::FrameObservation frame;
+  for (std::size_t v = 0; v < encoder.views(); ++v) {
+    frame.rgb.push_back(rgb.data());
+    frame.pointmaps.push_back(pointmap.data());
+  }
+  frame.lowdim.push_back(lowdim.data());
+  std::vector<nn::RgbStatistics> stats(encoder.views());
+  encoder.statistics(frame, stats.data());
+  std::vector<nn::RgbDecisions> decisions;
+  for (const auto& s : stats) decisions.push_back(s.decisions());
+  std::vector<float> feature(encoder.feature_dim());
+  const auto pool = pool_for(state);
+  const nn::Context ctx{pool.get()};
+  for (auto _ : state) encoder.encode_frame(frame, decisions.data(), feature.data(), ctx);
+  state.SetItemsProcessed(state.iterations());
+  state.SetLabel(nn::weight_format_name(packing.format));
+}
+BENCHMARK(BM_EncodeFrame)->Args({1, 0})->Args({2, 0})->Args({2, 1})->ArgNames({"threads", "bf16"})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+
+BENCHMARK_MAIN();
