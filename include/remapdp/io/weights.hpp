@@ -205,7 +205,7 @@ class Cursor {
 
  private:
   void take(void* out, std::size_t n) {
-    require(n <= left_, what_, " is cut off at the end of the tensor table");
+    require(n <= left_, what_, " ends inside an entry");
     std::memcpy(out, p_, n);
     p_ += n;
     left_ -= n;
