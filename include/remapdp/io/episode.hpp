@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <filesystem>
 #include <fstream>
 #include <optional>
 #include <string>
@@ -164,6 +165,8 @@ inline LoadedFrame load_frame(const Episode& episode, std::size_t index) {
   for (const EpisodeCamera& camera : frame.cameras) {
     const std::string where = episode.path + ": frame " + std::to_string(index) + " camera '" + camera.name + "'";
     const std::string rgb_path = episode.resolve(camera.rgb), depth_path = episode.resolve(camera.depth);
+    require(std::filesystem::is_regular_file(rgb_path), where, ": colour image ", rgb_path, " does not exist");
+    require(std::filesystem::is_regular_file(depth_path), where, ": depth image ", depth_path, " does not exist");
     cv::Mat color = cv::imread(rgb_path, cv::IMREAD_COLOR);
     require(!color.empty(), where, ": cannot read colour image ", rgb_path);
     cv::Mat depth = cv::imread(depth_path, cv::IMREAD_UNCHANGED);

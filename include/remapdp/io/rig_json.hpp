@@ -117,7 +117,7 @@ inline nlohmann::json read_json_file(const std::string& path) {
   require(in.good(), path, ": cannot open file");
   try {
     return nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // syntax errors, and numbers that overflow a double
     throw Error(path + ": malformed JSON: " + e.what());
   }
 }

@@ -1,0 +1,125 @@
+// The observation geometry on the sample episode (four 320x240 RGB-D frames, ~307k pixels) and
+// the RoboTwin rig (three 224x224 views): back-projection, crop, voxel grid, one view, and the
+// whole observation. One thread.
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <benchmark/benchmark.h>
+
+#include "remapdp/geometry/rig.hpp"
+#include "remapdp/io/episode.hpp"
+
+namespace {
+
+using namespace remapdp::geometry;
+
+// REMAPDP_SOURCE_DIR, else the tree this file was compiled from.
+std::string sample_episode() {
+  const char* source = std::getenv("REMAPDP_SOURCE_DIR");
+  const std::string root = source != nullptr ? source : std::filesystem::path(__FILE__).parent_path().parent_path().string();
+  return root + "/examples/data/sample_episode/episode.json";
+}
+
+// The frames stay loaded for the whole run; benchmarks only read them.
+const remapdp::io::LoadedFrame& frames() {
+  static const remapdp::io::LoadedFrame loaded = remapdp::io::load_frame(remapdp::io::load_episode(sample_episode()), 0);
+  return loaded;
+}
+
+std::size_t pixel_count() {
+  std::size_t pixels = 0;
+  for (const RgbdFrame& f : frames().cameras) pixels += std::size_t(f.intrinsics.width) * f.intrinsics.height;
+  return pixels;
+}
+
+// Bytes read per pixel: 3 colour + 2 depth.
+void set_pixel_throughput(benchmark::State& state) {
+  state.SetItemsProcessed(std::int64_t(state.iterations()) * std::int64_t(pixel_count()));
+  state.SetBytesProcessed(std::int64_t(state.iterations()) * std::int64_t(pixel_count()) * 5);
+}
+
+void BM_BackProjection(benchmark::State& state) {
+  PointCloud cloud;
+  for (auto _ : state) {
+    fuse_frames(frames().cameras, WorkspaceBounds::everywhere(), cloud);
+    benchmark::DoNotOptimize(cloud.x.data());
+  }
+  set_pixel_throughput(state);
+  state.counters["points"] = double(cloud.size());
+}
+BENCHMARK(BM_BackProjection)->Unit(benchmark::kMicrosecond);
+
+void BM_BackProjectionAndCrop(benchmark::State& state) {
+  PointCloud cloud;
+  for (auto _ : state) {
+    fuse_frames(frames().cameras, WorkspaceBounds::robotwin(), cloud);
+    benchmark::DoNotOptimize(cloud.x.data());
+  }
+  set_pixel_throughput(state);
+  state.counters["points"] = double(cloud.size());
+}
+BENCHMARK(BM_BackProjectionAndCrop)->Unit(benchmark::kMicrosecond);
+
+void BM_Crop(benchmark::State& state) {
+  PointCloud all, cropped;
+  fuse_frames(frames().cameras, WorkspaceBounds::everywhere(), all);
+  cropped.reserve(all.size());
+  for (auto _ : state) {
+    cropped.clear();
+    for (std::size_t i = 0; i < all.size(); ++i) {  // refill, then crop in place
+      cropped.x[i] = all.x[i], cropped.y[i] = all.y[i], cropped.z[i] = all.z[i];
+    }
+    cropped.set_size(all.size());
+    crop_to_workspace(cropped, WorkspaceBounds::robotwin());
+    benchmark::DoNotOptimize(cropped.size());
+  }
+  state.SetItemsProcessed(std::int64_t(state.iterations()) * std::int64_t(all.size()));
+}
+BENCHMARK(BM_Crop)->Unit(benchmark::kMicrosecond);
+
+void BM_VoxelGrid(benchmark::State& state) {
+  PointCloud cloud;
+  fuse_frames(frames().cameras, WorkspaceBounds::robotwin(), cloud);
+  VoxelGrid grid(0.005);
+  VoxelCloud voxels;
+  for (auto _ : state) {
+    grid.down_sample(cloud, voxels);
+    benchmark::DoNotOptimize(voxels.x.data());
+  }
+  state.SetItemsProcessed(std::int64_t(state.iterations()) * std::int64_t(cloud.size()));
+  state.SetBytesProcessed(std::int64_t(state.iterations()) * std::int64_t(cloud.size()) * 15);
+  state.counters["voxels"] = double(voxels.size());
+}
+BENCHMARK(BM_VoxelGrid)->Unit(benchmark::kMicrosecond);
+
+void BM_OneView(benchmark::State& state) {
+  const Rig rig = Rig::robotwin();
+  PointCloud cloud;
+  fuse_frames(frames().cameras, rig.workspace, cloud);
+  VoxelCloud voxels;
+  VoxelGrid(rig.voxel_size).down_sample(cloud, voxels);
+  Reprojector reprojector(rig.width, rig.height);
+  const VirtualCamera camera = rig.camera(rig.views[0]);
+  RenderedView view;
+  for (auto _ : state) {
+    reprojector.render(voxels, camera, rig.reprojection_options(), view);
+    benchmark::DoNotOptimize(view.rgb.data);
+  }
+  state.SetItemsProcessed(std::int64_t(state.iterations()) * std::int64_t(voxels.size()));
+}
+BENCHMARK(BM_OneView)->Unit(benchmark::kMicrosecond);
+
+void BM_WholeObservation(benchmark::State& state) {
+  ObservationBuilder builder(Rig::robotwin());
+  for (auto _ : state) benchmark::DoNotOptimize(builder.build(frames().cameras).data());
+  set_pixel_throughput(state);
+  state.counters["points"] = double(builder.cloud().size());
+  state.counters["voxels"] = double(builder.voxels().size());
+}
+BENCHMARK(BM_WholeObservation)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();

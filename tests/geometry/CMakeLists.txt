@@ -1,0 +1,15 @@
+# geometry: camera model, fusion, voxel grid, reprojection, scenes, rig/episode files, the CLI.
+remapdp_add_python_step(geometry_goldens SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/make_geometry_golden.py
+  ARGS ${REMAPDP_TEST_DATA}/geometry ${PROJECT_SOURCE_DIR} FIXTURE geometry_goldens)
+
+remapdp_add_test(geometry_camera SOURCES test_camera.cpp)
+remapdp_add_test(geometry_fusion SOURCES test_fusion.cpp)
+remapdp_add_test(geometry_reprojection SOURCES test_reprojection.cpp)
+remapdp_add_test(geometry_scene SOURCES test_scene.cpp)
+remapdp_add_test(geometry_rig_episode_json SOURCES test_rig_episode_json.cpp)
+remapdp_add_test(geometry_voxel_grid SOURCES test_voxel_grid.cpp FIXTURES geometry_goldens)
+remapdp_add_test(geometry_observation_parity SOURCES test_observation_parity.cpp FIXTURES geometry_goldens)
+# Bit parity must survive flags that let the compiler fuse multiply-adds.
+target_compile_options(geometry_observation_parity PRIVATE -march=native -ffp-contract=fast)
+remapdp_add_test(geometry_cli SOURCES test_cli_reproject.cpp)
+add_dependencies(geometry_cli remapdp_cli)

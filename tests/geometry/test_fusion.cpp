@@ -1,0 +1,141 @@
+// Back-projection of RGB-D frames into the world, multi-camera fusion and the workspace crop.
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "geometry_test_util.hpp"
+#include "remapdp/geometry/fusion.hpp"
+
+namespace remapdp::geometry {
+namespace {
+
+using testing::constant_frame;
+
+const PinholeIntrinsics kIntrinsics{100, 100, 1.5, 1.0, 4, 3};
+
+Eigen::Isometry3d translation(double x, double y, double z) {
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.translation() = Eigen::Vector3d(x, y, z);
+  return pose;
+}
+
+TEST(Fusion, BackProjectsEveryPixelWithThePublishedFloat32Arithmetic) {
+  const auto owned = constant_frame(4, 3, 1234, {10, 20, 30}, kIntrinsics, translation(0.5, -0.25, 1.0));
+  PointCloud cloud;
+  fuse_frames({owned.frame}, WorkspaceBounds::everywhere(), cloud);
+  ASSERT_EQ(cloud.size(), 12u);
+  const float z = 1234.0f / 1000.0f;  // millimetres: exactly depth / 1000 in float32
+  for (int v = 0, i = 0; v < 3; ++v) {
+    for (int u = 0; u < 4; ++u, ++i) {  // row-major
+      EXPECT_EQ(cloud.x[i], float(double((float(u) - 1.5f) * z / 100.0f) + 0.5)) << i;
+      EXPECT_EQ(cloud.y[i], float(double((float(v) - 1.0f) * z / 100.0f) - 0.25)) << i;
+      EXPECT_EQ(cloud.z[i], float(double(z) + 1.0)) << i;
+      EXPECT_EQ(cloud.r[i], 10);
+      EXPECT_EQ(cloud.g[i], 20);
+      EXPECT_EQ(cloud.b[i], 30);
+    }
+  }
+}
+
+TEST(Fusion, RotatesCameraPointsIntoTheWorld) {
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.linear() = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()).toRotationMatrix();  // camera z -> world -y
+  const auto owned = constant_frame(4, 3, 2000, {1, 2, 3}, {100, 100, 1, 1, 4, 3}, pose);
+  PointCloud cloud;
+  fuse_frames({owned.frame}, WorkspaceBounds::everywhere(), cloud);
+  const int centre = 1 * 4 + 1;  // pixel (1, 1) is on the optical axis
+  EXPECT_NEAR(cloud.x[centre], 0, 1e-7);
+  EXPECT_NEAR(cloud.y[centre], -2, 1e-6);
+  EXPECT_NEAR(cloud.z[centre], 0, 1e-6);
+}
+
+TEST(Fusion, DropsZeroDepthAndNonFiniteMetricDepth) {
+  cv::Mat color(3, 4, CV_8UC3, cv::Scalar::all(7));
+  cv::Mat depth(3, 4, CV_32FC1, cv::Scalar(0.8f));
+  depth.at<float>(0, 0) = 0;
+  depth.at<float>(0, 1) = std::numeric_limits<float>::quiet_NaN();
+  depth.at<float>(0, 2) = std::numeric_limits<float>::infinity();
+  depth.at<float>(0, 3) = -1;
+  const RgbdFrame frame = RgbdFrame::from_mats("f", color, ChannelOrder::kRgb, depth, 1.0, kIntrinsics,
+                                               Eigen::Isometry3d::Identity());
+  PointCloud cloud;
+  fuse_frames({frame}, WorkspaceBounds::everywhere(), cloud);
+  ASSERT_EQ(cloud.size(), 8u);
+  EXPECT_EQ(cloud.z[0], 0.8f);
+}
+
+TEST(Fusion, DepthScaleGivesMetresPerUnit) {
+  const auto owned = constant_frame(4, 3, 400, {0, 0, 0}, kIntrinsics, Eigen::Isometry3d::Identity(), 0.0025);
+  PointCloud cloud;
+  fuse_frames({owned.frame}, WorkspaceBounds::everywhere(), cloud);
+  EXPECT_FLOAT_EQ(cloud.z[0], 1.0f);
+}
+
+TEST(Fusion, ReadsBgrColourViews) {
+  cv::Mat bgr(3, 4, CV_8UC3, cv::Scalar(30, 20, 10));
+  cv::Mat depth(3, 4, CV_16UC1, cv::Scalar(1000));
+  const RgbdFrame frame = RgbdFrame::from_mats("f", bgr, ChannelOrder::kBgr, depth, 0.001, kIntrinsics,
+                                               Eigen::Isometry3d::Identity());
+  PointCloud cloud;
+  fuse_frames({frame}, WorkspaceBounds::everywhere(), cloud);
+  EXPECT_EQ(cloud.r[0], 10);
+  EXPECT_EQ(cloud.g[0], 20);
+  EXPECT_EQ(cloud.b[0], 30);
+}
+
+TEST(Fusion, ConcatenatesCamerasInOrderAndReusesStorage) {
+  const auto a = constant_frame(4, 3, 1000, {1, 1, 1}, kIntrinsics, Eigen::Isometry3d::Identity());
+  const auto b = constant_frame(4, 3, 1000, {2, 2, 2}, kIntrinsics, translation(5, 0, 0));
+  PointCloud cloud;
+  fuse_frames({a.frame, b.frame}, WorkspaceBounds::everywhere(), cloud);
+  ASSERT_EQ(cloud.size(), 24u);
+  EXPECT_EQ(cloud.r[11], 1);
+  EXPECT_EQ(cloud.r[12], 2);
+  const float* storage = cloud.x.data();
+  fuse_frames({a.frame, b.frame}, WorkspaceBounds::everywhere(), cloud);
+  EXPECT_EQ(cloud.x.data(), storage);
+}
+
+TEST(Fusion, WorkspaceCropIsInclusive) {
+  PointCloud cloud;
+  cloud.push_back(0.6f, 0, 1, 1, 1, 1);        // on the x bound: kept
+  cloud.push_back(0.6000001f, 0, 1, 2, 2, 2);  // just past it: dropped
+  cloud.push_back(0, -0.5f, 0.6f, 3, 3, 3);    // on two lower bounds: kept
+  cloud.push_back(0, 0, 1.5f, 4, 4, 4);        // on the upper z bound: kept
+  crop_to_workspace(cloud, WorkspaceBounds::robotwin());
+  ASSERT_EQ(cloud.size(), 3u);
+  EXPECT_EQ(cloud.r[0], 1);
+  EXPECT_EQ(cloud.r[1], 3);
+  EXPECT_EQ(cloud.r[2], 4);
+}
+
+TEST(Fusion, CropDuringFusionEqualsCropAfterwards) {
+  const auto owned = constant_frame(4, 3, 1000, {9, 9, 9}, {10, 10, 1.5, 1, 4, 3}, Eigen::Isometry3d::Identity());
+  WorkspaceBounds bounds;
+  bounds.min = Eigen::Vector3d(-0.1, -0.2, 0);
+  bounds.max = Eigen::Vector3d(0.1, 0.2, 2);
+  PointCloud during, after;
+  fuse_frames({owned.frame}, bounds, during);
+  fuse_frames({owned.frame}, WorkspaceBounds::everywhere(), after);
+  crop_to_workspace(after, bounds);
+  ASSERT_EQ(during.size(), after.size());
+  ASSERT_GT(during.size(), 0u);
+  ASSERT_LT(during.size(), 12u);
+  for (std::size_t i = 0; i < during.size(); ++i) EXPECT_EQ(during.x[i], after.x[i]);
+}
+
+TEST(RgbdFrame, RejectsMismatchedSizesAndNonRigidPoses) {
+  cv::Mat color(3, 4, CV_8UC3), depth(2, 4, CV_16UC1);
+  EXPECT_THROW(RgbdFrame::from_mats("f", color, ChannelOrder::kRgb, depth, 0.001, kIntrinsics,
+                                    Eigen::Isometry3d::Identity()),
+               Error);
+  cv::Mat good_depth(3, 4, CV_16UC1);
+  Eigen::Isometry3d scaled = Eigen::Isometry3d::Identity();
+  scaled.linear() *= 2;
+  EXPECT_THROW(RgbdFrame::from_mats("f", color, ChannelOrder::kRgb, good_depth, 0.001, kIntrinsics, scaled), Error);
+}
+
+}  // namespace
+}  // namespace remapdp::geometry

@@ -1,0 +1,72 @@
+// Whole observations (fusion, crop, voxel grid, three views) against the Python reference of the
+// published algorithm on several scenes: identical masks and colours, PointMaps to 1e-6.
+#include <cmath>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "geometry_test_util.hpp"
+#include "remapdp/geometry/rig.hpp"
+#include "remapdp/io/episode.hpp"
+#include "remapdp/io/npy.hpp"
+
+namespace remapdp::geometry {
+namespace {
+
+template <typename T>
+void expect_image_equals(const cv::Mat& ours, const std::string& path, int channels, double tolerance) {
+  const io::NpyArray expected = io::read_npy(path);
+  ASSERT_EQ(expected.element_count(), ours.total() * channels) << path;
+  const T* theirs = expected.data<T>(path);
+  ASSERT_TRUE(ours.isContinuous());
+  const T* mine = ours.ptr<T>();
+  std::size_t different = 0, first = 0;
+  double worst = 0;
+  for (std::size_t i = 0; i < expected.element_count(); ++i) {
+    const double error = std::abs(double(mine[i]) - double(theirs[i]));
+    if (error > tolerance && different++ == 0) first = i;
+    worst = std::max(worst, error);
+  }
+  EXPECT_EQ(different, 0u) << path << ": max error " << worst << ", first at element " << first;
+}
+
+class ObservationVsPythonReference : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(ObservationVsPythonReference, ViewsMatchThePublishedAlgorithm) {
+  const std::string scene = testing::test_data("geometry/views/" + GetParam());
+  const io::Episode episode = io::load_episode(scene + "/episode.json");
+  ASSERT_TRUE(episode.rig.has_value());
+  ObservationBuilder builder(*episode.rig);
+  for (std::size_t f = 0; f < episode.frames.size(); ++f) {
+    const io::LoadedFrame frame = io::load_frame(episode, f);
+    const auto& views = builder.build(frame.cameras);
+    ASSERT_EQ(views.size(), episode.rig->views.size());
+    for (const RenderedView& view : views) {
+      SCOPED_TRACE("frame " + std::to_string(f) + " view " + view.name);
+      const std::string stem = scene + "/expected/frame_" + std::to_string(f) + "/" + view.name;
+      expect_image_equals<std::uint8_t>(view.valid, stem + "_valid.npy", 1, 0);
+      expect_image_equals<std::uint8_t>(view.rgb, stem + "_rgb.npy", 3, 0);
+      expect_image_equals<float>(view.pointmap, stem + "_pointmap.npy", 3, 1e-6);
+      expect_image_equals<float>(view.depth, stem + "_depth.npy", 1, 1e-6);
+      EXPECT_GT(cv::countNonZero(view.valid), 0);
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Scenes, ObservationVsPythonReference,
+                         ::testing::Values("sample_robotwin", "sample_small_splats", "synthetic"));
+
+TEST(ObservationBuilder, RebuildingTheSameFramesGivesTheSameViewsInTheSameBuffers) {
+  const io::Episode episode = io::load_episode(testing::source_file("examples/data/sample_episode/episode.json"));
+  const io::LoadedFrame frame = io::load_frame(episode, 0);
+  ObservationBuilder builder(Rig::robotwin());
+  const auto& first = builder.build(frame.cameras);
+  const cv::Mat rgb = first[0].rgb.clone();
+  const std::uint8_t* storage = first[0].rgb.data;
+  const auto& second = builder.build(frame.cameras);
+  EXPECT_EQ(second[0].rgb.data, storage);
+  EXPECT_EQ(cv::norm(second[0].rgb, rgb, cv::NORM_INF), 0);
+}
+
+}  // namespace
+}  // namespace remapdp::geometry
