@@ -85,19 +85,26 @@ class PackedConv1d {
 
   std::size_t block_elements() const { return std::size_t(in_) * kernel_ * conv1d_detail::kLanes; }
 
+  // Walks the source in (o, i, k) order and scatters into the blocks: a block being filled stays in
+  // cache, while gathering 16 rows at once would touch 16 pages per packed vector.
   template <typename Index>
   void pack(const float* weight, const float* bias, Index index) {
     const std::size_t total = block_elements() * blocks();
-    if (format_ == WeightFormat::kBF16) bf16_.resize(total); else f32_.resize(total);
-    std::size_t at = 0;
-    for (int b = 0; b < blocks(); ++b) {
+    const bool bf16 = format_ == WeightFormat::kBF16;
+    if (bf16) {
+      bf16_.resize(total);
+      bf16_.zero();
+    } else {
+      f32_.resize(total);
+      f32_.zero();
+    }
+    for (int o = 0; o < out_; ++o) {
+      const std::size_t base = block_elements() * std::size_t(o / conv1d_detail::kLanes) + o % conv1d_detail::kLanes;
       for (int i = 0; i < in_; ++i) {
         for (int k = 0; k < kernel_; ++k) {
-          for (int lane = 0; lane < conv1d_detail::kLanes; ++lane, ++at) {
-            const int o = b * conv1d_detail::kLanes + lane;
-            const float w = o < out_ ? weight[index(o, i, k)] : 0.0f;
-            if (format_ == WeightFormat::kBF16) bf16_[at] = float_to_bf16(w); else f32_[at] = w;
-          }
+          const std::size_t at = base + (std::size_t(i) * kernel_ + k) * conv1d_detail::kLanes;
+          const float w = weight[index(o, i, k)];
+          if (bf16) bf16_[at] = float_to_bf16(w); else f32_[at] = w;
         }
       }
     }
@@ -116,40 +123,54 @@ class PackedConv1d {
 namespace conv1d_detail {
 
 inline int max_chunk(Isa isa) { return isa == Isa::kAvx2 ? 8 : 16; }
+// Blocks run side by side for a chunk: enough independent accumulators to hide FMA latency.
+inline int blocks_per_call(Isa isa, int chunk) {
+  if (isa == Isa::kScalar) return 1;
+  return std::max(1, (isa == Isa::kAvx2 ? 8 : 16) / chunk);
+}
 
-template <typename Taps, typename W, int Chunk>
+template <typename Taps, typename W, int Chunk, int NB>
 Microkernel pick(Isa isa) {
 #if defined(REMAPDP_CONV1D_X86)
-  if (isa == Isa::kAvx512) return &microkernel_avx512<Taps, Chunk, W>;
+  if (isa == Isa::kAvx512) return &microkernel_avx512<Taps, Chunk, NB, W>;
   if (isa == Isa::kAvx2) {
-    if constexpr (Chunk <= 8) return &microkernel_avx2<Taps, Chunk, W>;
+    if constexpr (Chunk * NB <= 8) return &microkernel_avx2<Taps, Chunk, NB, W>;
   }
 #endif
   (void)isa;
-  return &microkernel_scalar<Taps, Chunk, W>;
+  return &microkernel_scalar<Taps, Chunk, 1, W>;
 }
 
+// `side_by_side` is blocks_per_call(isa, chunk) or 1 (for the blocks left over).
 template <typename Taps, typename W>
-Microkernel pick(Isa isa, int chunk) {
+Microkernel pick(Isa isa, int chunk, bool side_by_side) {
+  const bool avx2 = isa == Isa::kAvx2;
   switch (chunk) {
-    case 16: return pick<Taps, W, 16>(isa);
-    case 8: return pick<Taps, W, 8>(isa);
-    case 4: return pick<Taps, W, 4>(isa);
-    case 2: return pick<Taps, W, 2>(isa);
-    default: return pick<Taps, W, 1>(isa);
+    case 16: return pick<Taps, W, 16, 1>(isa);
+    case 8: return side_by_side && !avx2 ? pick<Taps, W, 8, 2>(isa) : pick<Taps, W, 8, 1>(isa);
+    case 4: return side_by_side ? (avx2 ? pick<Taps, W, 4, 2>(isa) : pick<Taps, W, 4, 4>(isa)) : pick<Taps, W, 4, 1>(isa);
+    case 2: return side_by_side ? (avx2 ? pick<Taps, W, 2, 4>(isa) : pick<Taps, W, 2, 8>(isa)) : pick<Taps, W, 2, 1>(isa);
+    default: return side_by_side ? (avx2 ? pick<Taps, W, 1, 8>(isa) : pick<Taps, W, 1, 16>(isa)) : pick<Taps, W, 1, 1>(isa);
   }
 }
 
 template <typename W>
-Microkernel pick(const PackedConv1d& conv, Isa isa, int chunk) {
+Microkernel pick(const PackedConv1d& conv, Isa isa, int chunk, bool side_by_side) {
   switch (conv.kind()) {
-    case Conv1dKind::kUpsample: return pick<UpsampleTaps, W>(isa, chunk);
-    case Conv1dKind::kDownsample: return pick<ConvTaps<3, 2>, W>(isa, chunk);
+    case Conv1dKind::kUpsample: return pick<UpsampleTaps, W>(isa, chunk, side_by_side);
+    case Conv1dKind::kDownsample: return pick<ConvTaps<3, 2>, W>(isa, chunk, side_by_side);
     case Conv1dKind::kSame: break;
   }
-  if (conv.kernel() == 5) return pick<ConvTaps<5, 1>, W>(isa, chunk);
-  if (conv.kernel() == 3) return pick<ConvTaps<3, 1>, W>(isa, chunk);
-  return pick<ConvTaps<1, 1>, W>(isa, chunk);
+  if (conv.kernel() == 5) return pick<ConvTaps<5, 1>, W>(isa, chunk, side_by_side);
+  if (conv.kernel() == 3) return pick<ConvTaps<3, 1>, W>(isa, chunk, side_by_side);
+  return pick<ConvTaps<1, 1>, W>(isa, chunk, side_by_side);
+}
+
+// The largest power-of-two chunk of outputs from `first` on.
+inline int chunk_at(Isa isa, int first, int out_length) {
+  int chunk = max_chunk(isa);
+  while (chunk > out_length - first) chunk /= 2;
+  return chunk;
 }
 
 // First padded input row a chunk of outputs starting at `first` reads.
@@ -195,23 +216,34 @@ inline void conv1d(const PackedConv1d& conv, const float* x, int length, float* 
     for (int l = 0; l < length; ++l) row[pad + l] = x[std::size_t(l) * in + i];
   }
   const int out_length = conv.output_length(length);
-  pool.parallel_for(std::size_t(conv.blocks()), [&](std::size_t begin, std::size_t end) {
+  const bool bf16 = conv.format() == WeightFormat::kBF16;
+  const std::size_t block_stride = std::size_t(conv.in_channels()) * conv.kernel() * kLanes;
+  // Threads get whole groups of side-by-side blocks; the grouping depends on the length only.
+  const std::size_t group = std::size_t(blocks_per_call(isa, chunk_at(isa, 0, out_length)));
+  const std::size_t blocks = std::size_t(conv.blocks());
+  pool.parallel_for((blocks + group - 1) / group, [&](std::size_t begin, std::size_t end) {
     alignas(64) float acc[16 * kLanes];
-    for (std::size_t b = begin; b < end; ++b) {
-      const std::size_t o0 = b * kLanes;
-      const std::size_t lanes = std::min<std::size_t>(kLanes, out - o0);
-      for (int first = 0; first < out_length;) {
-        int chunk = max_chunk(isa);
-        while (chunk > out_length - first) chunk /= 2;
-        const Microkernel kernel = conv.format() == WeightFormat::kBF16 ? pick<std::uint16_t>(conv, isa, chunk)
-                                                                         : pick<float>(conv, isa, chunk);
-        kernel(conv.block_weights(int(b)), padded + first_input(conv, first), in, stride, acc);
-        for (int c = 0; c < chunk; ++c) {
-          float* row = y + std::size_t(first + c) * out + o0;
-          for (std::size_t lane = 0; lane < lanes; ++lane) row[lane] = acc[c * kLanes + lane] + conv.bias()[o0 + lane];
+    for (int first = 0; first < out_length;) {
+      const int chunk = chunk_at(isa, first, out_length);
+      const std::size_t side = std::size_t(blocks_per_call(isa, chunk));
+      const float* input = padded + first_input(conv, first);
+      for (std::size_t b = begin * group; b < std::min(blocks, end * group);) {
+        const bool side_by_side = b + side <= std::min(blocks, end * group);
+        const std::size_t count = side_by_side ? side : 1;
+        const Microkernel kernel = bf16 ? pick<std::uint16_t>(conv, isa, chunk, side_by_side)
+                                        : pick<float>(conv, isa, chunk, side_by_side);
+        kernel(conv.block_weights(int(b)), block_stride, input, in, stride, acc);
+        for (std::size_t n = 0; n < count; ++n, ++b) {
+          const std::size_t o0 = b * kLanes;
+          const std::size_t lanes = std::min<std::size_t>(kLanes, out - o0);
+          for (int c = 0; c < chunk; ++c) {
+            float* row = y + std::size_t(first + c) * out + o0;
+            const float* sum = acc + (n * chunk + c) * kLanes;
+            for (std::size_t lane = 0; lane < lanes; ++lane) row[lane] = sum[lane] + conv.bias()[o0 + lane];
+          }
         }
-        first += chunk;
       }
+      first += chunk;
     }
   });
 }

@@ -1,0 +1,156 @@
+// The epilogue of Diffusion Policy's Conv1dBlock: GroupNorm over (channels of a group x length),
+// then Mish, in place on a [length][channels] activation.
+//
+// Mish(x) = x tanh(softplus(x)) = x n / (n + 2) with n = e^x (e^x + 2): one exponential, vectorised
+// per ISA (a few ulp from PyTorch's x * tanh(log1p(exp(x))), far inside the network's tolerance).
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+
+#include "remapdp/core/aligned_buffer.hpp"
+#include "remapdp/core/cpu_features.hpp"
+#include "remapdp/core/error.hpp"
+#include "remapdp/nn/kernels/conv1d_microkernels.hpp"
+
+namespace remapdp::nn {
+
+namespace conv1d_detail {
+
+// Above 20, tanh(softplus(x)) is 1 in float32; clamping also keeps n finite.
+inline constexpr float kMishLinearFrom = 20.0f;
+
+inline float mish_scalar(float x) {
+  const float e = std::exp(std::min(x, kMishLinearFrom));
+  const float n = e * (e + 2.0f);
+  return x * (n / (n + 2.0f));
+}
+
+#if defined(REMAPDP_CONV1D_X86)
+
+// All lanes: the maskz forms, since GCC 12 warns about the undefined source of the unmasked ones.
+inline constexpr __mmask16 kAllLanes = 0xffff;
+
+// e^x for x <= 20 (Cephes expf: range reduction by ln 2 in two parts, degree-5 polynomial).
+REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE __m512 exp_avx512(__m512 x) {
+  x = _mm512_maskz_max_ps(kAllLanes, x, _mm512_set1_ps(-87.0f));
+  const __m512 n = _mm512_maskz_roundscale_ps(kAllLanes, _mm512_mul_ps(x, _mm512_set1_ps(1.44269504088896341f)),
+                                              _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
+  __m512 r = _mm512_fnmadd_ps(n, _mm512_set1_ps(0.693359375f), x);
+  r = _mm512_fnmadd_ps(n, _mm512_set1_ps(-2.12194440e-4f), r);
+  __m512 p = _mm512_set1_ps(1.9875691500e-4f);
+  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.3981999507e-3f));
+  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(8.3334519073e-3f));
+  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(4.1665795894e-2f));
+  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.6666665459e-1f));
+  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(5.0000001201e-1f));
+  p = _mm512_fmadd_ps(_mm512_mul_ps(p, r), r, _mm512_add_ps(r, _mm512_set1_ps(1.0f)));
+  return _mm512_maskz_scalef_ps(kAllLanes, p, n);
+}
+
+REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE __m512 mish_avx512(__m512 x) {
+  const __m512 e = exp_avx512(_mm512_maskz_min_ps(kAllLanes, x, _mm512_set1_ps(kMishLinearFrom)));
+  const __m512 n = _mm512_mul_ps(e, _mm512_add_ps(e, _mm512_set1_ps(2.0f)));
+  return _mm512_mul_ps(x, _mm512_div_ps(n, _mm512_add_ps(n, _mm512_set1_ps(2.0f))));
+}
+
+REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE __m256 exp_avx2(__m256 x) {
+  x = _mm256_max_ps(x, _mm256_set1_ps(-87.0f));
+  const __m256 n = _mm256_round_ps(_mm256_mul_ps(x, _mm256_set1_ps(1.44269504088896341f)),
+                                   _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
+  __m256 r = _mm256_fnmadd_ps(n, _mm256_set1_ps(0.693359375f), x);
+  r = _mm256_fnmadd_ps(n, _mm256_set1_ps(-2.12194440e-4f), r);
+  __m256 p = _mm256_set1_ps(1.9875691500e-4f);
+  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(1.3981999507e-3f));
+  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(8.3334519073e-3f));
+  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(4.1665795894e-2f));
+  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(1.6666665459e-1f));
+  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(5.0000001201e-1f));
+  p = _mm256_fmadd_ps(_mm256_mul_ps(p, r), r, _mm256_add_ps(r, _mm256_set1_ps(1.0f)));
+  // 2^n through the exponent field; n >= -126 after the clamp, so the result is a normal float.
+  const __m256i bits = _mm256_slli_epi32(_mm256_add_epi32(_mm256_cvtps_epi32(n), _mm256_set1_epi32(127)), 23);
+  return _mm256_mul_ps(p, _mm256_castsi256_ps(bits));
+}
+
+REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE __m256 mish_avx2(__m256 x) {
+  const __m256 e = exp_avx2(_mm256_min_ps(x, _mm256_set1_ps(kMishLinearFrom)));
+  const __m256 n = _mm256_mul_ps(e, _mm256_add_ps(e, _mm256_set1_ps(2.0f)));
+  return _mm256_mul_ps(x, _mm256_div_ps(n, _mm256_add_ps(n, _mm256_set1_ps(2.0f))));
+}
+
+// y = Mish(x * scale[c] + shift[c]) over rows of `channels` (a multiple of the vector width).
+REMAPDP_CONV1D_AVX512 inline void scale_shift_mish_avx512(float* x, std::size_t rows, std::size_t channels,
+                                                          const float* scale, const float* shift) {
+  for (std::size_t r = 0; r < rows; ++r, x += channels) {
+    for (std::size_t c = 0; c < channels; c += 16) {
+      const __m512 v = _mm512_add_ps(_mm512_mul_ps(_mm512_loadu_ps(x + c), _mm512_loadu_ps(scale + c)),
+                                     _mm512_loadu_ps(shift + c));
+      _mm512_storeu_ps(x + c, mish_avx512(v));
+    }
+  }
+}
+REMAPDP_CONV1D_AVX2 inline void scale_shift_mish_avx2(float* x, std::size_t rows, std::size_t channels,
+                                                     const float* scale, const float* shift) {
+  for (std::size_t r = 0; r < rows; ++r, x += channels) {
+    for (std::size_t c = 0; c < channels; c += 8) {
+      const __m256 v = _mm256_add_ps(_mm256_mul_ps(_mm256_loadu_ps(x + c), _mm256_loadu_ps(scale + c)),
+                                     _mm256_loadu_ps(shift + c));
+      _mm256_storeu_ps(x + c, mish_avx2(v));
+    }
+  }
+}
+
+#endif  // REMAPDP_CONV1D_X86
+
+inline void scale_shift_mish_scalar(float* x, std::size_t rows, std::size_t channels, const float* scale,
+                                    const float* shift) {
+  for (std::size_t r = 0; r < rows; ++r, x += channels) {
+    for (std::size_t c = 0; c < channels; ++c) {
+      const float v = x[c] * scale[c];
+      x[c] = mish_scalar(v + shift[c]);
+    }
+  }
+}
+
+}  // namespace conv1d_detail
+
+// Mish in place over n values (the cond encoder's Mish; not on the per-step path).
+inline void mish(float* x, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i) x[i] = conv1d_detail::mish_scalar(x[i]);
+}
+
+// GroupNorm(groups, eps, affine gamma/beta) then Mish, in place on x [length][channels].
+// Statistics in double; the affine step as PyTorch's kernel does it: x * (rstd gamma) + (beta -
+// rstd gamma mean). `scale` and `shift` are caller-owned scratch of `channels` floats.
+inline void group_norm_mish(float* x, std::size_t length, std::size_t channels, std::size_t groups, float eps,
+                            const float* gamma, const float* beta, float* scale, float* shift,
+                            Isa isa = cpu_features().best_isa()) {
+  const std::size_t width = channels / groups;
+  const double count = double(length * width);
+  for (std::size_t g = 0; g < groups; ++g) {
+    double sum = 0.0;
+    for (std::size_t l = 0; l < length; ++l) {
+      for (const float* v = x + l * channels + g * width; v != x + l * channels + (g + 1) * width; ++v) sum += *v;
+    }
+    const double mean = sum / count;
+    double squares = 0.0;
+    for (std::size_t l = 0; l < length; ++l) {
+      for (const float* v = x + l * channels + g * width; v != x + l * channels + (g + 1) * width; ++v) {
+        squares += (*v - mean) * (*v - mean);
+      }
+    }
+    const float rstd = float(1.0 / std::sqrt(squares / count + double(eps)));
+    for (std::size_t c = g * width; c < (g + 1) * width; ++c) {
+      scale[c] = rstd * gamma[c];
+      shift[c] = beta[c] - scale[c] * float(mean);
+    }
+  }
+#if defined(REMAPDP_CONV1D_X86)
+  if (isa == Isa::kAvx512 && channels % 16 == 0) return conv1d_detail::scale_shift_mish_avx512(x, length, channels, scale, shift);
+  if (isa != Isa::kScalar && channels % 8 == 0) return conv1d_detail::scale_shift_mish_avx2(x, length, channels, scale, shift);
+#endif
+  conv1d_detail::scale_shift_mish_scalar(x, length, channels, scale, shift);
+}
+
+}  // namespace remapdp::nn

@@ -1,0 +1,404 @@
+// ConditionalUnet1D: Diffusion Policy's FiLM-conditioned 1-D U-Net, the noise predictor of the
+// action head (REFERENCE.md 2), at batch 1, every size from the model config's "unet" block.
+//
+// FiLM outside the denoising loop. Each residual block's cond encoder is Linear(Mish(c)) with
+// c = [step embedding | global condition]; since Mish acts elementwise, Mish(c) = [Mish(s) | Mish(g)]
+// and Linear(Mish(c)) = W_s Mish(s) + (W_g Mish(g) + b). The first term depends on the timestep
+// only and is tabulated for every training timestep at load; the second is computed once per
+// set_global_condition(). A step adds the two and reads no FiLM matrix. The float sum is split
+// where PyTorch's single GEMM is not, so results differ from PyTorch in summation order only.
+//
+// Activations are position-major [length][channels], the layout of the (horizon, action_dim) input.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "remapdp/core/aligned_buffer.hpp"
+#include "remapdp/core/error.hpp"
+#include "remapdp/core/thread_pool.hpp"
+#include "remapdp/io/weights.hpp"
+#include "remapdp/nn/kernels/conv1d.hpp"
+#include "remapdp/nn/kernels/conv1d_groupnorm_mish.hpp"
+
+namespace remapdp::nn {
+
+// The model config entries the U-Net reads (docs/model-config.md).
+struct UnetConfig {
+  int horizon = 16;
+  int input_dim = 14;
+  int global_cond_dim = 1592;
+  int step_embed_dim = 128;
+  std::vector<int> down_dims = {512, 1024, 2048};
+  int kernel_size = 5;
+  int n_groups = 8;
+  bool cond_predict_scale = true;
+  int num_train_timesteps = 100;  // scheduler.num_train_timesteps: the timesteps tabulated
+
+  static UnetConfig from_model_config(const nlohmann::json& model) {
+    UnetConfig c;
+    try {
+      const nlohmann::json& u = model.at("unet");
+      c.horizon = model.at("horizon").get<int>();
+      c.input_dim = u.at("input_dim").get<int>();
+      c.global_cond_dim = u.at("global_cond_dim").get<int>();
+      c.step_embed_dim = u.at("step_embed_dim").get<int>();
+      c.down_dims = u.at("down_dims").get<std::vector<int>>();
+      c.kernel_size = u.at("kernel_size").get<int>();
+      c.n_groups = u.at("n_groups").get<int>();
+      c.cond_predict_scale = u.at("cond_predict_scale").get<bool>();
+      c.num_train_timesteps = model.at("scheduler").at("num_train_timesteps").get<int>();
+    } catch (const nlohmann::json::exception& e) {
+      throw Error(std::string("model config: unet: ") + e.what());
+    }
+    c.validate();
+    return c;
+  }
+
+  void validate() const {
+    require(!down_dims.empty(), "model config: unet.down_dims must not be empty");
+    require(horizon % (1 << (down_dims.size() - 1)) == 0, "model config: horizon ", horizon,
+            " must be divisible by 2^(levels - 1) = ", 1 << (down_dims.size() - 1));
+    require(step_embed_dim >= 4 && step_embed_dim % 2 == 0, "model config: unet.step_embed_dim must be even, >= 4");
+    for (int d : down_dims) {
+      require(d > 0 && d % n_groups == 0, "model config: unet.down_dims entry ", d, " must be a positive multiple of ",
+              "n_groups ", n_groups);
+    }
+    require(input_dim > 0 && global_cond_dim >= 0 && num_train_timesteps > 0,
+            "model config: unet sizes and scheduler.num_train_timesteps must be positive");
+  }
+};
+
+class ConditionalUnet1D {
+ public:
+  // Reads the U-Net tensors `prefix`* (published names) and packs them in `format`.
+  ConditionalUnet1D(const io::Weights& weights, WeightFormat format, ThreadPool& pool,
+                    const std::string& prefix = "model.")
+      : config_(UnetConfig::from_model_config(weights.model_config())), format_(format), pool_(pool) {
+    const Loader load{weights, prefix, format};
+    const std::vector<int>& dims = config_.down_dims;
+    const int levels = int(dims.size());
+    int length = config_.horizon;
+    int in = config_.input_dim;
+    for (int d = 0; d < levels; ++d) {
+      const std::string p = "down_modules." + std::to_string(d);
+      down_.push_back({make_block(load, p + ".0", in, dims[d], length), make_block(load, p + ".1", dims[d], dims[d], length),
+                       d + 1 < levels ? load.conv(p + ".2.conv", dims[d], dims[d], 3, Conv1dKind::kDownsample) : PackedConv1d()});
+      if (d + 1 < levels) reserve(down_.back().resample, length);
+      in = dims[d];
+      if (d + 1 < levels) length /= 2;
+    }
+    for (int m = 0; m < 2; ++m) mid_.push_back(make_block(load, "mid_modules." + std::to_string(m), in, in, length));
+    // QUIRK (published): every up level ends in an Upsample (its `is_last` test never holds).
+    for (int u = 0; u + 1 < levels; ++u) {
+      const std::string p = "up_modules." + std::to_string(u);
+      const int out = dims[std::size_t(levels - 2 - u)];
+      up_.push_back({make_block(load, p + ".0", 2 * in, out, length), make_block(load, p + ".1", out, out, length),
+                     load.conv_transpose(p + ".2.conv", out)});
+      reserve(up_.back().resample, length);
+      in = out;
+      length *= 2;
+    }
+    final_block_ = load.conv("final_conv.0.block.0", dims[0], dims[0], config_.kernel_size, Conv1dKind::kSame);
+    final_norm_ = load.norm("final_conv.0.block.1", dims[0]);
+    final_conv_ = load.conv("final_conv.1", config_.input_dim, dims[0], 1, Conv1dKind::kSame);
+    reserve(final_block_, length);
+    reserve(final_conv_, length);
+    allocate();
+    tabulate_step_film(load);
+  }
+
+  const UnetConfig& config() const { return config_; }
+  WeightFormat format() const { return format_; }
+  // Conv weight bytes one predict_noise() streams (the FiLM matrices are not read per step).
+  std::size_t weight_bytes_per_step() const {
+    std::size_t bytes = final_block_.weight_bytes() + final_conv_.weight_bytes();
+    for (const auto* levels : {&down_, &up_}) {
+      for (const Level& level : *levels) {
+        bytes += block_bytes(level.first) + block_bytes(level.second) + level.resample.weight_bytes();
+      }
+    }
+    for (const ResidualBlock& b : mid_) bytes += block_bytes(b);
+    return bytes;
+  }
+
+  // FiLM's global part for the following predict_noise() calls; `cond` holds global_cond_dim floats.
+  void set_global_condition(const float* cond) {
+    std::copy(cond, cond + config_.global_cond_dim, mish_cond_.begin());
+    mish(mish_cond_.data(), mish_cond_.size());
+    for_each_block([&](const ResidualBlock& b) {
+      conv1d(b.film_global, mish_cond_.data(), 1, film_global_.data() + b.film_offset, conv_ws_, pool_);
+    });
+    has_condition_ = true;
+  }
+
+  // eps = U-Net(x, timestep); x and eps are [horizon][input_dim] row-major. Does not allocate.
+  void predict_noise(const float* x, int timestep, float* eps) {
+    require(has_condition_, "ConditionalUnet1D: set_global_condition() must come before predict_noise()");
+    require(timestep >= 0 && timestep < config_.num_train_timesteps, "ConditionalUnet1D: timestep ", timestep,
+            " outside [0, ", config_.num_train_timesteps, ")");
+    const float* step = film_table_.data() + std::size_t(timestep) * film_width_;
+    for (std::size_t j = 0; j < film_width_; ++j) film_now_[j] = step[j] + film_global_[j];
+
+    int length = config_.horizon;
+    float* cur = act_[0].data();
+    std::copy(x, x + std::size_t(length) * config_.input_dim, cur);
+    for (std::size_t d = 0; d < down_.size(); ++d) {
+      run_block(down_[d].first, cur, length, act_[1].data());
+      run_block(down_[d].second, act_[1].data(), length, skips_[d].data());
+      if (d + 1 < down_.size()) {
+        conv1d(down_[d].resample, skips_[d].data(), length, cur, conv_ws_, pool_);
+        length /= 2;
+      } else {
+        std::copy(skips_[d].begin(), skips_[d].begin() + std::size_t(length) * down_[d].second.out, cur);
+      }
+    }
+    run_block(mid_[0], cur, length, act_[1].data());
+    run_block(mid_[1], act_[1].data(), length, cur);
+    for (std::size_t u = 0; u < up_.size(); ++u) {
+      const ResidualBlock& first = up_[u].first;
+      const float* skip = skips_[down_.size() - 1 - u].data();
+      const std::size_t half = std::size_t(first.in / 2);
+      for (int l = 0; l < length; ++l) {  // torch.cat((x, skip), dim=1): channels [x | skip]
+        std::copy(cur + l * half, cur + (l + 1) * half, act_[2].data() + 2 * half * l);
+        std::copy(skip + l * half, skip + (l + 1) * half, act_[2].data() + 2 * half * l + half);
+      }
+      run_block(first, act_[2].data(), length, act_[1].data());
+      run_block(up_[u].second, act_[1].data(), length, act_[3].data());
+      conv1d(up_[u].resample, act_[3].data(), length, cur, conv_ws_, pool_);
+      length *= 2;
+    }
+    conv1d(final_block_, cur, length, act_[1].data(), conv_ws_, pool_);
+    conv_group_norm_mish(act_[1].data(), length, final_norm_);
+    conv1d(final_conv_, act_[1].data(), length, eps, conv_ws_, pool_);
+  }
+
+ private:
+  struct GroupNorm {
+    AlignedBuffer<float> gamma, beta;
+  };
+  struct ResidualBlock {
+    std::string name;  // published, without the prefix: "down_modules.0.1"
+    int in = 0, out = 0;
+    PackedConv1d conv0, conv1, residual;  // residual: 1x1 when in != out, else identity
+    GroupNorm norm0, norm1;
+    PackedConv1d film_global;             // W_g and the bias; W_s lives in the table
+    std::size_t film_offset = 0;          // into film_*_: [scale (out) |] shift (out)
+  };
+  struct Level {
+    ResidualBlock first, second;
+    PackedConv1d resample;  // Downsample / Upsample; empty at the last down level
+  };
+
+  // Reads a tensor by its published name and packs it.
+  struct Loader {
+    const io::Weights& weights;
+    std::string prefix;
+    WeightFormat format;
+
+    // The tensor as float32: the mapped file's bytes when stored f32, else a widened copy.
+    struct Floats {
+      std::vector<float> widened;
+      const float* data = nullptr;
+    };
+    Floats read(const std::string& name, const std::vector<std::int64_t>& shape) const {
+      const io::TensorView& t = weights.tensor(prefix + name, shape);
+      Floats f;
+      if (t.dtype == io::DType::kF32) {
+        f.data = t.f32();
+      } else {
+        f.widened = t.to_f32();
+        f.data = f.widened.data();
+      }
+      return f;
+    }
+    PackedConv1d conv(const std::string& name, int out, int in, int kernel, Conv1dKind kind) const {
+      const Floats w = read(name + ".weight", {out, in, kernel});
+      const Floats b = read(name + ".bias", {out});
+      return PackedConv1d::conv(w.data, b.data, out, in, kernel, kind, format);
+    }
+    PackedConv1d conv_transpose(const std::string& name, int channels) const {
+      const Floats w = read(name + ".weight", {channels, channels, 4});
+      const Floats b = read(name + ".bias", {channels});
+      return PackedConv1d::conv_transpose(w.data, b.data, channels, channels, format);
+    }
+    GroupNorm norm(const std::string& name, int channels) const {
+      GroupNorm n;
+      for (auto [buffer, suffix] : {std::pair{&n.gamma, ".weight"}, std::pair{&n.beta, ".bias"}}) {
+        const Floats v = read(name + suffix, {channels});
+        buffer->resize(std::size_t(channels));
+        std::copy(v.data, v.data + channels, buffer->begin());
+      }
+      return n;
+    }
+  };
+
+  static std::size_t block_bytes(const ResidualBlock& b) {
+    return b.conv0.weight_bytes() + b.conv1.weight_bytes() + (b.in != b.out ? b.residual.weight_bytes() : 0);
+  }
+
+  int film_channels(int out) const { return config_.cond_predict_scale ? 2 * out : out; }
+  int cond_dim() const { return config_.step_embed_dim + config_.global_cond_dim; }
+
+  ResidualBlock make_block(const Loader& load, const std::string& p, int in, int out, int length) {
+    ResidualBlock b;
+    b.name = p;
+    b.in = in;
+    b.out = out;
+    b.conv0 = load.conv(p + ".blocks.0.block.0", out, in, config_.kernel_size, Conv1dKind::kSame);
+    b.norm0 = load.norm(p + ".blocks.0.block.1", out);
+    b.conv1 = load.conv(p + ".blocks.1.block.0", out, out, config_.kernel_size, Conv1dKind::kSame);
+    b.norm1 = load.norm(p + ".blocks.1.block.1", out);
+    if (in != out) b.residual = load.conv(p + ".residual_conv", out, in, 1, Conv1dKind::kSame);
+    const int film = film_channels(out);
+    const Loader::Floats w = load.read(p + ".cond_encoder.1.weight", {film, cond_dim()});
+    const Loader::Floats bias = load.read(p + ".cond_encoder.1.bias", {film});
+    b.film_global = PackedConv1d::linear(w.data + config_.step_embed_dim, bias.data, film, config_.global_cond_dim,
+                                         load.format, std::size_t(cond_dim()));
+    b.film_offset = film_width_;
+    film_width_ += std::size_t(film);
+    reserve(b.conv0, length);
+    reserve(b.conv1, length);
+    if (in != out) reserve(b.residual, length);
+    reserve(b.film_global, 1);
+    max_channels_ = std::max({max_channels_, std::size_t(in), std::size_t(out)});
+    return b;
+  }
+
+  void reserve(const PackedConv1d& conv, int length) { conv_ws_.reserve(conv, length); }
+
+  template <typename Fn>
+  void for_each_block(Fn&& fn) const {
+    for (const Level& level : down_) {
+      fn(level.first);
+      fn(level.second);
+    }
+    for (const ResidualBlock& b : mid_) fn(b);
+    for (const Level& level : up_) {
+      fn(level.first);
+      fn(level.second);
+    }
+  }
+
+  void allocate() {
+    const std::size_t elements = std::size_t(config_.horizon) * 2 * max_channels_;
+    for (AlignedBuffer<float>& a : act_) a.resize(elements);
+    skips_.resize(down_.size());
+    for (AlignedBuffer<float>& s : skips_) s.resize(elements);
+    norm_scale_.resize(max_channels_);
+    norm_shift_.resize(max_channels_);
+    mish_cond_.resize(std::size_t(config_.global_cond_dim));
+    film_global_.resize(film_width_);
+    film_now_.resize(film_width_);
+  }
+
+  // Sinusoidal embedding of timestep t, in float32 as PyTorch computes it: [sin(t f_i) | cos(t f_i)],
+  // f_i = exp(-i ln(10000) / (half - 1)).
+  void sinusoidal_embedding(int t, float* out) const {
+    const int half = config_.step_embed_dim / 2;
+    const float scale = -float(std::log(10000.0) / (half - 1));
+    for (int i = 0; i < half; ++i) {
+      const float arg = float(t) * std::exp(float(i) * scale);
+      out[i] = std::sin(arg);
+      out[half + i] = std::cos(arg);
+    }
+  }
+
+  // film_table_[t] = W_s Mish(diffusion_step_encoder(t)) for every block, every training timestep.
+  void tabulate_step_film(const Loader& load) {
+    const int T = config_.num_train_timesteps;
+    const int dsed = config_.step_embed_dim;
+    const PackedConv1d enc1 = load_linear(load, "diffusion_step_encoder.1", 4 * dsed, dsed);
+    const PackedConv1d enc3 = load_linear(load, "diffusion_step_encoder.3", dsed, 4 * dsed);
+    std::vector<float> embedding(std::size_t(T) * dsed), hidden(std::size_t(T) * 4 * dsed), step(std::size_t(T) * dsed);
+    for (int t = 0; t < T; ++t) sinusoidal_embedding(t, embedding.data() + std::size_t(t) * dsed);
+    Conv1dWorkspace ws;  // load-time only
+    ws.reserve(enc1, T);
+    ws.reserve(enc3, T);
+    conv1d(enc1, embedding.data(), T, hidden.data(), ws, pool_);
+    mish(hidden.data(), hidden.size());
+    conv1d(enc3, hidden.data(), T, step.data(), ws, pool_);
+    mish(step.data(), step.size());  // the cond encoder's Mish, step half
+
+    film_table_.resize(std::size_t(T) * film_width_);
+    std::vector<float> zero(film_width_, 0.0f), rows;
+    for_each_block([&](const ResidualBlock& b) {
+      const std::string& p = b.name;
+      const int film = film_channels(b.out);
+      const Loader::Floats w = load.read(p + ".cond_encoder.1.weight", {film, cond_dim()});
+      const PackedConv1d film_step = PackedConv1d::linear(w.data, zero.data(), film, dsed, load.format, std::size_t(cond_dim()));
+      ws.reserve(film_step, T);
+      rows.resize(std::size_t(T) * film);
+      conv1d(film_step, step.data(), T, rows.data(), ws, pool_);
+      for (int t = 0; t < T; ++t) {
+        std::copy(rows.begin() + std::size_t(t) * film, rows.begin() + std::size_t(t + 1) * film,
+                  film_table_.begin() + std::size_t(t) * film_width_ + b.film_offset);
+      }
+    });
+  }
+
+  static PackedConv1d load_linear(const Loader& load, const std::string& name, int out, int in) {
+    const Loader::Floats w = load.read(name + ".weight", {out, in});
+    const Loader::Floats b = load.read(name + ".bias", {out});
+    return PackedConv1d::linear(w.data, b.data, out, in, load.format);
+  }
+
+  void conv_group_norm_mish(float* h, int length, const GroupNorm& norm) {
+    group_norm_mish(h, std::size_t(length), norm.gamma.size(), std::size_t(config_.n_groups), 1e-5f, norm.gamma.data(),
+                    norm.beta.data(), norm_scale_.data(), norm_shift_.data());
+  }
+
+  // y = block(x); y must not alias x. Uses act_[4] and act_[5].
+  void run_block(const ResidualBlock& b, const float* x, int length, float* y) {
+    const std::size_t out = std::size_t(b.out);
+    const std::size_t n = std::size_t(length) * out;
+    float* h = act_[4].data();
+    conv1d(b.conv0, x, length, h, conv_ws_, pool_);
+    conv_group_norm_mish(h, length, b.norm0);
+    const float* film = film_now_.data() + b.film_offset;
+    for (float* row = h; row != h + n; row += out) {
+      if (config_.cond_predict_scale) {
+        for (std::size_t c = 0; c < out; ++c) row[c] = film[c] * row[c] + film[out + c];
+      } else {
+        for (std::size_t c = 0; c < out; ++c) row[c] += film[c];
+      }
+    }
+    conv1d(b.conv1, h, length, y, conv_ws_, pool_);
+    conv_group_norm_mish(y, length, b.norm1);
+    const float* residual = x;
+    if (b.in != b.out) {
+      conv1d(b.residual, x, length, act_[5].data(), conv_ws_, pool_);
+      residual = act_[5].data();
+    }
+    for (std::size_t j = 0; j < n; ++j) y[j] += residual[j];
+  }
+
+  UnetConfig config_;
+  WeightFormat format_;
+  ThreadPool& pool_;
+  std::vector<Level> down_, up_;
+  std::vector<ResidualBlock> mid_;
+  PackedConv1d final_block_, final_conv_;
+  GroupNorm final_norm_;
+
+  std::size_t film_width_ = 0;     // FiLM outputs of all blocks together
+  std::size_t max_channels_ = 0;
+  AlignedBuffer<float> film_table_;   // [num_train_timesteps][film_width_]
+  AlignedBuffer<float> film_global_;  // W_g Mish(g) + b
+  AlignedBuffer<float> film_now_;     // the sum for the current step
+  AlignedBuffer<float> mish_cond_;
+  bool has_condition_ = false;
+
+  Conv1dWorkspace conv_ws_;
+  AlignedBuffer<float> act_[6];
+  std::vector<AlignedBuffer<float>> skips_;
+  AlignedBuffer<float> norm_scale_, norm_shift_;
+};
+
+}  // namespace remapdp::nn
