@@ -1,11 +1,12 @@
-// Conv1d microkernels: one block of 16 output channels x a chunk of output positions, per ISA.
+// Conv1d microkernels: NB blocks of 16 output channels x a chunk of output positions, per ISA.
 //
-// Packed weights hold, per block of 16 output channels, [in_channel][tap][16 lanes]: the block is
+// Packed weights hold, per block of 16 output channels, [in_channel][tap][16 lanes]: a block is
 // one linear read, and each weight vector is used for every position of the chunk while it is in a
-// register. Inputs are channel-major and zero-padded ([in_channel][padded position]), so one input
-// row is a short contiguous run that each value of is broadcast once. Every output lane sums its
-// terms in the same order on every ISA (input channel, then input position, one fused multiply-add
-// each), so the AVX-512, AVX2 and scalar variants give bit-identical results.
+// register. Inputs are channel-major and zero-padded ([in_channel][padded position]). NB blocks run
+// side by side so that short chunks still have 16 independent accumulator chains in flight (a
+// fused multiply-add has 4 cycles of latency). Every output lane sums its terms in the same order
+// on every ISA and for every NB (input channel, then tap, one fused multiply-add each), so the
+// AVX-512, AVX2 and scalar variants give bit-identical results.
 #pragma once
 
 #include <cmath>
@@ -51,10 +52,11 @@ struct UpsampleTaps {
   static constexpr int first_input(int first_output) { return first_output / 2; }
 };
 
-// out[c * 16 + lane] = sum over i, p, k of w[i][k][lane] * x[i * x_stride + p] where
-// Taps::output(p, k, Chunk) == c. `W` is float or std::uint16_t (bfloat16 bits).
-using Microkernel = void (*)(const void* w, const float* x, std::size_t in_channels, std::size_t x_stride,
-                             float* out);
+// For each of NB blocks b (weights at w + b * block_stride): out[(b * Chunk + c) * 16 + lane] = sum
+// over i, k, p of w[i][k][lane] * x[i * x_stride + p] where Taps::output(p, k, Chunk) == c.
+// The weights are float or std::uint16_t (bfloat16 bits).
+using Microkernel = void (*)(const void* w, std::size_t block_stride, const float* x, std::size_t in_channels,
+                             std::size_t x_stride, float* out);
 
 inline float widen(float w) { return w; }
 inline float widen(std::uint16_t w) {
@@ -64,32 +66,44 @@ inline float widen(std::uint16_t w) {
   return f;
 }
 
-template <typename Taps, int Chunk, typename W>
-void microkernel_scalar(const void* weights, const float* x, std::size_t in_channels, std::size_t x_stride,
-                        float* out) {
+// Input position p that tap k of chunk output c reads (the inverse of Taps::output).
+template <typename Taps, int Chunk>
+constexpr int input_of(int c, int k) {
+  for (int p = 0; p < Taps::inputs(Chunk); ++p) {
+    if (Taps::output(p, k, Chunk) == c) return p;
+  }
+  return -1;
+}
+
+template <typename Taps, int Chunk, int NB, typename W>
+void microkernel_scalar(const void* weights, std::size_t block_stride, const float* x_begin, std::size_t in_channels,
+                        std::size_t x_stride, float* out) {
   constexpr int K = Taps::kTaps;
-  const W* w = static_cast<const W*>(weights);
-  float acc[Chunk][kLanes] = {};
-  for (std::size_t i = 0; i < in_channels; ++i, w += K * kLanes, x += x_stride) {
-    for (int p = 0; p < Taps::inputs(Chunk); ++p) {
+  for (int b = 0; b < NB; ++b) {
+    const W* w = static_cast<const W*>(weights) + b * block_stride;
+    const float* x = x_begin;
+    float acc[Chunk][kLanes] = {};
+    for (std::size_t i = 0; i < in_channels; ++i, w += K * kLanes, x += x_stride) {
       for (int k = 0; k < K; ++k) {
-        const int c = Taps::output(p, k, Chunk);
-        if (c < 0) continue;
-        for (int lane = 0; lane < kLanes; ++lane) {
-          acc[c][lane] = std::fma(widen(w[k * kLanes + lane]), x[p], acc[c][lane]);
+        for (int c = 0; c < Chunk; ++c) {
+          const int p = input_of<Taps, Chunk>(c, k);
+          if (p < 0) continue;
+          for (int lane = 0; lane < kLanes; ++lane) {
+            acc[c][lane] = std::fma(widen(w[k * kLanes + lane]), x[p], acc[c][lane]);
+          }
         }
       }
     }
+    std::memcpy(out + b * Chunk * kLanes, acc, sizeof acc);
   }
-  std::memcpy(out, acc, sizeof acc);
 }
 
 #if defined(REMAPDP_CONV1D_X86)
 
 #define REMAPDP_CONV1D_INLINE inline __attribute__((always_inline))
 
-// The loops over input positions and taps are unrolled at compile time (index sequences), so each
-// accumulator stays in a register and taps that feed no output of the chunk cost nothing.
+// The loops over taps, positions and blocks are unrolled at compile time (index sequences), so
+// each accumulator stays in a register and taps that feed no output of the chunk cost nothing.
 REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE __m512 load16(const float* w) { return _mm512_loadu_ps(w); }
 REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE __m512 load16(const std::uint16_t* w) {
   const __m256i half = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(w));
@@ -103,75 +117,79 @@ REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE __m256 load8(const std::uint16_t* w) {
   return _mm256_castsi256_ps(_mm256_slli_epi32(_mm256_cvtepu16_epi32(half), 16));
 }
 
-template <int C>
-REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE void fma_at(__m512* acc, __m512 w, __m512 x) {
-  if constexpr (C >= 0) acc[C] = _mm512_fmadd_ps(w, x, acc[C]);
-}
-template <int C>
-REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE void fma_at(__m256* acc, __m256 w, __m256 x) {
-  if constexpr (C >= 0) acc[C] = _mm256_fmadd_ps(w, x, acc[C]);
-}
-
-template <typename Taps, int Chunk, int P, int... Ks>
-REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE void input_avx512(__m512* acc, const __m512* wk, float x,
-                                                               std::integer_sequence<int, Ks...>) {
-  const __m512 xp = _mm512_set1_ps(x);
-  (fma_at<Taps::output(P, Ks, Chunk)>(acc, wk[Ks], xp), ...);
-}
-template <typename Taps, int Chunk, int P, int... Ks>
-REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE void input_avx2(__m256* acc, const __m256* wk, float x,
-                                                          std::integer_sequence<int, Ks...>) {
-  const __m256 xp = _mm256_set1_ps(x);
-  (fma_at<Taps::output(P, Ks, Chunk)>(acc, wk[Ks], xp), ...);
-}
-
-template <typename Taps, int Chunk, typename W, int... Ks, int... Ps>
-REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE void channels_avx512(__m512* acc, const W* w, const float* x,
-                                                                  std::size_t in_channels, std::size_t x_stride,
-                                                                  std::integer_sequence<int, Ks...> taps,
-                                                                  std::integer_sequence<int, Ps...>) {
-  for (std::size_t i = 0; i < in_channels; ++i, w += sizeof...(Ks) * kLanes, x += x_stride) {
-#ifdef PF
-    (_mm_prefetch(reinterpret_cast<const char*>(w + Ks * kLanes) + PF, _MM_HINT_T0), ...);
-#endif
-    const __m512 wk[] = {load16(w + Ks * kLanes)...};
-    (input_avx512<Taps, Chunk, Ps>(acc, wk, x[Ps], taps), ...);
+// One (tap, chunk output) pair: broadcast its input once, one FMA per block.
+template <int Chunk, int P, int C, int... Bs>
+REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE void position_avx512(__m512* acc, const __m512* wk, const float* x,
+                                                                  std::integer_sequence<int, Bs...>) {
+  if constexpr (P >= 0) {
+    const __m512 xp = _mm512_set1_ps(x[P]);
+    ((acc[Bs * Chunk + C] = _mm512_fmadd_ps(wk[Bs], xp, acc[Bs * Chunk + C])), ...);
   }
 }
-template <typename Taps, int Chunk, typename W, int... Ks, int... Ps>
-REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE void channels_avx2(__m256* acc, const W* w, const float* x,
-                                                             std::size_t in_channels, std::size_t x_stride,
-                                                             std::integer_sequence<int, Ks...> taps,
-                                                             std::integer_sequence<int, Ps...>) {
-  for (std::size_t i = 0; i < in_channels; ++i, w += sizeof...(Ks) * kLanes, x += x_stride) {
-    const __m256 wk[] = {load8(w + Ks * kLanes)...};
-    (input_avx2<Taps, Chunk, Ps>(acc, wk, x[Ps], taps), ...);
+template <int Chunk, int P, int C, int... Bs>
+REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE void position_avx2(__m256* acc, const __m256* wk, const float* x,
+                                                             std::integer_sequence<int, Bs...>) {
+  if constexpr (P >= 0) {
+    const __m256 xp = _mm256_set1_ps(x[P]);
+    ((acc[Bs * Chunk + C] = _mm256_fmadd_ps(wk[Bs], xp, acc[Bs * Chunk + C])), ...);
   }
 }
 
-// Chunk <= 16: Chunk accumulators + K weight vectors + one broadcast fit in 32 registers.
-template <typename Taps, int Chunk, typename W>
-REMAPDP_CONV1D_AVX512 void microkernel_avx512(const void* weights, const float* x, std::size_t in_channels,
-                                               std::size_t x_stride, float* out) {
-  __m512 acc[Chunk];
-  for (int c = 0; c < Chunk; ++c) acc[c] = _mm512_setzero_ps();
-  channels_avx512<Taps, Chunk>(acc, static_cast<const W*>(weights), x, in_channels, x_stride,
-                               std::make_integer_sequence<int, Taps::kTaps>(),
-                               std::make_integer_sequence<int, Taps::inputs(Chunk)>());
-  for (int c = 0; c < Chunk; ++c) _mm512_storeu_ps(out + c * kLanes, acc[c]);
+template <typename Taps, int Chunk, int K, typename W, int... Bs, int... Cs>
+REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE void tap_avx512(__m512* acc, const W* w, std::size_t block_stride,
+                                                             const float* x, std::integer_sequence<int, Bs...> blocks,
+                                                             std::integer_sequence<int, Cs...>) {
+  const __m512 wk[] = {load16(w + Bs * block_stride + K * kLanes)...};
+  (position_avx512<Chunk, input_of<Taps, Chunk>(Cs, K), Cs>(acc, wk, x, blocks), ...);
+}
+template <typename Taps, int Chunk, int K, typename W, int... Bs, int... Cs>
+REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE void tap_avx2(__m256* acc, const W* w, std::size_t block_stride,
+                                                        const float* x, std::integer_sequence<int, Bs...> blocks,
+                                                        std::integer_sequence<int, Cs...>) {
+  const __m256 wk[] = {load8(w + Bs * block_stride + K * kLanes)...};
+  (position_avx2<Chunk, input_of<Taps, Chunk>(Cs, K), Cs>(acc, wk, x, blocks), ...);
 }
 
-// Chunk <= 8 (16 registers); the two 8-lane halves of the block are two passes over its weights.
-template <typename Taps, int Chunk, typename W>
-REMAPDP_CONV1D_AVX2 void microkernel_avx2(const void* weights, const float* x, std::size_t in_channels,
-                                          std::size_t x_stride, float* out) {
+template <typename Taps, int Chunk, typename W, int... Ks, typename Blocks>
+REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE void channels_avx512(__m512* acc, const W* w, std::size_t block_stride,
+                                                                  const float* x, std::size_t in_channels,
+                                                                  std::size_t x_stride, std::integer_sequence<int, Ks...>,
+                                                                  Blocks blocks) {
+  for (std::size_t i = 0; i < in_channels; ++i, w += sizeof...(Ks) * kLanes, x += x_stride) {
+    (tap_avx512<Taps, Chunk, Ks>(acc, w, block_stride, x, blocks, std::make_integer_sequence<int, Chunk>()), ...);
+  }
+}
+template <typename Taps, int Chunk, typename W, int... Ks, typename Blocks>
+REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE void channels_avx2(__m256* acc, const W* w, std::size_t block_stride,
+                                                             const float* x, std::size_t in_channels,
+                                                             std::size_t x_stride, std::integer_sequence<int, Ks...>,
+                                                             Blocks blocks) {
+  for (std::size_t i = 0; i < in_channels; ++i, w += sizeof...(Ks) * kLanes, x += x_stride) {
+    (tap_avx2<Taps, Chunk, Ks>(acc, w, block_stride, x, blocks, std::make_integer_sequence<int, Chunk>()), ...);
+  }
+}
+
+// NB * Chunk <= 16 accumulators, plus NB weight vectors and a broadcast, in 32 registers.
+template <typename Taps, int Chunk, int NB, typename W>
+REMAPDP_CONV1D_AVX512 void microkernel_avx512(const void* weights, std::size_t block_stride, const float* x,
+                                               std::size_t in_channels, std::size_t x_stride, float* out) {
+  __m512 acc[NB * Chunk];
+  for (int c = 0; c < NB * Chunk; ++c) acc[c] = _mm512_setzero_ps();
+  channels_avx512<Taps, Chunk>(acc, static_cast<const W*>(weights), block_stride, x, in_channels, x_stride,
+                               std::make_integer_sequence<int, Taps::kTaps>(), std::make_integer_sequence<int, NB>());
+  for (int c = 0; c < NB * Chunk; ++c) _mm512_storeu_ps(out + c * kLanes, acc[c]);
+}
+
+// NB * Chunk <= 8 accumulators (16 registers); the two 8-lane halves of a block are two passes.
+template <typename Taps, int Chunk, int NB, typename W>
+REMAPDP_CONV1D_AVX2 void microkernel_avx2(const void* weights, std::size_t block_stride, const float* x,
+                                          std::size_t in_channels, std::size_t x_stride, float* out) {
   for (int half = 0; half < 2; ++half) {
-    __m256 acc[Chunk];
-    for (int c = 0; c < Chunk; ++c) acc[c] = _mm256_setzero_ps();
-    channels_avx2<Taps, Chunk>(acc, static_cast<const W*>(weights) + half * 8, x, in_channels, x_stride,
-                               std::make_integer_sequence<int, Taps::kTaps>(),
-                               std::make_integer_sequence<int, Taps::inputs(Chunk)>());
-    for (int c = 0; c < Chunk; ++c) _mm256_storeu_ps(out + c * kLanes + half * 8, acc[c]);
+    __m256 acc[NB * Chunk];
+    for (int c = 0; c < NB * Chunk; ++c) acc[c] = _mm256_setzero_ps();
+    channels_avx2<Taps, Chunk>(acc, static_cast<const W*>(weights) + half * 8, block_stride, x, in_channels, x_stride,
+                               std::make_integer_sequence<int, Taps::kTaps>(), std::make_integer_sequence<int, NB>());
+    for (int c = 0; c < NB * Chunk; ++c) _mm256_storeu_ps(out + c * kLanes + half * 8, acc[c]);
   }
 }
 
