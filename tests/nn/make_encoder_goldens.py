@@ -1,18 +1,22 @@
 """Golden data for the encoder tests: seeded random encoders run by the PyTorch reference.
 
 Writes, under OUT/<case>/: model.rmap (what the converter would store: pos_embed resized, unused
-tensors dropped) and .npy inputs/outputs. Cases: "published_view" (one view at the published sizes),
-"three_views" (three small views, keys listed unsorted), and "exact_one" (an RGB normaliser whose
-maximum lands exactly on 1.0 in float32, where a fused multiply-add would exceed it).
+tensors dropped) and .npy inputs/outputs. Cases: "published_view" (one view at the published sizes,
+on random inputs and, as real_*, on the xy view reprojected from the sample episode's first two
+frames), "three_views" (three small views, keys listed unsorted), and "exact_one" (an RGB
+normaliser whose maximum lands exactly on 1.0 in float32, where a fused multiply-add would exceed it).
 """
 import copy
+import json
 import os
 import sys
 from fractions import Fraction
 
+import cv2
 import numpy as np
 import torch
 
+from remapdp_reference import geometry
 from remapdp_reference.checkpoint import model_config, randomize, range_normalizer
 from remapdp_reference.encoder import ObsEncoder, resize_pos_embed, rgb_chain
 from remapdp_reference.rmap import write_rmap
@@ -95,6 +99,41 @@ def make_case(out, cfg, frames, seed):
             save(out, f"view{i}_pointmap_tokens", pmp_tokens)
             save(out, f"view{i}_fused", encoder.fuse(rgb_tokens, pmp_tokens))
     write_rmap(os.path.join(out, "model.rmap"), cfg, stored_tensors(encoder, cfg))
+    return encoder, norms
+
+
+def sample_episode_frames(count):
+    """The first `count` frames of examples/data/sample_episode as geometry.observation() takes them."""
+    root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "examples", "data", "sample_episode")
+    with open(os.path.join(root, "episode.json")) as f:
+        episode = json.load(f)
+    frames = []
+    for frame in episode["frames"][:count]:
+        cameras = []
+        for cam in frame["cameras"]:
+            bgr = cv2.imread(os.path.join(root, cam["rgb"]), cv2.IMREAD_COLOR)
+            cameras.append({"rgb": bgr[:, :, ::-1].copy(),
+                            "depth": cv2.imread(os.path.join(root, cam["depth"]), cv2.IMREAD_UNCHANGED),
+                            "depth_scale": cam["depth_scale"], "K": np.asarray(cam["K"], dtype=np.float64),
+                            "world_to_camera": np.asarray(cam["world_to_camera"], dtype=np.float64)})
+        frames.append((cameras, np.asarray(frame["state"], dtype=np.float32)))
+    return frames
+
+
+def add_real_views(out, encoder, cfg, norms):
+    """real_<key>.npy inputs from the reprojected sample episode and real_features.npy."""
+    views = [(geometry.observation(cameras, geometry.ROBOTWIN_RIG), state) for cameras, state in sample_episode_frames(2)]
+    raw = {"agent_pos": torch.from_numpy(np.stack([state for _, state in views]))}
+    for rgb_key, pmp_key in zip(encoder.rgb_keys, encoder.pointmap_keys):
+        name = rgb_key[:-len("_plane")]
+        rgb = np.stack([v[name]["rgb"] for v, _ in views]).transpose(0, 3, 1, 2).astype(np.float32)
+        raw[rgb_key] = torch.from_numpy(rgb) / 255.0
+        raw[pmp_key] = torch.from_numpy(np.stack([v[name]["pointmap"] for v, _ in views]).transpose(0, 3, 1, 2).copy())
+    nobs = {key: normalize(x, *norms[key], planes=x.dim() == 4) for key, x in raw.items()}
+    for key, x in raw.items():
+        save(out, "real_" + key, x)
+    with torch.no_grad():
+        save(out, "real_features", encoder(nobs))
 
 
 def exact_one_normalizer():
@@ -135,7 +174,8 @@ def make_exact_one(out):
 def main(out):
     published = model_config("published")
     published.update({"rgb_keys": ["xy_plane"], "pointmap_keys": ["pmp_xy_plane"]})
-    make_case(os.path.join(out, "published_view"), published, frames=2, seed=1)
+    encoder, norms = make_case(os.path.join(out, "published_view"), published, frames=2, seed=1)
+    add_real_views(os.path.join(out, "published_view"), encoder, published, norms)
 
     small = copy.deepcopy(model_config("published"))
     small["image_size"] = [56, 42]

@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <new>
+#include <utility>
 
 #include "nn_test_util.hpp"
 #include "remapdp/nn/observation_encoder.hpp"
@@ -93,13 +94,13 @@ TEST(Fusion, MatchesPyTorchOnTheReferenceTokens) {
   EXPECT_LE(scaled_max_diff(ConstMatrixRef(feature.data(), 2, fusion.width()), want), kParity);
 }
 
-// Frame f of a case's raw inputs, keys in the encoder's order.
+// A case's raw inputs (files `prefix`<key>.npy), keys in the encoder's order.
 struct Inputs {
   std::vector<Golden> rgb, pointmaps, lowdim;
-  Inputs(const std::string& c, const ObservationEncoder& enc) {
-    for (const auto& k : enc.rgb_keys()) rgb.push_back(golden(c, k));
-    for (const auto& k : enc.pointmap_keys()) pointmaps.push_back(golden(c, k));
-    for (const auto& k : enc.lowdim_keys()) lowdim.push_back(golden(c, k));
+  Inputs(const std::string& c, const ObservationEncoder& enc, const std::string& prefix = "") {
+    for (const auto& k : enc.rgb_keys()) rgb.push_back(golden(c, prefix + k));
+    for (const auto& k : enc.pointmap_keys()) pointmaps.push_back(golden(c, prefix + k));
+    for (const auto& k : enc.lowdim_keys()) lowdim.push_back(golden(c, prefix + k));
   }
   std::size_t frames() const { return rgb[0].shape[0]; }
   FrameObservation frame(std::size_t f) const {
@@ -116,17 +117,34 @@ struct Inputs {
   }
 };
 
-Tensor encode_batch(const Case& c, ThreadPool* pool = nullptr) {
+Tensor encode_batch(const Case& c, ThreadPool* pool = nullptr, const std::string& prefix = "") {
   ObservationEncoder enc(c.weights);
-  const Inputs in(c.name, enc);
+  const Inputs in(c.name, enc, prefix);
   Tensor features{in.frames(), enc.feature_dim()};
   enc.encode_batch(in.all(), features.matrix(), Context{pool});
   return features;
 }
 
+// Fused views and normalised low-dim columns compared separately, each against its own scale.
+void expect_features_match(const Tensor& got, const Golden& want, std::size_t fused_width) {
+  const std::size_t width = want.shape[1];
+  for (auto [first, count] : {std::pair{std::size_t{0}, fused_width}, std::pair{fused_width, width - fused_width}}) {
+    Golden part{{}, {want.shape[0], count}};
+    for (std::size_t r = 0; r < want.shape[0]; ++r)
+      part.values.insert(part.values.end(), want.values.begin() + r * width + first,
+                         want.values.begin() + r * width + first + count);
+    EXPECT_LE(scaled_max_diff(got.matrix().middle_cols(first, count), part), kParity) << "columns from " << first;
+  }
+}
+
 TEST(ObservationEncoder, PublishedViewBatchMatchesPyTorch) {
   const Case c("published_view");
-  EXPECT_LE(scaled_max_diff(encode_batch(c).matrix(), golden(c.name, "features")), kParity);
+  expect_features_match(encode_batch(c), golden(c.name, "features"), 256);
+}
+
+TEST(ObservationEncoder, PublishedViewOnRealReprojectedViewsMatchesPyTorch) {
+  const Case c("published_view");
+  expect_features_match(encode_batch(c, nullptr, "real_"), golden(c.name, "real_features"), 256);
 }
 
 TEST(ObservationEncoder, ThreeViewsInSortedKeyOrderMatchPyTorch) {
@@ -135,7 +153,7 @@ TEST(ObservationEncoder, ThreeViewsInSortedKeyOrderMatchPyTorch) {
   EXPECT_EQ(enc.rgb_keys(), (std::vector<std::string>{"xy_plane", "xz_plane", "yz_plane"}));
   EXPECT_EQ(enc.pointmap_keys(), (std::vector<std::string>{"pmp_xy_plane", "pmp_xz_plane", "pmp_yz_plane"}));
   EXPECT_EQ(enc.feature_dim(), 3u * 256u + 28u);
-  EXPECT_LE(scaled_max_diff(encode_batch(c).matrix(), golden(c.name, "features")), kParity);
+  expect_features_match(encode_batch(c), golden(c.name, "features"), 3 * 256);
 }
 
 TEST(ObservationEncoder, RgbChainIsBitExactWithPyTorch) {
