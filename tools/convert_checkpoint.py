@@ -44,8 +44,8 @@ PUBLISHED_RIG = {
     "workspace_bounds": [[-0.6, 0.6], [-0.5, 0.38], [0.6, 1.5]],
     "voxel_size": 0.005, "fov_deg": 37, "image_size": [224, 224], "point_size": 2, "channel_order": "bgr",
 }
-RIG_FILES = [os.path.join(HERE, "..", "examples", "data", "robotwin_rig.json"),
-             os.path.join(HERE, "..", "share", "remapdp", "robotwin_rig.json")]
+RIG_FILES = [os.path.normpath(os.path.join(HERE, "..", "examples", "data", "robotwin_rig.json")),
+             os.path.normpath(os.path.join(HERE, "..", "share", "remapdp", "robotwin_rig.json"))]
 
 # Sizes the published code takes from torch.hub's dinov2_vits14 and hard-codes in SpatialEncoder.
 DINO_DEFAULTS = {"embed_dim": 384, "depth": 12, "num_heads": 6, "mlp_dim": 1536, "patch_size": 14}

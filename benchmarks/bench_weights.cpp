@@ -1,0 +1,139 @@
+// Opening a published-size .rmap (about 320 M stored parameters, the three DINOv2 copies merged) into
+// a checked set of views, and what reading its bytes costs. The file is generated once in /tmp.
+#include <benchmark/benchmark.h>
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "remapdp/io/model_spec.hpp"
+#include "remapdp/io/weights.hpp"
+
+namespace {
+
+using remapdp::io::DType;
+using remapdp::io::Weights;
+
+const char* const kPath = "/tmp/remapdp_bench_published_f32.rmap";
+
+nlohmann::json normalizer(int width) {
+  return {{"scale", std::vector<double>(static_cast<std::size_t>(width), 2.0)},
+          {"offset", std::vector<double>(static_cast<std::size_t>(width), -1.0)}};
+}
+
+// The published RoboTwin sizes of docs/model-config.md.
+nlohmann::json published_config() {
+  nlohmann::json model = {
+      {"horizon", 16}, {"n_obs_steps", 2}, {"n_action_steps", 8}, {"action_dim", 14},
+      {"rgb_keys", {"xy_plane", "xz_plane", "yz_plane"}},
+      {"pointmap_keys", {"pmp_xy_plane", "pmp_xz_plane", "pmp_yz_plane"}},
+      {"lowdim_keys", {"agent_pos"}}, {"lowdim_dims", {28}}, {"image_size", {224, 224}},
+      {"dino", {{"embed_dim", 384}, {"depth", 12}, {"num_heads", 6}, {"mlp_dim", 1536}, {"patch_size", 14},
+                {"ln_eps", 1e-6}, {"pos_embed_grid", 37}, {"interpolate_offset", 0.1}}},
+      {"pointmap_vit", {{"embed_dim", 128}, {"depth", 4}, {"num_heads", 4}, {"ff_dim", 512}, {"patch_size", 14},
+                        {"ln_eps", 1e-5}}},
+      {"fusion", {{"d_model", 256}, {"depth", 2}, {"num_heads", 4}, {"ff_dim", 1024}, {"ln_eps", 1e-5}}},
+      {"unet", {{"input_dim", 14}, {"global_cond_dim", 1592}, {"step_embed_dim", 128},
+                {"down_dims", {512, 1024, 2048}}, {"kernel_size", 5}, {"n_groups", 8}, {"cond_predict_scale", true}}},
+      {"scheduler", {{"type", "ddpm"}, {"num_train_timesteps", 100}, {"beta_schedule", "squaredcos_cap_v2"},
+                     {"clip_sample", true}, {"clip_sample_range", 1.0}, {"prediction_type", "epsilon"},
+                     {"variance_type", "fixed_small"}, {"num_inference_steps", 100}}},
+      {"preprocess", {{"mode", "published"}, {"rgb_input", "uint8/255"}, {"channel_order", "bgr"}}},
+      {"rig", nlohmann::json::object()}};
+  for (const char* key : {"xy_plane", "xz_plane", "yz_plane", "pmp_xy_plane", "pmp_xz_plane", "pmp_yz_plane"}) {
+    model["normalizer"][key] = normalizer(3);
+  }
+  model["normalizer"]["agent_pos"] = normalizer(28);
+  model["normalizer"]["action"] = normalizer(14);
+  return model;
+}
+
+// Distinct values per tensor, except that the three DINOv2 copies are equal (and so stored once).
+void write_published_file() {
+  const nlohmann::json model = published_config();
+  remapdp::io::WeightsWriter writer;
+  writer.set_metadata({{"format", "remapdp.rmap"}, {"model", model}});
+  std::vector<float> values;
+  std::uint32_t seed = 0;
+  for (const auto& spec : remapdp::io::model_tensor_specs(model)) {
+    std::size_t n = 1;
+    for (std::int64_t d : spec.shape) n *= static_cast<std::size_t>(d);
+    values.resize(n);
+    const bool dino_copy = spec.name.find("xz_plane.") != std::string::npos || spec.name.find("yz_plane.") != std::string::npos;
+    if (!dino_copy || spec.name.find("pmp_") != std::string::npos) ++seed;
+    for (std::size_t i = 0; i < n; ++i) values[i] = static_cast<float>((seed * 2654435761u + i) % 1000) * 1e-3f;
+    writer.add(spec.name, DType::kF32, spec.shape, values.data());
+  }
+  writer.write(kPath);
+}
+
+const Weights& published_file() {
+  static const Weights weights = [] {
+    if (!std::filesystem::exists(kPath)) write_published_file();
+    Weights w = Weights::open(kPath);
+    remapdp::io::check_model_tensors(w);
+    return w;
+  }();
+  return weights;
+}
+
+void report(benchmark::State& state, const Weights& w) {
+  std::size_t params = 0;
+  for (const auto& t : w.tensors()) params += t.numel();
+  state.counters["tensors"] = static_cast<double>(w.tensors().size());
+  state.counters["stored_MB"] = static_cast<double>(w.stored_bytes()) / 1e6;
+  state.counters["params_M"] = static_cast<double>(params) / 1e6;
+}
+
+// The load path of a Policy: map, validate the file, check every tensor against the configuration.
+void BM_WeightsOpenChecked(benchmark::State& state) {
+  report(state, published_file());
+  for (auto _ : state) {
+    Weights w = Weights::open(kPath);
+    remapdp::io::check_model_tensors(w);
+    benchmark::DoNotOptimize(w.tensors().data());
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * published_file().tensors().size()));
+}
+BENCHMARK(BM_WeightsOpenChecked)->Unit(benchmark::kMillisecond);
+
+// Mapping, then touching every page once, as load-time weight packing does (page cache warm).
+void BM_WeightsOpenAndFaultIn(benchmark::State& state) {
+  const std::size_t bytes = published_file().stored_bytes();
+  for (auto _ : state) {
+    Weights w = Weights::open(kPath);
+    std::uint64_t sum = 0;
+    for (const auto& t : w.tensors()) {
+      for (std::size_t at = 0; at < t.bytes; at += 4096) sum += static_cast<std::uint8_t>(t.data[at]);
+    }
+    benchmark::DoNotOptimize(sum);
+  }
+  state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * bytes));
+}
+BENCHMARK(BM_WeightsOpenAndFaultIn)->Unit(benchmark::kMillisecond);
+
+// The plain-read fallback: the whole file copied into aligned memory (page cache warm).
+void BM_WeightsOpenByReading(benchmark::State& state) {
+  const std::size_t bytes = published_file().file_size();
+  for (auto _ : state) {
+    Weights w = Weights::open(kPath, Weights::Load::kRead);
+    benchmark::DoNotOptimize(w.tensors().data());
+  }
+  state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * bytes));
+}
+BENCHMARK(BM_WeightsOpenByReading)->Unit(benchmark::kMillisecond);
+
+// --verify: CRC-32 over every stored byte once.
+void BM_WeightsVerifyChecksums(benchmark::State& state) {
+  const Weights& w = published_file();
+  for (auto _ : state) w.verify_checksums();
+  state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * w.stored_bytes()));
+}
+BENCHMARK(BM_WeightsVerifyChecksums)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
