@@ -107,7 +107,7 @@ TEST(Gemm, PrimeShapesAcrossKBlocksMatchNaiveProduct) {
   for (const Case& c : all_cases()) {
     check_against_naive(13, 17, 19, c);
     check_against_naive(101, 389, 37, c);
-    check_against_naive(7, 193, 131, c);
+    check_against_naive(7, 2 * kGemmKc + 13, 131, c);  // three K blocks, the last one partial
   }
 }
 
@@ -142,7 +142,7 @@ TEST(Gemm, ResultsAreBitIdenticalForOneTwoAndThreeThreads) {
     std::size_t m, k, n;
   };
   for (const Case& c : all_cases())
-    for (Shape s : {Shape{257, 384, 1152}, Shape{257, 1536, 128}, Shape{31, 200, 64}}) {
+    for (Shape s : {Shape{257, 384, 1152}, Shape{257, 1536, 128}, Shape{31, kGemmKc + 200, 64}}) {
       const auto a = random_values(s.m * s.k, 41);
       const auto w = random_values(s.n * s.k, 42);
       const auto bias = random_values(s.n, 43);

@@ -13,6 +13,9 @@ using test::Golden;
 using test::load;
 using test::scaled_max_diff;
 
+// Float32 sums of a few hundred products in another order than PyTorch's: ~1e-6 of the scale.
+constexpr double kGemmParity = 1e-5;
+
 Golden golden(const std::string& name) { return load(test::test_data("nn_layers/" + name + ".npy")); }
 
 Linear linear(const std::string& prefix) {
@@ -25,7 +28,7 @@ TEST(Layers, LinearMatchesTorchLinear) {
   const Linear layer = linear("linear");
   Tensor y{x.shape[0], layer.out_features()};
   layer.forward(x.matrix(), y.matrix(), Context{});
-  EXPECT_LE(scaled_max_diff(y.matrix(), golden("linear_out")), 1e-6);
+  EXPECT_LE(scaled_max_diff(y.matrix(), golden("linear_out")), kGemmParity);
 }
 
 TEST(Layers, LayerNormMatchesTorchLayerNorm) {
@@ -73,7 +76,7 @@ Tensor attend(const Golden& x, const Linear& qkv, const Linear& proj, std::size_
 
 TEST(Layers, AttentionMatchesDinoV2Attention) {
   const Tensor out = attend(golden("tokens"), linear("dino_attn_qkv"), linear("dino_attn_proj"), 6, nullptr);
-  EXPECT_LE(scaled_max_diff(out.matrix(), golden("dino_attn_out")), 1e-5);
+  EXPECT_LE(scaled_max_diff(out.matrix(), golden("dino_attn_out")), kGemmParity);
 }
 
 TEST(Layers, AttentionMatchesTorchMultiheadAttention) {
@@ -81,7 +84,7 @@ TEST(Layers, AttentionMatchesTorchMultiheadAttention) {
   const Linear in_proj(golden("mha_in_proj_weight").matrix(), golden("mha_in_proj_bias").values);
   const Linear out_proj(golden("mha_out_proj_weight").matrix(), golden("mha_out_proj_bias").values);
   const Tensor out = attend(x, in_proj, out_proj, 4, nullptr);
-  EXPECT_LE(scaled_max_diff(out.matrix(), golden("mha_out")), 1e-5);
+  EXPECT_LE(scaled_max_diff(out.matrix(), golden("mha_out")), kGemmParity);
 }
 
 TEST(Layers, AttentionIsBitIdenticalForOneTwoAndThreeThreads) {
@@ -103,7 +106,7 @@ TEST(Layers, PatchEmbeddingMatchesTorchConv2d) {
   Tensor tokens{embed.patches(224, 224), embed.out_features()};
   Tensor columns{embed.patches(224, 224), 3 * 14 * 14};
   embed.forward(image.values.data(), 224, 224, tokens.matrix(), columns, Context{});
-  EXPECT_LE(scaled_max_diff(tokens.matrix(), golden("patch_out")), 1e-6);
+  EXPECT_LE(scaled_max_diff(tokens.matrix(), golden("patch_out")), kGemmParity);
 }
 
 TEST(Layers, ResidualAddRoundsTheLayerScaleProductFirst) {

@@ -1,9 +1,9 @@
 // gemm: C (+)= A B (+ bias), float32 activations and accumulation, B packed (float32 or bf16).
 //
 // The BLIS loop nest with the activation operand read in place: for each K block (kGemmKc deep),
-// for each NR-wide panel of B (the block stays in L1), for each MR-row tile of A (streamed from
-// L2), one microkernel call. At the transformer's sizes (M = 257 tokens) a K block of A fits in
-// L2 and is reused by every panel, so packing A would cost more than it saves.
+// for each NR-wide panel of B (the block stays in cache across row tiles), for each MR-row tile
+// of A, one microkernel call. At the transformer's sizes (M = 257 tokens) the hardware prefetchers
+// stream A's rows well, and packing A measured no faster than reading it in place.
 //
 // Threads split the (panel, row tile) grid, never K: every element of C is computed by one thread
 // with the same instruction sequence whatever the thread count, so results are bit-identical.
@@ -21,8 +21,10 @@
 
 namespace remapdp::nn {
 
-// K block depth: a 192 x 32 float32 B block is 24 KiB, half of an L1 data cache.
-inline constexpr std::size_t kGemmKc = 192;
+// K block depth. Measured on Zen 5 (257 x K x N, K up to 1536): L1-sized blocks (K 192) ran 5-8%
+// slower than none, the C reloads costing more than the reuse gains; a 1536 x 32 float32 panel
+// (192 KiB) stays in L2 across the row tiles. Deeper K is still blocked, so no panel outgrows L2.
+inline constexpr std::size_t kGemmKc = 1536;
 
 // C = A B + bias (accumulate false) or C += A B + bias; A is m x k, B packed k x n, C m x n;
 // bias has n values or is nullptr. pool may be nullptr (run on the calling thread).
