@@ -73,9 +73,11 @@ void microkernel_scalar(const MicroTile& t) {
 #define REMAPDP_TARGET_AVX512 __attribute__((target("avx512f,avx512bw,avx512dq,avx512vl,fma")))
 #define REMAPDP_TARGET_AVX2 __attribute__((target("avx2,fma")))
 // GCC 12's intrinsics headers initialise _mm512_undefined_* from themselves, which -Wall reports.
+#if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wuninitialized"
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 
 REMAPDP_TARGET_AVX512 inline __m512 load16_avx512(const float* p) { return _mm512_loadu_ps(p); }
 REMAPDP_TARGET_AVX512 inline __m512 load16_avx512(const std::uint16_t* p) {
@@ -203,7 +205,9 @@ template <typename BType, std::size_t... Rows>
 constexpr std::array<Microkernel, sizeof...(Rows)> avx2_table(std::index_sequence<Rows...>) {
   return {&microkernel_avx2<static_cast<int>(Rows) + 1, BType>...};
 }
+#if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic pop
+#endif
 #endif  // REMAPDP_X86
 
 // The microkernel of `isa` for tiles of m rows (1 <= m <= MR); B packed as BType.

@@ -55,9 +55,11 @@ inline void residual_add_row_scalar(float* x, const float* y, const float* scale
 
 #ifdef REMAPDP_X86
 // GCC 12's intrinsics headers initialise _mm512_undefined_* from themselves, which -Wall reports.
+#if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wuninitialized"
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 // ---- AVX-512 rows --------------------------------------------------------------------------
 
 // exp(x): x = n ln2 + r, |r| <= ln2 / 2, Cephes' degree-6 polynomial, 2^n by scalef.
@@ -164,7 +166,9 @@ REMAPDP_TARGET_AVX512 inline void residual_add_row_avx512(float* x, const float*
     _mm512_mask_storeu_ps(x + i, m, _mm512_add_ps(_mm512_maskz_loadu_ps(m, x + i), term));
   }
 }
+#if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic pop
+#endif
 #endif  // REMAPDP_X86
 
 // ---- dispatch ------------------------------------------------------------------------------
