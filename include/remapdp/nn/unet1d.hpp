@@ -70,6 +70,8 @@ struct UnetConfig {
       require(d > 0 && d % n_groups == 0, "model config: unet.down_dims entry ", d, " must be a positive multiple of ",
               "n_groups ", n_groups);
     }
+    require(down_dims.front() % 8 == 0, "model config: unet.down_dims[0] ", down_dims.front(),
+            " must be a multiple of 8: the published final_conv GroupNorm always has 8 groups");
     require(input_dim > 0 && global_cond_dim >= 0 && num_train_timesteps > 0,
             "model config: unet sizes and scheduler.num_train_timesteps must be positive");
   }
@@ -77,6 +79,8 @@ struct UnetConfig {
 
 class ConditionalUnet1D {
  public:
+  static constexpr int kFinalConvGroups = 8;
+
   // Reads the U-Net tensors `prefix`* (published names) and packs them in `format`.
   ConditionalUnet1D(const io::Weights& weights, WeightFormat format, ThreadPool& pool,
                     const std::string& prefix = "model.")
@@ -175,7 +179,8 @@ class ConditionalUnet1D {
       length *= 2;
     }
     conv1d(final_block_, cur, length, act_[1].data(), conv_ws_, pool_);
-    conv_group_norm_mish(act_[1].data(), length, final_norm_);
+    // QUIRK (published): final_conv's Conv1dBlock keeps its default 8 groups, whatever n_groups says.
+    conv_group_norm_mish(act_[1].data(), length, final_norm_, kFinalConvGroups);
     conv1d(final_conv_, act_[1].data(), length, eps, conv_ws_, pool_);
   }
 
@@ -349,8 +354,8 @@ class ConditionalUnet1D {
     return PackedConv1d::linear(w.data, b.data, out, in, load.format);
   }
 
-  void conv_group_norm_mish(float* h, int length, const GroupNorm& norm) {
-    group_norm_mish(h, std::size_t(length), norm.gamma.size(), std::size_t(config_.n_groups), 1e-5f, norm.gamma.data(),
+  void conv_group_norm_mish(float* h, int length, const GroupNorm& norm, int groups) {
+    group_norm_mish(h, std::size_t(length), norm.gamma.size(), std::size_t(groups), 1e-5f, norm.gamma.data(),
                     norm.beta.data(), norm_scale_.data(), norm_shift_.data());
   }
 
@@ -360,7 +365,7 @@ class ConditionalUnet1D {
     const std::size_t n = std::size_t(length) * out;
     float* h = act_[4].data();
     conv1d(b.conv0, x, length, h, conv_ws_, pool_);
-    conv_group_norm_mish(h, length, b.norm0);
+    conv_group_norm_mish(h, length, b.norm0, config_.n_groups);
     const float* film = film_now_.data() + b.film_offset;
     for (float* row = h; row != h + n; row += out) {
       if (config_.cond_predict_scale) {
@@ -370,7 +375,7 @@ class ConditionalUnet1D {
       }
     }
     conv1d(b.conv1, h, length, y, conv_ws_, pool_);
-    conv_group_norm_mish(y, length, b.norm1);
+    conv_group_norm_mish(y, length, b.norm1, config_.n_groups);
     const float* residual = x;
     if (b.in != b.out) {
       conv1d(b.residual, x, length, act_[5].data(), conv_ws_, pool_);
