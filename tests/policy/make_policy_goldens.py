@@ -3,11 +3,12 @@ remapdp-convert, and the reference policy's outputs on the bundled sample episod
 
     make_policy_goldens.py OUT_DIR SOURCE_DIR SIZE   (SIZE: small | published)
 
-Writes OUT_DIR/SIZE/: model.rmap, rig.json, noise.npy (100 draws), views_fK_NAME_{rgb,pointmap}.npy
+Writes OUT_DIR/SIZE/: model.rmap, rig.json, episode.json (the sample episode with that rig), noise.npy (100 draws), views_fK_NAME_{rgb,pointmap}.npy
 for each episode frame K, and for each call of a control loop over the episode (history rules of
 REFERENCE.md 2: the oldest frame repeated while fewer than n_obs_steps exist) the reference's
 call_C_{action,horizon,features}.npy; call_C uses frames `calls.json`[C]. ddim10_* repeats the
-last call with a 10-step DDIM scheduler.
+last call with a 10-step DDIM scheduler. At the small size, decisions_* is a case where the RGB
+chain's batch decision changes when a frame joins the history (see decisions_case).
 """
 
 import json
@@ -20,8 +21,8 @@ import numpy as np
 import torch
 
 from remapdp_reference import geometry
-from remapdp_reference.checkpoint import model_config, random_policy, save_checkpoint
-from remapdp_reference.scheduler import DDIMScheduler
+from remapdp_reference.checkpoint import model_config, random_policy, range_normalizer, save_checkpoint
+from remapdp_reference.scheduler import DDIMScheduler, make_scheduler
 
 
 def load_episode(path):
@@ -39,6 +40,20 @@ def load_episode(path):
                             "world_to_camera": np.asarray(cam["world_to_camera"], dtype=np.float64)})
         frames.append((cameras, np.asarray(frame["state"], dtype=np.float32)))
     return frames
+
+
+def write_episode_with_rig(path, rig, out):
+    """The sample episode with `rig` and absolute image paths, for `remapdp predict`."""
+    with open(path) as f:
+        episode = json.load(f)
+    root = os.path.dirname(os.path.abspath(path))
+    for frame in episode["frames"]:
+        for cam in frame["cameras"]:
+            cam["rgb"] = os.path.join(root, cam["rgb"])
+            cam["depth"] = os.path.join(root, cam["depth"])
+    episode["rig"] = rig
+    with open(out, "w") as f:
+        json.dump(episode, f)
 
 
 def obs_dict(policy, history):
@@ -63,6 +78,29 @@ def run_call(policy, history, noise, prefix, out):
     np.save(os.path.join(out, prefix + "_features.npy"), features.numpy().astype(np.float32))
 
 
+def convert(policy, out, name, source, published=False):
+    """Saves `policy` as a workspace checkpoint and converts it with remapdp-convert to OUT/name.rmap."""
+    checkpoint = os.path.join(out, name + ".ckpt")
+    save_checkpoint(checkpoint, policy, seed=7, published_sizes=published)
+    subprocess.run([sys.executable, os.path.join(source, "tools/convert_checkpoint.py"), checkpoint,
+                    os.path.join(out, name + ".rmap"), "--rig", os.path.join(out, "rig.json")], check=True)
+    os.remove(checkpoint)
+
+
+def decisions_case(policy, views, frames, noise, out, source):
+    """An rgb normaliser fitted on [0, 0.8]: a dark frame alone stays <= 1 after it, a bright one
+    goes above, so the batch's "max > 1" decision flips when the bright frame joins the history."""
+    for key in policy.rgb_keys:
+        policy.normalizer.set_params(key, *range_normalizer([0, 0, 0], [0.8, 0.8, 0.8]))
+    policy.model_cfg["normalizer"] = policy.normalizer.to_config()
+    convert(policy, out, "decisions_model", source)
+    dark = {name: dict(view, rgb=(view["rgb"] // 2)) for name, view in views[0].items()}
+    for name, view in dark.items():
+        np.save(os.path.join(out, f"views_dark_{name}_rgb.npy"), view["rgb"])
+    run_call(policy, [(dark, frames[0][1]), (dark, frames[0][1])], noise, "decisions_call_0", out)
+    run_call(policy, [(dark, frames[0][1]), (views[1], frames[1][1])], noise, "decisions_call_1", out)
+
+
 def main():
     out_root, source, size = sys.argv[1], sys.argv[2], sys.argv[3]
     out = os.path.join(out_root, size)
@@ -77,13 +115,11 @@ def main():
         json.dump(rig, f, indent=1)
 
     policy = random_policy(cfg, seed=7)
-    checkpoint = os.path.join(out, "model.ckpt")
-    save_checkpoint(checkpoint, policy, seed=7, published_sizes=size == "published")
-    subprocess.run([sys.executable, os.path.join(source, "tools/convert_checkpoint.py"), checkpoint,
-                    os.path.join(out, "model.rmap"), "--rig", os.path.join(out, "rig.json")], check=True)
-    os.remove(checkpoint)
+    convert(policy, out, "model", source, published=size == "published")
 
-    frames = load_episode(os.path.join(source, "examples/data/sample_episode/episode.json"))
+    episode_path = os.path.join(source, "examples/data/sample_episode/episode.json")
+    frames = load_episode(episode_path)
+    write_episode_with_rig(episode_path, rig, os.path.join(out, "episode.json"))
     views = [geometry.observation(cameras, rig) for cameras, _ in frames]
     for k, frame_views in enumerate(views):
         for name, view in frame_views.items():
@@ -108,6 +144,9 @@ def main():
                                            clip_sample=True, prediction_type="epsilon")
     policy.noise_scheduler.set_timesteps(10)
     run_call(policy, [(views[k], frames[k][1]) for k in calls[-1]], noise, "ddim10", out)
+    if size == "small":
+        policy.noise_scheduler = make_scheduler(cfg)
+        decisions_case(policy, views, frames, noise, out, source)
 
 
 if __name__ == "__main__":

@@ -9,5 +9,6 @@ void add_reproject_command(CLI::App& app);
 void add_render_episode_command(CLI::App& app);
 void add_inspect_command(CLI::App& app);
 void add_init_model_command(CLI::App& app);
+void add_predict_command(CLI::App& app);
 
 }  // namespace remapdp::cli

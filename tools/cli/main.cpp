@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   remapdp::cli::add_render_episode_command(app);
   remapdp::cli::add_inspect_command(app);
   remapdp::cli::add_init_model_command(app);
+  remapdp::cli::add_predict_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,378 @@
+// Policy: a ReMAP-DP checkpoint (.rmap) as one object. Camera frames and robot state in, action
+// chunks out, as the published PyTorch policy computes them (REFERENCE.md 1-3).
+//
+//   remapdp::Policy policy("model.rmap");
+//   remapdp::diffusion::GaussianNoise noise(seed);
+//   for (;;) {
+//     policy.observe(cameras, state.data(), state.size());   // reprojected and encoded once, now
+//     const remapdp::ActionChunk& chunk = policy.predict(noise);
+//   }
+//
+// Every workspace is allocated when the policy is built (and the first time a frame size or a
+// sampler is seen): observe() and predict() after warm-up do not touch the heap.
+#pragma once
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "remapdp/core/error.hpp"
+#include "remapdp/core/thread_pool.hpp"
+#include "remapdp/diffusion/noise.hpp"
+#include "remapdp/diffusion/sampler.hpp"
+#include "remapdp/diffusion/scheduler.hpp"
+#include "remapdp/geometry/rig.hpp"
+#include "remapdp/io/model_spec.hpp"
+#include "remapdp/io/rig_json.hpp"
+#include "remapdp/io/weights.hpp"
+#include "remapdp/nn/observation_encoder.hpp"
+#include "remapdp/nn/unet1d.hpp"
+
+namespace remapdp {
+
+struct PolicyOptions {
+  int threads = ThreadPool::default_thread_count();
+  nn::WeightFormat weights = nn::WeightFormat::kF32;  // kBF16: matrices packed bf16 (fast mode)
+  // Published (QUIRK): points outside a virtual view pile up on its border; kDiscard drops them.
+  geometry::OutOfView out_of_view = geometry::OutOfView::kClampToBorder;
+  std::optional<geometry::Rig> rig;  // replaces the model's rig (same views and image size)
+};
+
+enum class SamplerKind { kTrained, kDdim };
+
+struct SamplerOptions {
+  SamplerKind kind = SamplerKind::kTrained;  // the checkpoint's scheduler (DDPM, 100 steps, published)
+  int steps = 10;                            // DDIM steps, for kDdim
+};
+
+// One view made by the caller: rgb CV_8UC3 in the model's channel order, pointmap CV_32FC3 (world xyz).
+struct ViewImages {
+  cv::Mat rgb;
+  cv::Mat pointmap;
+};
+
+struct ActionChunk {
+  int n_action_steps = 0, horizon = 0, action_dim = 0;
+  std::vector<float> executed;    // n_action_steps x action_dim: rows [n_obs_steps - 1, + n_action_steps)
+  std::vector<float> trajectory;  // horizon x action_dim, un-normalised
+};
+
+struct StageTimings {
+  double reproject_ms = 0;  // last observe(): fusion, voxel grid, views
+  double encode_ms = 0;     // last observe(): encoder (including re-encoded history frames)
+  double sample_ms = 0;     // last predict(): the whole reverse diffusion
+  int frames_reencoded = 0; // last observe(): cached frames whose RGB-chain decisions changed
+};
+
+class Policy {
+ public:
+  explicit Policy(const std::string& model_path, PolicyOptions options = {})
+      : weights_(io::Weights::open(model_path)),
+        model_(checked_config(weights_)),
+        pool_(options.threads),
+        context_{&pool_, cpu_features().best_isa()},
+        builder_(network_rig(options.rig ? *options.rig : io::rig_from_json(model_.at("rig"), model_path + ": rig")),
+                 options.out_of_view),
+        encoder_(weights_, nn::PackingOptions{context_.isa, options.weights}),
+        unet_(weights_, options.weights, pool_),
+        trained_(diffusion::SchedulerConfig::from_model_config(model_), unet_.config().horizon,
+                 unet_.config().input_dim) {
+    horizon_ = unet_.config().horizon;
+    action_dim_ = unet_.config().input_dim;
+    n_obs_steps_ = model_.at("n_obs_steps").get<int>();
+    n_action_steps_ = model_.at("n_action_steps").get<int>();
+    const nlohmann::json& action = model_.at("normalizer").at("action");
+    action_scale_ = action.at("scale").get<std::vector<float>>();
+    action_offset_ = action.at("offset").get<std::vector<float>>();
+    map_views_to_keys(model_path);
+    for (std::size_t d : lowdim_dims_) state_dim_ += d;
+    allocate();
+  }
+
+  Policy(const Policy&) = delete;  // holds views into its own mapped weights
+  Policy& operator=(const Policy&) = delete;
+
+  int horizon() const { return horizon_; }
+  int n_obs_steps() const { return n_obs_steps_; }
+  int n_action_steps() const { return n_action_steps_; }
+  int action_dim() const { return action_dim_; }
+  std::size_t state_dim() const { return state_dim_; }
+  std::size_t feature_dim() const { return encoder_.feature_dim(); }
+  const geometry::Rig& rig() const { return builder_.rig(); }
+  const nlohmann::json& model_config() const { return model_; }
+  const StageTimings& timings() const { return timings_; }
+  // The views made by the last observe() from camera frames, in the rig's order.
+  const std::vector<geometry::RenderedView>& last_views() const { return builder_.views(); }
+
+  // Forgets the observation history (a new episode).
+  void reset() { observed_ = 0; }
+
+  // One control step: the cameras are fused and reprojected, the frame encoded and kept.
+  void observe(const std::vector<geometry::RgbdFrame>& cameras, const float* state, std::size_t state_size) {
+    const auto start = Clock::now();
+    const std::vector<geometry::RenderedView>& views = builder_.build(cameras);
+    FrameRecord& record = push_frame(state, state_size);
+    for (std::size_t v = 0; v < views.size(); ++v) {
+      store_view(views[v].rgb, views[v].pointmap, v, record);
+    }
+    timings_.reproject_ms = elapsed_ms(start);
+    encode_history();
+  }
+
+  // One control step from views the caller made, one per rig view in the rig's order.
+  void observe_views(const std::vector<ViewImages>& views, const float* state, std::size_t state_size) {
+    require(views.size() == rig().views.size(), "observe_views: got ", views.size(), " views, the rig has ",
+            rig().views.size());
+    for (std::size_t v = 0; v < views.size(); ++v) check_view(views[v], rig().views[v].name);
+    FrameRecord& record = push_frame(state, state_size);
+    for (std::size_t v = 0; v < views.size(); ++v) store_view(views[v].rgb, views[v].pointmap, v, record);
+    timings_.reproject_ms = 0;
+    encode_history();
+  }
+
+  // Samples an action chunk conditioned on the last n_obs_steps frames.
+  const ActionChunk& predict(diffusion::NoiseSource& noise, const SamplerOptions& options = {}) {
+    require(observed_ > 0, "predict: no frame observed yet; call observe() first");
+    const auto start = Clock::now();
+    for (int i = 0; i < n_obs_steps_; ++i) {
+      const float* feature = history_feature(static_cast<std::size_t>(i));
+      std::copy(feature, feature + feature_dim(), condition_.begin() + static_cast<std::ptrdiff_t>(i * feature_dim()));
+    }
+    unet_.set_global_condition(condition_.data());
+    diffusion::Sampler& sampler = sampler_for(options);
+    sampler.sample(noise, [this](const float* x, int t, float* eps) { unet_.predict_noise(x, t, eps); },
+                   sample_.data());
+    unnormalize_actions();
+    timings_.sample_ms = elapsed_ms(start);
+    return chunk_;
+  }
+
+  // Feature of history slot i (0 = oldest of the n_obs_steps frames the next predict() uses).
+  const float* history_feature(std::size_t i) const { return record_at(i).feature.data(); }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+
+  struct FrameRecord {
+    std::vector<AlignedBuffer<float>> rgb;        // per rgb key (sorted): (3, H, W) = uint8 / 255
+    std::vector<AlignedBuffer<float>> pointmaps;  // per pointmap key: (3, H, W)
+    std::vector<float> state;
+    std::vector<nn::RgbStatistics> statistics;    // per rgb key
+    std::vector<nn::RgbDecisions> decisions;      // what `feature` was encoded with
+    std::vector<float> feature;
+    bool encoded = false;
+  };
+
+  static double elapsed_ms(Clock::time_point start) {
+    return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+  }
+
+  static const nlohmann::json& checked_config(const io::Weights& weights) {
+    io::check_model_tensors(weights);
+    const nlohmann::json& model = weights.model_config();
+    require(model.contains("rig"), weights.path(), ": the model config has no rig");
+    return model;
+  }
+
+  // The network reads images in the checkpoint's channel order, whatever the rig file says.
+  geometry::Rig network_rig(geometry::Rig rig) const {
+    const std::string order = model_.at("preprocess").at("channel_order").get<std::string>();
+    rig.channel_order = order == "bgr" ? geometry::ChannelOrder::kBgr : geometry::ChannelOrder::kRgb;
+    const auto size = model_.at("image_size").get<std::vector<int>>();  // [height, width]
+    require(rig.height == size[0] && rig.width == size[1], "rig: image_size ", rig.width, "x", rig.height,
+            " differs from the model's ", size[1], "x", size[0]);
+    return rig;
+  }
+
+  // Rig view NAME feeds keys NAME_plane and pmp_NAME_plane; the encoder takes keys sorted.
+  void map_views_to_keys(const std::string& model_path) {
+    const auto& views = builder_.rig().views;
+    const auto& rgb_keys = encoder_.rgb_keys();
+    require(views.size() == rgb_keys.size(), model_path, ": the rig has ", views.size(), " views, the model ",
+            rgb_keys.size(), " rgb keys");
+    for (const geometry::RigView& view : views) {
+      const auto key = std::find(rgb_keys.begin(), rgb_keys.end(), view.name + "_plane");
+      require(key != rgb_keys.end(), model_path, ": rig view '", view.name, "' feeds no rgb key (expected '",
+              view.name, "_plane')");
+      const std::size_t k = static_cast<std::size_t>(key - rgb_keys.begin());
+      require(encoder_.pointmap_keys()[k] == "pmp_" + *key, model_path, ": rgb key '", *key,
+              "' is paired with pointmap key '", encoder_.pointmap_keys()[k], "', expected 'pmp_", *key, "'");
+      key_of_view_.push_back(k);
+    }
+    for (int d : model_.at("lowdim_dims").get<std::vector<int>>()) lowdim_dims_.push_back(static_cast<std::size_t>(d));
+  }
+
+  void allocate() {
+    const std::size_t planes = 3 * encoder_.image_pixels();
+    history_.resize(static_cast<std::size_t>(n_obs_steps_));
+    for (FrameRecord& r : history_) {
+      r.rgb.resize(encoder_.views());
+      r.pointmaps.resize(encoder_.views());
+      for (auto& b : r.rgb) b.resize(planes);
+      for (auto& b : r.pointmaps) b.resize(planes);
+      r.state.resize(state_dim_);
+      r.statistics.resize(encoder_.views());
+      r.decisions.resize(encoder_.views());
+      r.feature.resize(encoder_.feature_dim());
+    }
+    window_decisions_.resize(encoder_.views());
+    condition_.resize(static_cast<std::size_t>(n_obs_steps_) * encoder_.feature_dim());
+    sample_.resize(static_cast<std::size_t>(horizon_ * action_dim_));
+    chunk_.n_action_steps = n_action_steps_;
+    chunk_.horizon = horizon_;
+    chunk_.action_dim = action_dim_;
+    chunk_.executed.resize(static_cast<std::size_t>(n_action_steps_ * action_dim_));
+    chunk_.trajectory.resize(sample_.size());
+    observation_.rgb.resize(encoder_.views());
+    observation_.pointmaps.resize(encoder_.views());
+    observation_.lowdim.resize(encoder_.lowdim_keys().size());
+  }
+
+  // History slot i of the window (0 = oldest); slots before the first frame repeat it.
+  std::size_t slot(std::size_t i) const {
+    const std::size_t n = static_cast<std::size_t>(n_obs_steps_);
+    const std::size_t missing = observed_ < n ? n - observed_ : 0;
+    const std::size_t age = i < missing ? 0 : i - missing;  // frames after the oldest available
+    const std::size_t oldest = observed_ < n ? 0 : observed_ - n;
+    return (oldest + age) % n;
+  }
+  const FrameRecord& record_at(std::size_t i) const { return history_[slot(i)]; }
+
+  FrameRecord& push_frame(const float* state, std::size_t state_size) {
+    require(state != nullptr || state_size == 0, "observe: state pointer is null");
+    require(state_size == state_dim_, "observe: the state has ", state_size, " values, the model expects ", state_dim_);
+    for (std::size_t i = 0; i < state_size; ++i) {
+      require(std::isfinite(state[i]), "observe: state[", i, "] is not finite");
+    }
+    FrameRecord& record = history_[observed_ % history_.size()];
+    ++observed_;
+    std::copy(state, state + state_size, record.state.begin());
+    record.encoded = false;
+    return record;
+  }
+
+  void check_view(const ViewImages& view, const std::string& name) const {
+    const int w = rig().width, h = rig().height;
+    require(view.rgb.type() == CV_8UC3 && view.rgb.cols == w && view.rgb.rows == h, "observe_views: view '", name,
+            "': rgb must be CV_8UC3 ", w, "x", h);
+    require(view.pointmap.type() == CV_32FC3 && view.pointmap.cols == w && view.pointmap.rows == h,
+            "observe_views: view '", name, "': pointmap must be CV_32FC3 ", w, "x", h);
+  }
+
+  // HxWx3 interleaved images -> the encoder's (3, H, W) planes; rgb as uint8 / 255 in float32.
+  void store_view(const cv::Mat& rgb, const cv::Mat& pointmap, std::size_t view, FrameRecord& record) const {
+    const std::size_t key = key_of_view_[view];
+    const std::size_t pixels = encoder_.image_pixels();
+    float* rgb_planes = record.rgb[key].data();
+    float* pmp_planes = record.pointmaps[key].data();
+    for (int r = 0; r < rgb.rows; ++r) {
+      const std::uint8_t* c = rgb.ptr<std::uint8_t>(r);
+      const float* p = pointmap.ptr<float>(r);
+      for (int x = 0; x < rgb.cols; ++x) {
+        const std::size_t at = static_cast<std::size_t>(r * rgb.cols + x);
+        for (std::size_t ch = 0; ch < 3; ++ch) {
+          rgb_planes[ch * pixels + at] = static_cast<float>(c[3 * x + ch]) / 255.0f;
+          pmp_planes[ch * pixels + at] = p[3 * x + ch];
+        }
+      }
+    }
+  }
+
+  nn::FrameObservation& observation_of(const FrameRecord& record) {
+    for (std::size_t k = 0; k < encoder_.views(); ++k) {
+      observation_.rgb[k] = record.rgb[k].data();
+      observation_.pointmaps[k] = record.pointmaps[k].data();
+    }
+    const float* state = record.state.data();
+    for (std::size_t k = 0; k < encoder_.lowdim_keys().size(); ++k) {
+      observation_.lowdim[k] = state;
+      state += lowdim_dims_[k];
+    }
+    return observation_;
+  }
+
+  // The published code takes the RGB chain's "max > 1" decisions over all frames of the window,
+  // so the newest frame is encoded with the window's decisions, and a cached frame is encoded
+  // again only when the window's decisions differ from those it was encoded with.
+  void encode_history() {
+    const auto start = Clock::now();
+    FrameRecord& newest = history_[(observed_ - 1) % history_.size()];
+    encoder_.statistics(observation_of(newest), newest.statistics.data());
+    const std::size_t window = std::min(observed_, history_.size());
+    for (std::size_t k = 0; k < encoder_.views(); ++k) {
+      nn::RgbStatistics merged;
+      for (std::size_t i = 0; i < window; ++i) merged = merged.merged(history_[i].statistics[k]);
+      window_decisions_[k] = merged.decisions();
+    }
+    timings_.frames_reencoded = 0;
+    for (std::size_t i = 0; i < window; ++i) {
+      FrameRecord& record = history_[i];
+      if (record.encoded && record.decisions == window_decisions_) continue;
+      if (record.encoded) ++timings_.frames_reencoded;
+      encoder_.encode_frame(observation_of(record), window_decisions_.data(), record.feature.data(), context_);
+      record.decisions = window_decisions_;
+      record.encoded = true;
+    }
+    timings_.encode_ms = elapsed_ms(start);
+  }
+
+  diffusion::Sampler& sampler_for(const SamplerOptions& options) {
+    if (options.kind == SamplerKind::kTrained) return trained_;
+    require(options.steps >= 1 && options.steps <= trained_.scheduler().config().num_train_timesteps,
+            "predict: DDIM steps must be in [1, ", trained_.scheduler().config().num_train_timesteps, "], got ",
+            options.steps);
+    if (!ddim_ || ddim_steps_ != options.steps) {
+      ddim_.emplace(trained_.scheduler().config().ddim(options.steps), horizon_, action_dim_);
+      ddim_steps_ = options.steps;
+    }
+    return *ddim_;
+  }
+
+  // (x - offset) / scale per action dimension, as the reference un-normalises.
+  void unnormalize_actions() {
+    for (int t = 0; t < horizon_; ++t) {
+      for (int d = 0; d < action_dim_; ++d) {
+        const std::size_t i = static_cast<std::size_t>(t * action_dim_ + d);
+        chunk_.trajectory[i] = (sample_[i] - action_offset_[static_cast<std::size_t>(d)]) /
+                               action_scale_[static_cast<std::size_t>(d)];
+      }
+    }
+    const auto first = chunk_.trajectory.begin() + (n_obs_steps_ - 1) * action_dim_;
+    std::copy(first, first + n_action_steps_ * action_dim_, chunk_.executed.begin());
+  }
+
+  io::Weights weights_;
+  const nlohmann::json& model_;
+  ThreadPool pool_;
+  nn::Context context_;
+  geometry::ObservationBuilder builder_;
+  nn::ObservationEncoder encoder_;
+  nn::ConditionalUnet1D unet_;
+  diffusion::Sampler trained_;
+  std::optional<diffusion::Sampler> ddim_;
+  int ddim_steps_ = 0;
+
+  int horizon_ = 0, action_dim_ = 0, n_obs_steps_ = 0, n_action_steps_ = 0;
+  std::size_t state_dim_ = 0;
+  std::vector<float> action_scale_, action_offset_;
+  std::vector<std::size_t> key_of_view_;  // rig view v feeds rgb/pointmap key key_of_view_[v]
+  std::vector<std::size_t> lowdim_dims_;
+
+  std::vector<FrameRecord> history_;  // ring of n_obs_steps frames
+  std::size_t observed_ = 0;          // frames observed since reset()
+  std::vector<nn::RgbDecisions> window_decisions_;
+  nn::FrameObservation observation_;
+  AlignedBuffer<float> condition_;
+  AlignedBuffer<float> sample_;
+  ActionChunk chunk_;
+  StageTimings timings_;
+};
+
+}  // namespace remapdp

@@ -1,0 +1,10 @@
+# The whole policy: reference goldens at a small and at the published size, the Policy API, the CLI.
+foreach(size small published)
+  remapdp_add_python_step(policy_goldens_${size} SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/make_policy_goldens.py
+    ARGS ${REMAPDP_TEST_DATA}/policy ${PROJECT_SOURCE_DIR} ${size} FIXTURE policy_goldens_${size})
+endforeach()
+set_tests_properties(policy_goldens_published PROPERTIES TIMEOUT 1200)
+
+remapdp_add_test(policy_parity SOURCES test_policy.cpp FIXTURES policy_goldens_small)
+remapdp_add_test(policy_cli SOURCES test_cli_predict.cpp FIXTURES policy_goldens_small policy_goldens_published)
+add_dependencies(policy_cli remapdp_cli)

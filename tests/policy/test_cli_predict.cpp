@@ -1,0 +1,130 @@
+// `remapdp predict` run as a user would: parity with the reference run, and bad input refused
+// with one line and a non-zero exit status.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "../support/test_support.hpp"
+#include "remapdp/io/npy.hpp"
+
+namespace remapdp {
+namespace {
+
+using ::testing::HasSubstr;
+
+// Predicts frames 1,2 of the size's golden episode with the reference noise, writing into `dir`.
+test::CliResult predict(const std::string& size, const std::string& dir, const std::string& extra = "") {
+  const std::string g = test::test_data("policy/" + size + "/");
+  return test::run_cli("predict --model " + g + "model.rmap --episode " + g + "episode.json --frames 1,2 --noise " + g +
+                       "noise.npy --threads 2 --out " + dir + "/action.npy --out-horizon " + dir +
+                       "/horizon.npy --out-features " + dir + "/features.npy " + extra);
+}
+
+void expect_matches_golden(const std::string& size, const std::string& dir, const std::string& call) {
+  for (const std::string what : {"action", "horizon", "features"}) {
+    const auto ours = io::read_npy(dir + "/" + what + ".npy").to_vector<float>();
+    const std::string golden = test::test_data("policy/" + size + "/" + call + "_" + what + ".npy");
+    const auto reference = io::read_npy(golden).to_vector<float>();
+    ASSERT_EQ(ours.size(), reference.size()) << golden;
+    const float scale = std::max(1.0f, test::max_abs(reference.data(), reference.size()));
+    EXPECT_LE(test::max_abs_difference(ours.data(), reference.data(), ours.size()), 1e-4f * scale) << golden;
+  }
+}
+
+class PredictCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = test::test_data(std::string("policy_cli_") + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+  }
+  // The small golden episode with `edit` applied, written into the test's directory.
+  std::string edited_episode(const std::function<void(nlohmann::json&)>& edit) const {
+    std::ifstream in(test::test_data("policy/small/episode.json"));
+    nlohmann::json episode = nlohmann::json::parse(in);
+    edit(episode);
+    const std::string path = dir_ + "/episode.json";
+    std::ofstream(path) << episode.dump();
+    return path;
+  }
+  test::CliResult predict_episode(const std::string& episode, const std::string& extra = "") const {
+    return test::run_cli("predict --model " + test::test_data("policy/small/model.rmap") + " --episode " + episode +
+                         " --out " + dir_ + "/action.npy " + extra);
+  }
+  void expect_one_line_error(const test::CliResult& result, const std::string& message) const {
+    EXPECT_NE(result.status, 0);
+    EXPECT_EQ(test::line_count(result.output), 1) << result.output;
+    EXPECT_THAT(result.output, HasSubstr(message));
+  }
+
+  std::string dir_;
+};
+
+TEST_F(PredictCli, SmallModelMatchesReferenceRun) {
+  const auto result = predict("small", dir_);
+  ASSERT_EQ(result.status, 0) << result.output;
+  expect_matches_golden("small", dir_, "call_2");
+}
+
+TEST_F(PredictCli, PublishedSizeModelMatchesReferenceRun) {
+  const auto result = predict("published", dir_);
+  ASSERT_EQ(result.status, 0) << result.output;
+  expect_matches_golden("published", dir_, "call_0");
+}
+
+TEST_F(PredictCli, MissingCameraFileIsNamed) {
+  const std::string episode = edited_episode([](nlohmann::json& e) { e["frames"][2]["cameras"][1]["rgb"] = "/nonexistent/cam.png"; });
+  expect_one_line_error(predict_episode(episode), "/nonexistent/cam.png");
+}
+
+TEST_F(PredictCli, DepthOfTheWrongSizeIsNamed) {
+  const std::string small_depth = dir_ + "/depth.png";
+  cv::imwrite(small_depth, cv::Mat(10, 12, CV_16UC1, cv::Scalar(800)));
+  const std::string episode = edited_episode([&](nlohmann::json& e) { e["frames"][2]["cameras"][0]["depth"] = small_depth; });
+  expect_one_line_error(predict_episode(episode), "12x10");
+}
+
+TEST_F(PredictCli, StateOfTheWrongLengthIsNamed) {
+  const std::string episode = edited_episode([](nlohmann::json& e) { e["frames"][2]["state"].erase(0); });
+  expect_one_line_error(predict_episode(episode), "27");
+}
+
+TEST_F(PredictCli, NoiseOfTheWrongShapeIsNamed) {
+  const std::vector<float> draws(3 * 4 * 5, 0.f);
+  io::write_npy(dir_ + "/noise.npy", draws.data(), {3, 4, 5});
+  expect_one_line_error(predict_episode(test::test_data("policy/small/episode.json"), "--noise " + dir_ + "/noise.npy"),
+                        "expected shape (draws, 16, 14)");
+}
+
+TEST_F(PredictCli, TooFewNoiseDrawsAreNamed) {
+  const std::vector<float> draws(3 * 16 * 14, 0.f);
+  io::write_npy(dir_ + "/noise.npy", draws.data(), {3, 16, 14});
+  expect_one_line_error(predict_episode(test::test_data("policy/small/episode.json"), "--noise " + dir_ + "/noise.npy"),
+                        "draws are used up");
+}
+
+TEST_F(PredictCli, FrameIndexPastTheEpisodeIsNamed) {
+  expect_one_line_error(predict_episode(test::test_data("policy/small/episode.json"), "--frames 1,9"),
+                        "frame 9 is past the episode's 3 frames");
+}
+
+TEST_F(PredictCli, UnknownSamplerIsRefused) {
+  const auto result = predict_episode(test::test_data("policy/small/episode.json"), "--sampler euler");
+  EXPECT_NE(result.status, 0);
+  EXPECT_THAT(result.output, HasSubstr("euler"));
+}
+
+TEST_F(PredictCli, ZeroThreadsIsRefused) {
+  const auto result = predict_episode(test::test_data("policy/small/episode.json"), "--threads 0");
+  EXPECT_NE(result.status, 0);
+  EXPECT_THAT(result.output, HasSubstr("--threads"));
+}
+
+}  // namespace
+}  // namespace remapdp

@@ -1,0 +1,58 @@
+// Shared by the test suites: paths handed in by CTest, running the CLI, comparing arrays.
+#pragma once
+
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "remapdp/core/error.hpp"
+#include "remapdp/io/npy.hpp"
+
+namespace remapdp::test {
+
+inline std::string env(const char* name) {
+  const char* value = std::getenv(name);
+  if (value == nullptr) throw Error(std::string(name) + " is not set (run the tests through ctest)");
+  return value;
+}
+inline std::string source_path(const std::string& relative) { return env("REMAPDP_SOURCE_DIR") + "/" + relative; }
+inline std::string test_data(const std::string& relative) { return env("REMAPDP_TEST_DATA") + "/" + relative; }
+
+struct CliResult {
+  int status;
+  std::string output;  // stdout, or stderr with keep_stderr
+};
+
+// Runs the built `remapdp` tool with `arguments` (shell syntax), keeping stderr or stdout.
+inline CliResult run_cli(const std::string& arguments, bool keep_stderr = true) {
+  const std::string redirect = keep_stderr ? " 2>&1 >/dev/null" : " 2>/dev/null";
+  const std::string command = "'" + env("REMAPDP_CLI") + "' " + arguments + redirect;
+  FILE* pipe = popen(command.c_str(), "r");
+  if (pipe == nullptr) throw Error("cannot run " + command);
+  std::string text;
+  std::array<char, 256> buffer;
+  while (std::fgets(buffer.data(), buffer.size(), pipe) != nullptr) text += buffer.data();
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, text};
+}
+
+inline int line_count(const std::string& text) { return int(std::count(text.begin(), text.end(), '\n')); }
+
+inline float max_abs(const float* a, std::size_t n) {
+  float m = 0;
+  for (std::size_t i = 0; i < n; ++i) m = std::max(m, std::fabs(a[i]));
+  return m;
+}
+inline float max_abs_difference(const float* a, const float* b, std::size_t n) {
+  float m = 0;
+  for (std::size_t i = 0; i < n; ++i) m = std::max(m, std::fabs(a[i] - b[i]));
+  return m;
+}
+
+}  // namespace remapdp::test
