@@ -38,8 +38,10 @@ Case random_case(Conv1dKind kind, int in, int out, int kernel, int length, unsig
 }
 
 PackedConv1d pack(const Case& c, WeightFormat format) {
-  if (c.kind == Conv1dKind::kUpsample) return PackedConv1d::conv_transpose(c.weight.data(), c.bias.data(), c.in, c.out, format);
-  return PackedConv1d::conv(c.weight.data(), c.bias.data(), c.out, c.in, c.kernel, c.kind, format);
+  if (c.kind == Conv1dKind::kUpsample) {
+    return PackedConv1d::conv_transpose(c.weight.data(), c.bias.data(), c.in, c.out, format, c.length);
+  }
+  return PackedConv1d::conv(c.weight.data(), c.bias.data(), c.out, c.in, c.kernel, c.kind, format, c.length);
 }
 
 std::vector<float> run(const PackedConv1d& conv, const Case& c, int threads, Isa isa = cpu_features().best_isa()) {
@@ -124,6 +126,22 @@ TEST(Conv1d, MatchesTheDefinitionInDoubleForOddSizesAndLengths) {
   }
 }
 
+TEST(Conv1d, RunsAnyLengthWhateverLengthItWasPackedFor) {
+  for (Conv1dKind kind : {Conv1dKind::kSame, Conv1dKind::kDownsample, Conv1dKind::kUpsample}) {
+    Case c = random_case(kind, 12, 100, kind == Conv1dKind::kUpsample ? 4 : (kind == Conv1dKind::kSame ? 5 : 3), 4, 12);
+    const PackedConv1d conv = pack(c, WeightFormat::kF32);  // packed for length 4
+    for (int length : {1, 3, 4, 9, 16, 21}) {
+      Case run_case = random_case(kind, c.in, c.out, c.kernel, length, 13 + unsigned(length));
+      run_case.weight = c.weight;
+      run_case.bias = c.bias;
+      const std::vector<float> y = run(conv, run_case, 2);
+      const std::vector<double> expected = definition(run_case, run_case.weight);
+      ASSERT_EQ(y.size(), expected.size());
+      for (std::size_t j = 0; j < y.size(); ++j) ASSERT_NEAR(y[j], expected[j], 1e-4) << "length " << length;
+    }
+  }
+}
+
 TEST(Conv1d, Bf16WeightsGiveExactlyTheF32ResultOfTheRoundedWeights) {
   for (Case c : random_cases()) {
     const std::vector<float> from_bf16 = run(pack(c, WeightFormat::kBF16), c, 1);
@@ -155,8 +173,8 @@ TEST(Conv1d, OneTwoAndThreeThreadsGiveTheSameBits) {
 
 TEST(Conv1d, RejectsKernelSizesItHasNoMicrokernelFor) {
   const std::vector<float> w(4 * 4 * 7), b(4);
-  EXPECT_THROW(PackedConv1d::conv(w.data(), b.data(), 4, 4, 7, Conv1dKind::kSame, WeightFormat::kF32), Error);
-  EXPECT_THROW(PackedConv1d::conv(w.data(), b.data(), 4, 4, 5, Conv1dKind::kDownsample, WeightFormat::kF32), Error);
+  EXPECT_THROW(PackedConv1d::conv(w.data(), b.data(), 4, 4, 7, Conv1dKind::kSame, WeightFormat::kF32, 16), Error);
+  EXPECT_THROW(PackedConv1d::conv(w.data(), b.data(), 4, 4, 5, Conv1dKind::kDownsample, WeightFormat::kF32, 16), Error);
 }
 
 }  // namespace

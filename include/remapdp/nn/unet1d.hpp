@@ -93,7 +93,8 @@ class ConditionalUnet1D {
     for (int d = 0; d < levels; ++d) {
       const std::string p = "down_modules." + std::to_string(d);
       down_.push_back({make_block(load, p + ".0", in, dims[d], length), make_block(load, p + ".1", dims[d], dims[d], length),
-                       d + 1 < levels ? load.conv(p + ".2.conv", dims[d], dims[d], 3, Conv1dKind::kDownsample) : PackedConv1d()});
+                       d + 1 < levels ? load.conv(p + ".2.conv", dims[d], dims[d], 3, Conv1dKind::kDownsample, length)
+                                      : PackedConv1d()});
       if (d + 1 < levels) reserve(down_.back().resample, length);
       in = dims[d];
       if (d + 1 < levels) length /= 2;
@@ -104,14 +105,14 @@ class ConditionalUnet1D {
       const std::string p = "up_modules." + std::to_string(u);
       const int out = dims[std::size_t(levels - 2 - u)];
       up_.push_back({make_block(load, p + ".0", 2 * in, out, length), make_block(load, p + ".1", out, out, length),
-                     load.conv_transpose(p + ".2.conv", out)});
+                     load.conv_transpose(p + ".2.conv", out, length)});
       reserve(up_.back().resample, length);
       in = out;
       length *= 2;
     }
-    final_block_ = load.conv("final_conv.0.block.0", dims[0], dims[0], config_.kernel_size, Conv1dKind::kSame);
+    final_block_ = load.conv("final_conv.0.block.0", dims[0], dims[0], config_.kernel_size, Conv1dKind::kSame, length);
     final_norm_ = load.norm("final_conv.0.block.1", dims[0]);
-    final_conv_ = load.conv("final_conv.1", config_.input_dim, dims[0], 1, Conv1dKind::kSame);
+    final_conv_ = load.conv("final_conv.1", config_.input_dim, dims[0], 1, Conv1dKind::kSame, length);
     reserve(final_block_, length);
     reserve(final_conv_, length);
     allocate();
@@ -223,15 +224,15 @@ class ConditionalUnet1D {
       }
       return f;
     }
-    PackedConv1d conv(const std::string& name, int out, int in, int kernel, Conv1dKind kind) const {
+    PackedConv1d conv(const std::string& name, int out, int in, int kernel, Conv1dKind kind, int length) const {
       const Floats w = read(name + ".weight", {out, in, kernel});
       const Floats b = read(name + ".bias", {out});
-      return PackedConv1d::conv(w.data, b.data, out, in, kernel, kind, format);
+      return PackedConv1d::conv(w.data, b.data, out, in, kernel, kind, format, length);
     }
-    PackedConv1d conv_transpose(const std::string& name, int channels) const {
+    PackedConv1d conv_transpose(const std::string& name, int channels, int length) const {
       const Floats w = read(name + ".weight", {channels, channels, 4});
       const Floats b = read(name + ".bias", {channels});
-      return PackedConv1d::conv_transpose(w.data, b.data, channels, channels, format);
+      return PackedConv1d::conv_transpose(w.data, b.data, channels, channels, format, length);
     }
     GroupNorm norm(const std::string& name, int channels) const {
       GroupNorm n;
@@ -256,16 +257,16 @@ class ConditionalUnet1D {
     b.name = p;
     b.in = in;
     b.out = out;
-    b.conv0 = load.conv(p + ".blocks.0.block.0", out, in, config_.kernel_size, Conv1dKind::kSame);
+    b.conv0 = load.conv(p + ".blocks.0.block.0", out, in, config_.kernel_size, Conv1dKind::kSame, length);
     b.norm0 = load.norm(p + ".blocks.0.block.1", out);
-    b.conv1 = load.conv(p + ".blocks.1.block.0", out, out, config_.kernel_size, Conv1dKind::kSame);
+    b.conv1 = load.conv(p + ".blocks.1.block.0", out, out, config_.kernel_size, Conv1dKind::kSame, length);
     b.norm1 = load.norm(p + ".blocks.1.block.1", out);
-    if (in != out) b.residual = load.conv(p + ".residual_conv", out, in, 1, Conv1dKind::kSame);
+    if (in != out) b.residual = load.conv(p + ".residual_conv", out, in, 1, Conv1dKind::kSame, length);
     const int film = film_channels(out);
     const Loader::Floats w = load.read(p + ".cond_encoder.1.weight", {film, cond_dim()});
     const Loader::Floats bias = load.read(p + ".cond_encoder.1.bias", {film});
     b.film_global = PackedConv1d::linear(w.data + config_.step_embed_dim, bias.data, film, config_.global_cond_dim,
-                                         load.format, std::size_t(cond_dim()));
+                                         load.format, 1, std::size_t(cond_dim()));
     b.film_offset = film_width_;
     film_width_ += std::size_t(film);
     reserve(b.conv0, length);
@@ -319,8 +320,8 @@ class ConditionalUnet1D {
   void tabulate_step_film(const Loader& load) {
     const int T = config_.num_train_timesteps;
     const int dsed = config_.step_embed_dim;
-    const PackedConv1d enc1 = load_linear(load, "diffusion_step_encoder.1", 4 * dsed, dsed);
-    const PackedConv1d enc3 = load_linear(load, "diffusion_step_encoder.3", dsed, 4 * dsed);
+    const PackedConv1d enc1 = load_linear(load, "diffusion_step_encoder.1", 4 * dsed, dsed, T);
+    const PackedConv1d enc3 = load_linear(load, "diffusion_step_encoder.3", dsed, 4 * dsed, T);
     std::vector<float> embedding(std::size_t(T) * dsed), hidden(std::size_t(T) * 4 * dsed), step(std::size_t(T) * dsed);
     for (int t = 0; t < T; ++t) sinusoidal_embedding(t, embedding.data() + std::size_t(t) * dsed);
     Conv1dWorkspace ws;  // load-time only
@@ -337,7 +338,8 @@ class ConditionalUnet1D {
       const std::string& p = b.name;
       const int film = film_channels(b.out);
       const Loader::Floats w = load.read(p + ".cond_encoder.1.weight", {film, cond_dim()});
-      const PackedConv1d film_step = PackedConv1d::linear(w.data, zero.data(), film, dsed, load.format, std::size_t(cond_dim()));
+      const PackedConv1d film_step =
+          PackedConv1d::linear(w.data, zero.data(), film, dsed, load.format, T, std::size_t(cond_dim()));
       ws.reserve(film_step, T);
       rows.resize(std::size_t(T) * film);
       conv1d(film_step, step.data(), T, rows.data(), ws, pool_);
@@ -348,10 +350,10 @@ class ConditionalUnet1D {
     });
   }
 
-  static PackedConv1d load_linear(const Loader& load, const std::string& name, int out, int in) {
+  static PackedConv1d load_linear(const Loader& load, const std::string& name, int out, int in, int length) {
     const Loader::Floats w = load.read(name + ".weight", {out, in});
     const Loader::Floats b = load.read(name + ".bias", {out});
-    return PackedConv1d::linear(w.data, b.data, out, in, load.format);
+    return PackedConv1d::linear(w.data, b.data, out, in, load.format, length);
   }
 
   void conv_group_norm_mish(float* h, int length, const GroupNorm& norm, int groups) {

@@ -27,32 +27,52 @@ enum class Conv1dKind {
   kUpsample,      // ConvTranspose1d(kernel 4, stride 2, padding 1): length doubled
 };
 
+namespace conv1d_detail {
+
+inline int max_chunk(Isa isa) { return isa == Isa::kAvx2 ? 8 : 16; }
+// Blocks run side by side for a chunk: enough independent accumulators to hide FMA latency.
+inline int blocks_per_call(Isa isa, int chunk) {
+  if (isa == Isa::kScalar) return 1;
+  return std::max(1, (isa == Isa::kAvx2 ? 8 : 16) / chunk);
+}
+// The largest power-of-two chunk of outputs from `first` on.
+inline int chunk_at(Isa isa, int first, int out_length) {
+  int chunk = max_chunk(isa);
+  while (chunk > out_length - first) chunk /= 2;
+  return chunk;
+}
+
+}  // namespace conv1d_detail
+
 class PackedConv1d {
  public:
   PackedConv1d() = default;
 
+  // `length` is the input length the convolution will mostly run on: it sets how many blocks are
+  // interleaved (any length runs, the planned one fastest).
+
   // PyTorch Conv1d weight (out, in, K) row-major and bias (out); kind kSame or kDownsample.
   static PackedConv1d conv(const float* weight, const float* bias, int out_channels, int in_channels, int kernel,
-                           Conv1dKind kind, WeightFormat format) {
+                           Conv1dKind kind, WeightFormat format, int length) {
     require(kind != Conv1dKind::kUpsample, "PackedConv1d::conv: use conv_transpose for upsampling");
     require(kind == Conv1dKind::kSame ? (kernel == 1 || kernel == 3 || kernel == 5) : kernel == 3,
             "PackedConv1d: kernel size ", kernel, " is not supported (same: 1, 3 or 5; downsample: 3)");
-    PackedConv1d c(kind, out_channels, in_channels, kernel, format);
+    PackedConv1d c(kind, out_channels, in_channels, kernel, format, length);
     c.pack(weight, bias, [&](int o, int i, int k) { return (std::size_t(o) * in_channels + i) * kernel + k; });
     return c;
   }
-  // PyTorch Linear weight (out, in) and bias: a kernel-1 convolution.
+  // PyTorch Linear weight (out, in), rows `row_stride` apart (0: in), and bias: a kernel-1 convolution.
   static PackedConv1d linear(const float* weight, const float* bias, int out_features, int in_features,
-                             WeightFormat format, std::size_t row_stride = 0) {
-    PackedConv1d c(Conv1dKind::kSame, out_features, in_features, 1, format);
+                             WeightFormat format, int length, std::size_t row_stride = 0) {
+    PackedConv1d c(Conv1dKind::kSame, out_features, in_features, 1, format, length);
     const std::size_t stride = row_stride ? row_stride : std::size_t(in_features);
     c.pack(weight, bias, [&](int o, int i, int) { return std::size_t(o) * stride + i; });
     return c;
   }
   // PyTorch ConvTranspose1d(kernel 4, stride 2, padding 1) weight (in, out, 4) and bias (out).
   static PackedConv1d conv_transpose(const float* weight, const float* bias, int in_channels, int out_channels,
-                                     WeightFormat format) {
-    PackedConv1d c(Conv1dKind::kUpsample, out_channels, in_channels, 4, format);
+                                     WeightFormat format, int length) {
+    PackedConv1d c(Conv1dKind::kUpsample, out_channels, in_channels, 4, format, length);
     c.pack(weight, bias, [&](int o, int i, int k) { return (std::size_t(i) * out_channels + o) * 4 + k; });
     return c;
   }
@@ -68,28 +88,38 @@ class PackedConv1d {
     return kind_ == Conv1dKind::kUpsample ? 2 * length : length;
   }
   int blocks() const { return (out_ + conv1d_detail::kLanes - 1) / conv1d_detail::kLanes; }
-  // Bytes streamed per call (padding lanes included): the figure that bounds the call's time.
-  std::size_t weight_bytes() const { return block_elements() * blocks() * (format_ == WeightFormat::kBF16 ? 2 : 4); }
+  // Blocks per group: their rows are interleaved, [in][tap][block][16 lanes], a power of two.
+  int interleave() const { return interleave_; }
+  int groups() const { return (blocks() + interleave_ - 1) / interleave_; }
+  // Bytes streamed per call (padding included): the figure that bounds the call's time.
+  std::size_t weight_bytes() const { return group_elements() * groups() * (format_ == WeightFormat::kBF16 ? 2 : 4); }
+  // Block `block` of the group that holds it, at its first row.
   const void* block_weights(int block) const {
-    const std::size_t offset = block_elements() * std::size_t(block);
+    const std::size_t offset = group_elements() * std::size_t(block / interleave_) +
+                               std::size_t(block % interleave_) * conv1d_detail::kLanes;
     return format_ == WeightFormat::kBF16 ? static_cast<const void*>(bf16_.data() + offset)
                                           : static_cast<const void*>(f32_.data() + offset);
   }
   const float* bias() const { return bias_.data(); }
 
  private:
-  PackedConv1d(Conv1dKind kind, int out, int in, int kernel, WeightFormat format)
+  PackedConv1d(Conv1dKind kind, int out, int in, int kernel, WeightFormat format, int length)
       : kind_(kind), out_(out), in_(in), kernel_(kernel), format_(format) {
     require(out >= 1 && in >= 1, "PackedConv1d: channel counts must be positive, got ", out, " x ", in);
+    require(length >= 1, "PackedConv1d: planned length must be positive, got ", length);
+    const Isa isa = cpu_features().best_isa();
+    const int per_call = conv1d_detail::blocks_per_call(isa, conv1d_detail::chunk_at(isa, 0, output_length(length)));
+    interleave_ = std::min(per_call, blocks());
+    while (interleave_ & (interleave_ - 1)) interleave_ &= interleave_ - 1;  // a power of two
   }
 
-  std::size_t block_elements() const { return std::size_t(in_) * kernel_ * conv1d_detail::kLanes; }
+  std::size_t group_elements() const { return std::size_t(in_) * kernel_ * interleave_ * conv1d_detail::kLanes; }
 
   // Walks the source in (o, i, k) order and scatters into the blocks: a block being filled stays in
   // cache, while gathering 16 rows at once would touch 16 pages per packed vector.
   template <typename Index>
   void pack(const float* weight, const float* bias, Index index) {
-    const std::size_t total = block_elements() * blocks();
+    const std::size_t total = group_elements() * groups();
     const bool bf16 = format_ == WeightFormat::kBF16;
     if (bf16) {
       bf16_.resize(total);
@@ -98,11 +128,14 @@ class PackedConv1d {
       f32_.resize(total);
       f32_.zero();
     }
+    const std::size_t tap_step = std::size_t(interleave_) * conv1d_detail::kLanes;
     for (int o = 0; o < out_; ++o) {
-      const std::size_t base = block_elements() * std::size_t(o / conv1d_detail::kLanes) + o % conv1d_detail::kLanes;
+      const int block = o / conv1d_detail::kLanes;
+      const std::size_t base = group_elements() * std::size_t(block / interleave_) +
+                               std::size_t(block % interleave_) * conv1d_detail::kLanes + o % conv1d_detail::kLanes;
       for (int i = 0; i < in_; ++i) {
         for (int k = 0; k < kernel_; ++k) {
-          const std::size_t at = base + (std::size_t(i) * kernel_ + k) * conv1d_detail::kLanes;
+          const std::size_t at = base + (std::size_t(i) * kernel_ + k) * tap_step;
           const float w = weight[index(o, i, k)];
           if (bf16) bf16_[at] = float_to_bf16(w); else f32_[at] = w;
         }
@@ -113,7 +146,7 @@ class PackedConv1d {
   }
 
   Conv1dKind kind_ = Conv1dKind::kSame;
-  int out_ = 0, in_ = 0, kernel_ = 1;
+  int out_ = 0, in_ = 0, kernel_ = 1, interleave_ = 1;
   WeightFormat format_ = WeightFormat::kF32;
   AlignedBuffer<float> f32_;
   AlignedBuffer<std::uint16_t> bf16_;
@@ -121,13 +154,6 @@ class PackedConv1d {
 };
 
 namespace conv1d_detail {
-
-inline int max_chunk(Isa isa) { return isa == Isa::kAvx2 ? 8 : 16; }
-// Blocks run side by side for a chunk: enough independent accumulators to hide FMA latency.
-inline int blocks_per_call(Isa isa, int chunk) {
-  if (isa == Isa::kScalar) return 1;
-  return std::max(1, (isa == Isa::kAvx2 ? 8 : 16) / chunk);
-}
 
 template <typename Taps, typename W, int Chunk, int NB>
 Microkernel pick(Isa isa) {
@@ -138,39 +164,40 @@ Microkernel pick(Isa isa) {
   }
 #endif
   (void)isa;
-  return &microkernel_scalar<Taps, Chunk, 1, W>;
+  return &microkernel_scalar<Taps, Chunk, NB, W>;
 }
 
-// `side_by_side` is blocks_per_call(isa, chunk) or 1 (for the blocks left over).
+// NB is a power of two with NB * Chunk <= 16.
+template <typename Taps, typename W, int Chunk>
+Microkernel pick(Isa isa, int nb) {
+  if constexpr (Chunk <= 1) if (nb == 16) return pick<Taps, W, Chunk, 16>(isa);
+  if constexpr (Chunk <= 2) if (nb == 8) return pick<Taps, W, Chunk, 8>(isa);
+  if constexpr (Chunk <= 4) if (nb == 4) return pick<Taps, W, Chunk, 4>(isa);
+  if constexpr (Chunk <= 8) if (nb == 2) return pick<Taps, W, Chunk, 2>(isa);
+  return pick<Taps, W, Chunk, 1>(isa);
+}
+
 template <typename Taps, typename W>
-Microkernel pick(Isa isa, int chunk, bool side_by_side) {
-  const bool avx2 = isa == Isa::kAvx2;
+Microkernel pick(Isa isa, int chunk, int nb) {
   switch (chunk) {
-    case 16: return pick<Taps, W, 16, 1>(isa);
-    case 8: return side_by_side && !avx2 ? pick<Taps, W, 8, 2>(isa) : pick<Taps, W, 8, 1>(isa);
-    case 4: return side_by_side ? (avx2 ? pick<Taps, W, 4, 2>(isa) : pick<Taps, W, 4, 4>(isa)) : pick<Taps, W, 4, 1>(isa);
-    case 2: return side_by_side ? (avx2 ? pick<Taps, W, 2, 4>(isa) : pick<Taps, W, 2, 8>(isa)) : pick<Taps, W, 2, 1>(isa);
-    default: return side_by_side ? (avx2 ? pick<Taps, W, 1, 8>(isa) : pick<Taps, W, 1, 16>(isa)) : pick<Taps, W, 1, 1>(isa);
+    case 16: return pick<Taps, W, 16>(isa, nb);
+    case 8: return pick<Taps, W, 8>(isa, nb);
+    case 4: return pick<Taps, W, 4>(isa, nb);
+    case 2: return pick<Taps, W, 2>(isa, nb);
+    default: return pick<Taps, W, 1>(isa, nb);
   }
 }
 
 template <typename W>
-Microkernel pick(const PackedConv1d& conv, Isa isa, int chunk, bool side_by_side) {
+Microkernel pick(const PackedConv1d& conv, Isa isa, int chunk, int nb) {
   switch (conv.kind()) {
-    case Conv1dKind::kUpsample: return pick<UpsampleTaps, W>(isa, chunk, side_by_side);
-    case Conv1dKind::kDownsample: return pick<ConvTaps<3, 2>, W>(isa, chunk, side_by_side);
+    case Conv1dKind::kUpsample: return pick<UpsampleTaps, W>(isa, chunk, nb);
+    case Conv1dKind::kDownsample: return pick<ConvTaps<3, 2>, W>(isa, chunk, nb);
     case Conv1dKind::kSame: break;
   }
-  if (conv.kernel() == 5) return pick<ConvTaps<5, 1>, W>(isa, chunk, side_by_side);
-  if (conv.kernel() == 3) return pick<ConvTaps<3, 1>, W>(isa, chunk, side_by_side);
-  return pick<ConvTaps<1, 1>, W>(isa, chunk, side_by_side);
-}
-
-// The largest power-of-two chunk of outputs from `first` on.
-inline int chunk_at(Isa isa, int first, int out_length) {
-  int chunk = max_chunk(isa);
-  while (chunk > out_length - first) chunk /= 2;
-  return chunk;
+  if (conv.kernel() == 5) return pick<ConvTaps<5, 1>, W>(isa, chunk, nb);
+  if (conv.kernel() == 3) return pick<ConvTaps<3, 1>, W>(isa, chunk, nb);
+  return pick<ConvTaps<1, 1>, W>(isa, chunk, nb);
 }
 
 // First padded input row a chunk of outputs starting at `first` reads.
@@ -217,22 +244,21 @@ inline void conv1d(const PackedConv1d& conv, const float* x, int length, float* 
   }
   const int out_length = conv.output_length(length);
   const bool bf16 = conv.format() == WeightFormat::kBF16;
-  const std::size_t block_stride = std::size_t(conv.in_channels()) * conv.kernel() * kLanes;
-  // Threads get whole groups of side-by-side blocks; the grouping depends on the length only.
-  const std::size_t group = std::size_t(blocks_per_call(isa, chunk_at(isa, 0, out_length)));
+  const std::size_t group = std::size_t(conv.interleave());
   const std::size_t blocks = std::size_t(conv.blocks());
-  pool.parallel_for((blocks + group - 1) / group, [&](std::size_t begin, std::size_t end) {
+  // Threads get whole groups; a call runs up to `group` blocks of one group side by side.
+  pool.parallel_for(std::size_t(conv.groups()), [&](std::size_t begin, std::size_t end) {
     alignas(64) float acc[16 * kLanes];
     for (int first = 0; first < out_length;) {
       const int chunk = chunk_at(isa, first, out_length);
-      const std::size_t side = std::size_t(blocks_per_call(isa, chunk));
+      const std::size_t side = std::min<std::size_t>(std::size_t(blocks_per_call(isa, chunk)), group);
       const float* input = padded + first_input(conv, first);
       for (std::size_t b = begin * group; b < std::min(blocks, end * group);) {
-        const bool side_by_side = b + side <= std::min(blocks, end * group);
+        const bool side_by_side = b + side <= std::min(blocks, end * group) && b % side == 0;
         const std::size_t count = side_by_side ? side : 1;
-        const Microkernel kernel = bf16 ? pick<std::uint16_t>(conv, isa, chunk, side_by_side)
-                                        : pick<float>(conv, isa, chunk, side_by_side);
-        kernel(conv.block_weights(int(b)), block_stride, input, in, stride, acc);
+        const Microkernel kernel = bf16 ? pick<std::uint16_t>(conv, isa, chunk, int(count))
+                                        : pick<float>(conv, isa, chunk, int(count));
+        kernel(conv.block_weights(int(b)), group, input, in, stride, acc);
         for (std::size_t n = 0; n < count; ++n, ++b) {
           const std::size_t o0 = b * kLanes;
           const std::size_t lanes = std::min<std::size_t>(kLanes, out - o0);

@@ -1,10 +1,11 @@
 // Conv1d microkernels: NB blocks of 16 output channels x a chunk of output positions, per ISA.
 //
-// Packed weights hold, per block of 16 output channels, [in_channel][tap][16 lanes]: a block is
-// one linear read, and each weight vector is used for every position of the chunk while it is in a
-// register. Inputs are channel-major and zero-padded ([in_channel][padded position]). NB blocks run
-// side by side so that short chunks still have 16 independent accumulator chains in flight (a
-// fused multiply-add has 4 cycles of latency). Every output lane sums its terms in the same order
+// Packed weights hold, per group of G blocks of 16 output channels, [in_channel][tap][G][16 lanes]:
+// a group is one linear read, and each weight vector is used for every position of the chunk while
+// it is in a register. Inputs are channel-major and zero-padded ([in_channel][padded position]).
+// NB <= G blocks of a group run side by side, so that short chunks still have 16 independent
+// accumulator chains in flight (a fused multiply-add has 4 cycles of latency) while the weights
+// stay one sequential stream (several streams read slower). Every output lane sums its terms in the same order
 // on every ISA and for every NB (input channel, then tap, one fused multiply-add each), so the
 // AVX-512, AVX2 and scalar variants give bit-identical results.
 #pragma once
@@ -52,10 +53,10 @@ struct UpsampleTaps {
   static constexpr int first_input(int first_output) { return first_output / 2; }
 };
 
-// For each of NB blocks b (weights at w + b * block_stride): out[(b * Chunk + c) * 16 + lane] = sum
-// over i, k, p of w[i][k][lane] * x[i * x_stride + p] where Taps::output(p, k, Chunk) == c.
-// The weights are float or std::uint16_t (bfloat16 bits).
-using Microkernel = void (*)(const void* w, std::size_t block_stride, const float* x, std::size_t in_channels,
+// For NB blocks b of a group interleaving G: out[(b * Chunk + c) * 16 + lane] = sum over i, k, p of
+// w[i][k][b][lane] * x[i * x_stride + p] where Taps::output(p, k, Chunk) == c. `w` points at block 0
+// of the group's first row; the weights are float or std::uint16_t (bfloat16 bits).
+using Microkernel = void (*)(const void* w, std::size_t interleave, const float* x, std::size_t in_channels,
                              std::size_t x_stride, float* out);
 
 inline float widen(float w) { return w; }
@@ -76,20 +77,21 @@ constexpr int input_of(int c, int k) {
 }
 
 template <typename Taps, int Chunk, int NB, typename W>
-void microkernel_scalar(const void* weights, std::size_t block_stride, const float* x_begin, std::size_t in_channels,
+void microkernel_scalar(const void* weights, std::size_t interleave, const float* x_begin, std::size_t in_channels,
                         std::size_t x_stride, float* out) {
   constexpr int K = Taps::kTaps;
+  const std::size_t tap_step = interleave * kLanes;
   for (int b = 0; b < NB; ++b) {
-    const W* w = static_cast<const W*>(weights) + b * block_stride;
+    const W* w = static_cast<const W*>(weights) + b * kLanes;
     const float* x = x_begin;
     float acc[Chunk][kLanes] = {};
-    for (std::size_t i = 0; i < in_channels; ++i, w += K * kLanes, x += x_stride) {
+    for (std::size_t i = 0; i < in_channels; ++i, w += K * tap_step, x += x_stride) {
       for (int k = 0; k < K; ++k) {
         for (int c = 0; c < Chunk; ++c) {
           const int p = input_of<Taps, Chunk>(c, k);
           if (p < 0) continue;
           for (int lane = 0; lane < kLanes; ++lane) {
-            acc[c][lane] = std::fma(widen(w[k * kLanes + lane]), x[p], acc[c][lane]);
+            acc[c][lane] = std::fma(widen(w[k * tap_step + lane]), x[p], acc[c][lane]);
           }
         }
       }
@@ -136,58 +138,59 @@ REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE void position_avx2(__m256* acc, const 
 }
 
 template <typename Taps, int Chunk, int K, typename W, int... Bs, int... Cs>
-REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE void tap_avx512(__m512* acc, const W* w, std::size_t block_stride,
+REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE void tap_avx512(__m512* acc, const W* w, std::size_t tap_step,
                                                              const float* x, std::integer_sequence<int, Bs...> blocks,
                                                              std::integer_sequence<int, Cs...>) {
-  const __m512 wk[] = {load16(w + Bs * block_stride + K * kLanes)...};
+  const __m512 wk[] = {load16(w + K * tap_step + Bs * kLanes)...};
   (position_avx512<Chunk, input_of<Taps, Chunk>(Cs, K), Cs>(acc, wk, x, blocks), ...);
 }
 template <typename Taps, int Chunk, int K, typename W, int... Bs, int... Cs>
-REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE void tap_avx2(__m256* acc, const W* w, std::size_t block_stride,
+REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE void tap_avx2(__m256* acc, const W* w, std::size_t tap_step,
                                                         const float* x, std::integer_sequence<int, Bs...> blocks,
                                                         std::integer_sequence<int, Cs...>) {
-  const __m256 wk[] = {load8(w + Bs * block_stride + K * kLanes)...};
+  const __m256 wk[] = {load8(w + K * tap_step + Bs * kLanes)...};
   (position_avx2<Chunk, input_of<Taps, Chunk>(Cs, K), Cs>(acc, wk, x, blocks), ...);
 }
 
 template <typename Taps, int Chunk, typename W, int... Ks, typename Blocks>
-REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE void channels_avx512(__m512* acc, const W* w, std::size_t block_stride,
+REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE void channels_avx512(__m512* acc, const W* w, std::size_t tap_step,
                                                                   const float* x, std::size_t in_channels,
                                                                   std::size_t x_stride, std::integer_sequence<int, Ks...>,
                                                                   Blocks blocks) {
-  for (std::size_t i = 0; i < in_channels; ++i, w += sizeof...(Ks) * kLanes, x += x_stride) {
-    (tap_avx512<Taps, Chunk, Ks>(acc, w, block_stride, x, blocks, std::make_integer_sequence<int, Chunk>()), ...);
+  for (std::size_t i = 0; i < in_channels; ++i, w += sizeof...(Ks) * tap_step, x += x_stride) {
+    (tap_avx512<Taps, Chunk, Ks>(acc, w, tap_step, x, blocks, std::make_integer_sequence<int, Chunk>()), ...);
   }
 }
 template <typename Taps, int Chunk, typename W, int... Ks, typename Blocks>
-REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE void channels_avx2(__m256* acc, const W* w, std::size_t block_stride,
+REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE void channels_avx2(__m256* acc, const W* w, std::size_t tap_step,
                                                              const float* x, std::size_t in_channels,
                                                              std::size_t x_stride, std::integer_sequence<int, Ks...>,
                                                              Blocks blocks) {
-  for (std::size_t i = 0; i < in_channels; ++i, w += sizeof...(Ks) * kLanes, x += x_stride) {
-    (tap_avx2<Taps, Chunk, Ks>(acc, w, block_stride, x, blocks, std::make_integer_sequence<int, Chunk>()), ...);
+  for (std::size_t i = 0; i < in_channels; ++i, w += sizeof...(Ks) * tap_step, x += x_stride) {
+    (tap_avx2<Taps, Chunk, Ks>(acc, w, tap_step, x, blocks, std::make_integer_sequence<int, Chunk>()), ...);
   }
 }
 
 // NB * Chunk <= 16 accumulators, plus NB weight vectors and a broadcast, in 32 registers.
 template <typename Taps, int Chunk, int NB, typename W>
-REMAPDP_CONV1D_AVX512 void microkernel_avx512(const void* weights, std::size_t block_stride, const float* x,
+REMAPDP_CONV1D_AVX512 void microkernel_avx512(const void* weights, std::size_t interleave, const float* x,
                                                std::size_t in_channels, std::size_t x_stride, float* out) {
   __m512 acc[NB * Chunk];
   for (int c = 0; c < NB * Chunk; ++c) acc[c] = _mm512_setzero_ps();
-  channels_avx512<Taps, Chunk>(acc, static_cast<const W*>(weights), block_stride, x, in_channels, x_stride,
+  channels_avx512<Taps, Chunk>(acc, static_cast<const W*>(weights), interleave * kLanes, x, in_channels, x_stride,
                                std::make_integer_sequence<int, Taps::kTaps>(), std::make_integer_sequence<int, NB>());
   for (int c = 0; c < NB * Chunk; ++c) _mm512_storeu_ps(out + c * kLanes, acc[c]);
 }
 
 // NB * Chunk <= 8 accumulators (16 registers); the two 8-lane halves of a block are two passes.
 template <typename Taps, int Chunk, int NB, typename W>
-REMAPDP_CONV1D_AVX2 void microkernel_avx2(const void* weights, std::size_t block_stride, const float* x,
+REMAPDP_CONV1D_AVX2 void microkernel_avx2(const void* weights, std::size_t interleave, const float* x,
                                           std::size_t in_channels, std::size_t x_stride, float* out) {
   for (int half = 0; half < 2; ++half) {
     __m256 acc[NB * Chunk];
     for (int c = 0; c < NB * Chunk; ++c) acc[c] = _mm256_setzero_ps();
-    channels_avx2<Taps, Chunk>(acc, static_cast<const W*>(weights) + half * 8, block_stride, x, in_channels, x_stride,
+    channels_avx2<Taps, Chunk>(acc, static_cast<const W*>(weights) + half * 8, interleave * kLanes, x, in_channels,
+                               x_stride,
                                std::make_integer_sequence<int, Taps::kTaps>(), std::make_integer_sequence<int, NB>());
     for (int c = 0; c < NB * Chunk; ++c) _mm256_storeu_ps(out + c * kLanes + half * 8, acc[c]);
   }

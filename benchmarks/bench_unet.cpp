@@ -1,0 +1,208 @@
+// One denoising step of the published-size ConditionalUnet1D (293 M parameters; 244 M conv weights
+// read per step), f32 and bf16 weights, 1 and 2 threads, against the weight-streaming limit measured
+// in the same run: conv weight bytes per step / read bandwidth of the same threads.
+//
+// The weights are seeded random values with the published shapes (io::model_tensor_specs), written
+// once to $TMPDIR/remapdp_bench_unet_published.rmap (1.17 GB) and reused by later runs.
+#include <benchmark/benchmark.h>
+
+#include <immintrin.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "remapdp/core/aligned_buffer.hpp"
+#include "remapdp/core/thread_pool.hpp"
+#include "remapdp/io/model_spec.hpp"
+#include "remapdp/io/weights.hpp"
+#include "remapdp/nn/unet1d.hpp"
+
+namespace {
+
+using namespace remapdp;
+
+// docs/model-config.md's published sizes; normaliser values are placeholders (the U-Net reads none).
+nlohmann::json published_model_config() {
+  nlohmann::json model = {
+      {"horizon", 16}, {"n_obs_steps", 2}, {"n_action_steps", 8}, {"action_dim", 14},
+      {"rgb_keys", {"xy_plane", "xz_plane", "yz_plane"}},
+      {"pointmap_keys", {"pmp_xy_plane", "pmp_xz_plane", "pmp_yz_plane"}},
+      {"lowdim_keys", {"agent_pos"}}, {"lowdim_dims", {28}}, {"image_size", {224, 224}},
+      {"dino", {{"embed_dim", 384}, {"depth", 12}, {"num_heads", 6}, {"mlp_dim", 1536}, {"patch_size", 14},
+                {"ln_eps", 1e-6}, {"pos_embed_grid", 37}, {"interpolate_offset", 0.1}}},
+      {"pointmap_vit", {{"embed_dim", 128}, {"depth", 4}, {"num_heads", 4}, {"ff_dim", 512}, {"patch_size", 14},
+                        {"ln_eps", 1e-5}}},
+      {"fusion", {{"d_model", 256}, {"depth", 2}, {"num_heads", 4}, {"ff_dim", 1024}, {"ln_eps", 1e-5}}},
+      {"unet", {{"input_dim", 14}, {"global_cond_dim", 1592}, {"step_embed_dim", 128},
+                {"down_dims", {512, 1024, 2048}}, {"kernel_size", 5}, {"n_groups", 8}, {"cond_predict_scale", true}}},
+      {"scheduler", {{"type", "ddpm"}, {"num_train_timesteps", 100}, {"beta_schedule", "squaredcos_cap_v2"},
+                     {"clip_sample", true}, {"clip_sample_range", 1.0}, {"prediction_type", "epsilon"},
+                     {"variance_type", "fixed_small"}, {"num_inference_steps", 100}}},
+      {"preprocess", {{"mode", "published"}, {"rgb_input", "uint8/255"}, {"channel_order", "bgr"}}}};
+  const auto normalizer = [](int dim) {
+    return nlohmann::json{{"scale", std::vector<float>(std::size_t(dim), 1.0f)},
+                          {"offset", std::vector<float>(std::size_t(dim), 0.0f)}};
+  };
+  for (const char* key : {"xy_plane", "xz_plane", "yz_plane", "pmp_xy_plane", "pmp_xz_plane", "pmp_yz_plane"}) {
+    model["normalizer"][key] = normalizer(3);
+  }
+  model["normalizer"]["agent_pos"] = normalizer(28);
+  model["normalizer"]["action"] = normalizer(14);
+  return model;
+}
+
+// splitmix64: a fast seeded stream of uniform floats in [-1, 1).
+struct Uniform {
+  std::uint64_t state;
+  float operator()() {
+    std::uint64_t z = (state += 0x9e3779b97f4a7c15ull);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return float((z ^ (z >> 31)) >> 40) * 0x1.0p-23f - 1.0f;
+  }
+};
+
+// U-Net tensors with PyTorch-like spreads: matrices U(+-1/sqrt(fan_in)), norms near 1, small biases.
+void write_published_weights(const std::string& path) {
+  const nlohmann::json model = published_model_config();
+  io::WeightsWriter writer;
+  writer.set_metadata({{"model", model}});
+  Uniform uniform{20251214};
+  for (const io::TensorSpec& spec : io::model_tensor_specs(model)) {
+    if (spec.name.rfind("model.", 0) != 0) continue;
+    std::size_t numel = 1;
+    for (std::int64_t d : spec.shape) numel *= std::size_t(d);
+    const bool matrix = io::is_matrix(spec.name, spec.shape);
+    const bool norm = !matrix && spec.name.size() > 6 && spec.name.compare(spec.name.size() - 6, 6, "weight") == 0;
+    const float spread = matrix ? 1.0f / std::sqrt(float(numel / std::size_t(spec.shape[0]))) : 0.1f;
+    std::vector<float> values(numel);
+    for (float& v : values) v = (norm ? 1.0f : 0.0f) + spread * uniform();
+    writer.add(spec.name, io::DType::kF32, spec.shape, values.data());
+  }
+  writer.write(path);
+}
+
+std::string published_weights() {
+  static const std::string path = [] {
+    const std::string p = (std::filesystem::temp_directory_path() / "remapdp_bench_unet_published.rmap").string();
+    try {
+      nn::UnetConfig::from_model_config(io::Weights::open(p).model_config());
+    } catch (const Error&) {
+      write_published_weights(p);
+    }
+    return p;
+  }();
+  return path;
+}
+
+// Sums a buffer with wide loads: what streaming memory costs when nothing else is done.
+float read_sum(const float* p, std::size_t n) {
+#if defined(__AVX512F__)
+  __m512 a = _mm512_setzero_ps(), b = a, c = a, d = a;
+  for (std::size_t i = 0; i + 64 <= n; i += 64) {
+    a = _mm512_add_ps(a, _mm512_load_ps(p + i));
+    b = _mm512_add_ps(b, _mm512_load_ps(p + i + 16));
+    c = _mm512_add_ps(c, _mm512_load_ps(p + i + 32));
+    d = _mm512_add_ps(d, _mm512_load_ps(p + i + 48));
+  }
+  alignas(64) float lanes[16];
+  _mm512_store_ps(lanes, _mm512_add_ps(_mm512_add_ps(a, b), _mm512_add_ps(c, d)));
+  float sum = 0;
+  for (float v : lanes) sum += v;
+  return sum;
+#else
+  float s[8] = {};
+  for (std::size_t i = 0; i + 8 <= n; i += 8) {
+    for (int j = 0; j < 8; ++j) s[j] += p[i + j];
+  }
+  return s[0] + s[1] + s[2] + s[3] + s[4] + s[5] + s[6] + s[7];
+#endif
+}
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// One pass over 256 MiB (8x the L3) split across the pool's threads: bytes per second.
+double read_pass(ThreadPool& pool) {
+  static AlignedBuffer<float> buffer;
+  if (buffer.size() == 0) {
+    buffer.resize(std::size_t(1) << 26);
+    std::fill(buffer.begin(), buffer.end(), 1.0f);
+  }
+  const std::size_t parts = std::size_t(pool.size());
+  const std::size_t per_part = buffer.size() / parts / 64 * 64;
+  float sums[64] = {};
+  const auto start = std::chrono::steady_clock::now();
+  pool.parallel_for(parts, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t q = begin; q < end; ++q) sums[q] = read_sum(buffer.data() + q * per_part, per_part);
+  });
+  const double seconds = seconds_since(start);
+  benchmark::DoNotOptimize(sums);
+  return double(per_part * parts * sizeof(float)) / seconds;
+}
+
+void BM_ReadBandwidth(benchmark::State& state) {
+  ThreadPool pool(int(state.range(0)));
+  double best = 0;
+  for (auto _ : state) best = std::max(best, read_pass(pool));
+  state.counters["best_GB_per_s"] = best / 1e9;
+}
+BENCHMARK(BM_ReadBandwidth)->ArgName("threads")->Arg(1)->Arg(2)->MinTime(1.0)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+// Counters: weight_MB streamed per step; read_GB_per_s, the best read pass of these threads,
+// interleaved with the steps (untimed) so both see the same machine; limit_ms = weight bytes / that
+// bandwidth; best_ms, the fastest step (the machine is shared); best_over_limit, their ratio.
+void BM_UnetStep(benchmark::State& state) {
+  const auto format = state.range(0) ? nn::WeightFormat::kBF16 : nn::WeightFormat::kF32;
+  ThreadPool pool(int(state.range(1)));
+  std::unique_ptr<nn::ConditionalUnet1D> unet;
+  {
+    const io::Weights weights = io::Weights::open(published_weights());
+    unet = std::make_unique<nn::ConditionalUnet1D>(weights, format, pool);
+  }
+  const nn::UnetConfig& c = unet->config();
+  std::vector<float> cond(std::size_t(c.global_cond_dim), 0.5f), x(std::size_t(c.horizon) * c.input_dim, 0.1f),
+      eps(x.size());
+  unet->set_global_condition(cond.data());
+  unet->predict_noise(x.data(), 99, eps.data());  // warm-up: first touch of the workspaces
+  double bandwidth = read_pass(pool);
+  double best = 1e30;
+  int timestep = 99;
+  for (auto _ : state) {
+    const auto start = std::chrono::steady_clock::now();
+    unet->predict_noise(x.data(), timestep, eps.data());
+    best = std::min(best, seconds_since(start));
+    timestep = timestep == 0 ? 99 : timestep - 1;
+    state.PauseTiming();
+    bandwidth = std::max(bandwidth, read_pass(pool));
+    state.ResumeTiming();
+  }
+  benchmark::DoNotOptimize(eps.data());
+  const double bytes = double(unet->weight_bytes_per_step());
+  state.SetBytesProcessed(std::int64_t(bytes) * state.iterations());
+  state.counters["weight_MB"] = bytes / 1e6;
+  state.counters["read_GB_per_s"] = bandwidth / 1e9;
+  state.counters["limit_ms"] = 1e3 * bytes / bandwidth;
+  state.counters["best_ms"] = 1e3 * best;
+  state.counters["best_over_limit"] = best / (bytes / bandwidth);
+}
+BENCHMARK(BM_UnetStep)
+    ->ArgNames({"bf16", "threads"})
+    ->Args({0, 1})
+    ->Args({0, 2})
+    ->Args({1, 1})
+    ->Args({1, 2})
+    ->MinTime(2.0)
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
