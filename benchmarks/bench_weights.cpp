@@ -3,8 +3,11 @@
 #include <benchmark/benchmark.h>
 
 #include <cstdint>
+#include <cstring>
+#include <functional>
 #include <filesystem>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -57,14 +60,19 @@ void write_published_file() {
   remapdp::io::WeightsWriter writer;
   writer.set_metadata({{"format", "remapdp.rmap"}, {"model", model}});
   std::vector<float> values;
-  std::uint32_t seed = 0;
+  std::unordered_map<std::string, std::size_t> ids;
   for (const auto& spec : remapdp::io::model_tensor_specs(model)) {
     std::size_t n = 1;
     for (std::int64_t d : spec.shape) n *= static_cast<std::size_t>(d);
     values.resize(n);
-    const bool dino_copy = spec.name.find("xz_plane.") != std::string::npos || spec.name.find("yz_plane.") != std::string::npos;
-    if (!dino_copy || spec.name.find("pmp_") != std::string::npos) ++seed;
-    for (std::size_t i = 0; i < n; ++i) values[i] = static_cast<float>((seed * 2654435761u + i) % 1000) * 1e-3f;
+    std::string source = spec.name;  // the xz and yz DINOv2 copies take the xy copy's values
+    for (const char* copy : {"map.xz_plane.", "map.yz_plane."}) {
+      const std::size_t at = source.find(copy);
+      if (at != std::string::npos) source.replace(at, std::strlen(copy), "map.xy_plane.");
+    }
+    const std::size_t seed = std::hash<std::string>{}(source);
+    for (std::size_t i = 0; i < n; ++i) values[i] = static_cast<float>((seed + i) % 1000) * 1e-3f;
+    values[0] = static_cast<float>(ids.emplace(source, ids.size()).first->second);  // no accidental twins
     writer.add(spec.name, DType::kF32, spec.shape, values.data());
   }
   writer.write(kPath);

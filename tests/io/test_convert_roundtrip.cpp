@@ -25,13 +25,17 @@ std::vector<float> expected_values(const std::string& name) {
 
 std::vector<std::int64_t> expected_shape(const std::string& name) {
   std::vector<std::int64_t> shape;
-  for (std::size_t d : read_npy(fixture("expected/" + name + ".npy")).shape) shape.push_back(static_cast<std::int64_t>(d));
+  for (std::size_t d : read_npy(fixture("expected/" + name + ".npy")).shape) {
+    shape.push_back(static_cast<std::int64_t>(d));
+  }
   return shape;
 }
 
 std::size_t expected_count() {
   std::size_t n = 0;
-  for (const auto& entry : std::filesystem::directory_iterator(fixture("expected"))) n += entry.path().extension() == ".npy";
+  for (const auto& entry : std::filesystem::directory_iterator(fixture("expected"))) {
+    n += entry.path().extension() == ".npy";
+  }
   return n;
 }
 
@@ -56,7 +60,8 @@ TEST(ConvertRoundTrip, Bf16FileRoundsMatricesAsTorchAndKeepsTheRestF32) {
   for (const TensorView& t : w.tensors()) {
     SCOPED_TRACE(t.name);
     const std::vector<float> want = expected_values(t.name);
-    const bool matrix = t.shape.size() >= 2 && t.name.size() >= 6 && t.name.compare(t.name.size() - 6, 6, "weight") == 0;
+    const std::string suffix = t.name.substr(t.name.size() - std::min<std::size_t>(t.name.size(), 6));
+    const bool matrix = t.shape.size() >= 2 && suffix == "weight";  // Linear and Conv weights
     ASSERT_EQ(t.dtype, matrix ? DType::kBF16 : DType::kF32);
     if (!matrix) {
       EXPECT_EQ(std::memcmp(want.data(), t.f32(), t.bytes), 0);

@@ -115,7 +115,8 @@ TEST(ModelSpec, RefusesANormaliserOfTheWrongWidth) {
   nlohmann::json model = Weights::open(fixture("small_f32.rmap")).model_config();
   model["normalizer"]["agent_pos"]["offset"].erase(0);
   EXPECT_THAT([&] { check_model_config(model); },
-              ::testing::ThrowsMessage<Error>(HasSubstr("\"normalizer.agent_pos.offset\" must hold 28 numbers, got 27")));
+              ::testing::ThrowsMessage<Error>(
+                  HasSubstr("\"normalizer.agent_pos.offset\" must hold 28 numbers, got 27")));
 }
 
 }  // namespace

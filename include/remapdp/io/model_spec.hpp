@@ -248,7 +248,8 @@ inline std::vector<TensorSpec> model_tensor_specs(const nlohmann::json& model) {
   s.linear("obs_encoder.pmp_proj", E, F);
   s.add("obs_encoder.modality_embed", {1, 2, F});
   for (std::int64_t i = 0; i < cfg.positive("fusion.depth"); ++i) {
-    s.torch_encoder_layer("obs_encoder.fusion_transformer.layers." + std::to_string(i), F, cfg.positive("fusion.ff_dim"));
+    s.torch_encoder_layer("obs_encoder.fusion_transformer.layers." + std::to_string(i), F,
+                          cfg.positive("fusion.ff_dim"));
   }
 
   const std::int64_t step = cfg.positive("unet.step_embed_dim");

@@ -1,6 +1,6 @@
 // Weights: a validated, read-only, zero-copy view of a .rmap file (docs/format.md), and its writer.
 //
-// open() maps the file and checks everything that is cheap to check (header, regions, table,
+// open() maps the file (or reads it) and checks everything that is cheap to check (header, regions, table,
 // dtypes, shapes, lengths, alignment, overlaps); verify_checksums() reads every byte on request.
 #pragma once
 
@@ -24,7 +24,6 @@
 
 #include <nlohmann/json.hpp>
 
-#include "remapdp/core/aligned_buffer.hpp"
 #include "remapdp/core/bf16.hpp"
 #include "remapdp/core/error.hpp"
 #include "remapdp/io/crc32.hpp"
@@ -135,7 +134,7 @@ struct TensorView {  // zero-copy view into the mapped file
 
 namespace detail {
 
-// The bytes of a file, read-only: mapped, or copied into 64-byte aligned memory.
+// The bytes of a file, read-only: the file mapped, or its contents read into anonymous memory.
 class FileBytes {
  public:
   FileBytes(const std::string& path, bool try_map) {
@@ -149,40 +148,51 @@ class FileBytes {
     size_ = static_cast<std::size_t>(st.st_size);
     if (try_map && size_ > 0) {
       void* p = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE, fd, 0);
-      if (p != MAP_FAILED) mapping_ = p;
+      if (p != MAP_FAILED) {
+        memory_ = p;
+        file_mapped_ = true;
+      }
     }
-    if (mapping_ == nullptr) read_all(fd, path);
+    try {
+      if (memory_ == nullptr && size_ > 0) read_all(fd, path);
+    } catch (...) {
+      ::close(fd);
+      throw;
+    }
     ::close(fd);
   }
   FileBytes(const FileBytes&) = delete;
   FileBytes& operator=(const FileBytes&) = delete;
   ~FileBytes() {
-    if (mapping_ != nullptr) ::munmap(mapping_, size_);
+    if (memory_ != nullptr) ::munmap(memory_, size_);
   }
 
-  const std::byte* data() const {
-    return mapping_ != nullptr ? static_cast<const std::byte*>(mapping_) : copy_.data();
-  }
+  const std::byte* data() const { return static_cast<const std::byte*>(memory_); }
   std::size_t size() const { return size_; }
-  bool mapped() const { return mapping_ != nullptr; }
+  bool mapped() const { return file_mapped_; }
 
  private:
+  // Page-aligned anonymous memory; huge pages where the kernel offers them cut first-touch faults 512x.
   void read_all(int fd, const std::string& path) {
-    copy_.resize(size_);
+    void* p = ::mmap(nullptr, size_, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    require(p != MAP_FAILED, path, ": cannot allocate ", size_, " bytes to read the file into");
+    memory_ = p;
+#ifdef MADV_HUGEPAGE
+    ::madvise(p, size_, MADV_HUGEPAGE);
+#endif
+    auto* out = static_cast<char*>(p);
     std::size_t done = 0;
     while (done < size_) {
-      const ::ssize_t n = ::pread(fd, copy_.data() + done, size_ - done, static_cast<off_t>(done));
-      if (n <= 0) {
-        ::close(fd);
-        throw Error(path + ": read failed after " + std::to_string(done) + " bytes");
-      }
+      const ::ssize_t n = ::pread(fd, out + done, size_ - done, static_cast<off_t>(done));
+      require(n > 0, path, ": read failed after ", done, " of ", size_, " bytes");
       done += static_cast<std::size_t>(n);
     }
+    ::mprotect(p, size_, PROT_READ);
   }
 
-  void* mapping_ = nullptr;
-  AlignedBuffer<std::byte> copy_;
+  void* memory_ = nullptr;
   std::size_t size_ = 0;
+  bool file_mapped_ = false;
 };
 
 // Bounds-checked little-endian reads from one region of the file.
@@ -389,7 +399,9 @@ class Weights {
     by_offset_.resize(tensors_.size());
     std::iota(by_offset_.begin(), by_offset_.end(), std::size_t{0});
     std::sort(by_offset_.begin(), by_offset_.end(), [&](std::size_t a, std::size_t b) {
-      return std::make_pair(tensors_[a].offset, tensors_[a].bytes) < std::make_pair(tensors_[b].offset, tensors_[b].bytes);
+      const TensorView& x = tensors_[a];
+      const TensorView& y = tensors_[b];
+      return std::make_pair(x.offset, x.bytes) < std::make_pair(y.offset, y.bytes);
     });
     for (std::size_t k = 1; k < by_offset_.size(); ++k) {
       const TensorView& a = tensors_[by_offset_[k - 1]];
