@@ -108,20 +108,24 @@ void report(benchmark::State& state, std::size_t k, std::size_t n, double cpu_se
   if (cpu_features().avx512f) state.counters["of_avx512_peak"] = gflops / avx512_peak();
 }
 
-// C (257 x N) = A (257 x K) W^T + b, as nn::Linear runs it; args K, N; arg 3: 0 f32, 1 bf16 weights.
+// C (257 x N) = A (257 x K) W^T + b, as nn::Linear runs it; args K, N and the weight format
+// (0 f32, 1 bf16 widened, 2 bf16-dot: activations rounded to bf16, vdpbf16ps).
 void BM_Gemm(benchmark::State& state) {
   const std::size_t k = static_cast<std::size_t>(state.range(0));
   const std::size_t n = static_cast<std::size_t>(state.range(1));
-  const nn::WeightFormat format = state.range(2) ? nn::WeightFormat::kBF16 : nn::WeightFormat::kF32;
+  const nn::WeightFormat format = static_cast<nn::WeightFormat>(state.range(2));
+  if (!nn::weight_format_supported(format, cpu_features().best_isa())) return state.SkipWithError("no AVX512-BF16");
   const auto a = random_values(kTokens * k);
   const auto w = random_values(n * k);
   const auto bias = random_values(n);
   std::vector<float> c(kTokens * n);
   const nn::PackedMatrix b = nn::PackedMatrix::from_weight(nn::ConstMatrixRef(w.data(), n, k),
                                                            cpu_features().best_isa(), format);
+  AlignedBuffer<std::uint16_t> rounded(kTokens * (k + 1));
   const double start = thread_seconds();
   for (auto _ : state) {
-    nn::gemm(nn::ConstMatrixRef(a.data(), kTokens, k), b, bias.data(), nn::MatrixRef(c.data(), kTokens, n));
+    nn::gemm(nn::ConstMatrixRef(a.data(), kTokens, k), b, bias.data(), nn::MatrixRef(c.data(), kTokens, n), nullptr,
+             false, &rounded);
     benchmark::DoNotOptimize(c.data());
   }
   report(state, k, n, thread_seconds() - start);
@@ -154,15 +158,14 @@ void transformer_shapes(benchmark::internal::Benchmark* b, bool with_format) {
                            {512, 128},  {384, 256},  {256, 768},  {256, 1024}, {1024, 256}, {768, 768}};
   for (const auto& s : shapes) {
     if (with_format) {
-      b->Args({s[0], s[1], 0});
-      b->Args({s[0], s[1], 1});
+      for (int format : {0, 1, 2}) b->Args({s[0], s[1], format});
     } else {
       b->Args({s[0], s[1]});
     }
   }
 }
 
-BENCHMARK(BM_Gemm)->Apply([](auto* b) { transformer_shapes(b, true); })->ArgNames({"K", "N", "bf16"})
+BENCHMARK(BM_Gemm)->Apply([](auto* b) { transformer_shapes(b, true); })->ArgNames({"K", "N", "format"})
     ->Unit(benchmark::kMicrosecond);
 #ifdef REMAPDP_HAVE_OPENBLAS
 BENCHMARK(BM_OpenBlasSgemm)->Apply([](auto* b) { transformer_shapes(b, false); })->ArgNames({"K", "N"})

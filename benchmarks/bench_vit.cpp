@@ -65,18 +65,30 @@ std::unique_ptr<ThreadPool> pool_for(const benchmark::State& state) {
   return state.range(0) > 1 ? std::make_unique<ThreadPool>(static_cast<int>(state.range(0))) : nullptr;
 }
 
+// Weight formats by argument: 0 f32, 1 bf16 (widened), 2 bf16-dot (vdpbf16ps, AVX512-BF16 only).
+nn::PackingOptions packing_for(benchmark::State& state, int arg) {
+  const auto format = static_cast<nn::WeightFormat>(state.range(arg));
+  if (!nn::weight_format_supported(format, cpu_features().best_isa())) state.SkipWithError("no AVX512-BF16");
+  return nn::PackingOptions{cpu_features().best_isa(), format};
+}
+
 void BM_DinoV2View(benchmark::State& state) {
-  const nn::DinoV2 dino = nn::load_dinov2(nn::WeightLoader(published_encoder_weights(), {}), "xy_plane");
+  const nn::PackingOptions packing = packing_for(state, 1);
+  if (state.error_occurred()) return;
+  const nn::DinoV2 dino = nn::load_dinov2(nn::WeightLoader(published_encoder_weights(), packing), "xy_plane");
   const nn::VitShape& s = dino.shape();
   nn::VitWorkspace ws(s, cpu_features().best_isa());
   const auto image = random_image(3 * s.image_height * s.image_width, -2.0f, 2.0f);
   nn::Tensor tokens{s.patches(), s.width};
+  AlignedBuffer<std::uint16_t> rounded((s.patches() + 1) * (s.hidden + 1));
   const auto pool = pool_for(state);
-  const nn::Context ctx{pool.get()};
+  const nn::Context ctx{pool.get(), cpu_features().best_isa(), &rounded};
   for (auto _ : state) dino.forward(image.data(), tokens.matrix(), ws, ctx);
   set_rates(state, vit_flops(s));
+  state.SetLabel(nn::weight_format_name(packing.format));
 }
-BENCHMARK(BM_DinoV2View)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_DinoV2View)->ArgsProduct({{1, 2}, {0, 2}})->ArgNames({"threads", "format"})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_PointMapViTView(benchmark::State& state) {
   const nn::PointMapViT vit = nn::load_pointmap_vit(nn::WeightLoader(published_encoder_weights(), {}), "pmp_xy_plane");
@@ -93,8 +105,8 @@ BENCHMARK(BM_PointMapViTView)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmar
 
 // One whole frame: 3 x (RGB chain + DINOv2 + normaliser + PointMap ViT + fusion) + low-dim.
 void BM_EncodeFrame(benchmark::State& state) {
-  const nn::PackingOptions packing{cpu_features().best_isa(),
-                                   state.range(1) ? nn::WeightFormat::kBF16 : nn::WeightFormat::kF32};
+  const nn::PackingOptions packing = packing_for(state, 1);
+  if (state.error_occurred()) return;
   nn::ObservationEncoder encoder(published_encoder_weights(), packing);
   const std::size_t pixels = encoder.image_pixels();
   const auto rgb = random_image(3 * pixels, 0.0f, 1.0f);
@@ -117,7 +129,7 @@ void BM_EncodeFrame(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
   state.SetLabel(nn::weight_format_name(packing.format));
 }
-BENCHMARK(BM_EncodeFrame)->Args({1, 0})->Args({2, 0})->Args({2, 1})->ArgNames({"threads", "bf16"})
+BENCHMARK(BM_EncodeFrame)->Args({1, 0})->Args({2, 0})->Args({2, 1})->Args({2, 2})->ArgNames({"threads", "format"})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace

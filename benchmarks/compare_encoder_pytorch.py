@@ -54,8 +54,8 @@ def pytorch_times(repeats):
 
 
 def cpp_times(bench):
-    out = subprocess.run([bench, "--benchmark_format=json", "--benchmark_filter=DinoV2View|PointMapViTView|"
-                          "EncodeFrame/threads:[12]/bf16:0"], check=True, capture_output=True, text=True).stdout
+    out = subprocess.run([bench, "--benchmark_format=json", "--benchmark_filter=DinoV2View/threads:[12]/format:0|PointMapViTView|"
+                          "EncodeFrame/threads:[12]/format:0"], check=True, capture_output=True, text=True).stdout
     results = {}
     for b in json.loads(out)["benchmarks"]:
         name = b["name"].split("/")[0][3:]

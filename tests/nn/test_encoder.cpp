@@ -226,15 +226,32 @@ TEST(ObservationEncoder, EncodingAfterConstructionNeverTouchesTheHeap) {
   EXPECT_EQ(allocations.load(), 0);
 }
 
-TEST(ObservationEncoder, Bf16WeightsStayCloseToFloat32) {
-  const Case c("three_views");
-  ObservationEncoder enc(c.weights, PackingOptions{cpu_features().best_isa(), WeightFormat::kBF16});
-  const Inputs in(c.name, enc);
+// Fused-view columns of `format` against PyTorch's float32 features, on their own scale.
+double bf16_feature_error(WeightFormat format) {
+  const Case c("published_view");
+  ObservationEncoder enc(c.weights, PackingOptions{cpu_features().best_isa(), format});
+  const Inputs in(c.name, enc, "real_");
   Tensor features{in.frames(), enc.feature_dim()};
   enc.encode_batch(in.all(), features.matrix(), Context{});
-  const double diff = scaled_max_diff(features.matrix(), golden(c.name, "features"));
-  EXPECT_LE(diff, 3e-2);
+  const Golden want = golden(c.name, "real_features");
+  Golden fused{{}, {want.shape[0], 256}};
+  for (std::size_t r = 0; r < want.shape[0]; ++r)
+    fused.values.insert(fused.values.end(), want.values.begin() + r * want.shape[1],
+                        want.values.begin() + r * want.shape[1] + 256);
+  return scaled_max_diff(features.matrix().middle_cols(0, 256), fused);
+}
+
+TEST(ObservationEncoder, Bf16WeightsStayCloseToFloat32) {
+  const double diff = bf16_feature_error(WeightFormat::kBF16);
+  EXPECT_LE(diff, 1e-2);
   EXPECT_GT(diff, 1e-6);  // the weights really are rounded
+}
+
+TEST(ObservationEncoder, Bf16DotStaysCloseToFloat32) {
+  if (!weight_format_supported(WeightFormat::kBF16Dot, cpu_features().best_isa())) return;  // no AVX512-BF16
+  const double diff = bf16_feature_error(WeightFormat::kBF16Dot);
+  EXPECT_LE(diff, 1e-2);
+  EXPECT_GT(diff, 1e-6);
 }
 
 TEST(RgbChain, NormalisedMaximumExactlyOneTakesPyTorchsBranch) {

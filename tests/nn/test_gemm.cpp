@@ -31,18 +31,23 @@ struct Case {
   Isa isa;
   WeightFormat format;
 };
+// Every (ISA, weight format) this machine runs.
 std::vector<Case> all_cases() {
   std::vector<Case> cases;
   for (Isa isa : available_isas())
-    for (WeightFormat f : {WeightFormat::kF32, WeightFormat::kBF16}) cases.push_back({isa, f});
+    for (WeightFormat f : {WeightFormat::kF32, WeightFormat::kBF16, WeightFormat::kBF16Dot})
+      if (weight_format_supported(f, isa)) cases.push_back({isa, f});
   return cases;
 }
 
-// The value B holds after packing in `format`.
-float stored(float v, WeightFormat format) { return format == WeightFormat::kBF16 ? bf16_to_float(float_to_bf16(v)) : v; }
+float bf16_rounded(float v) { return bf16_to_float(float_to_bf16(v)); }
+// The value B holds after packing in `format`, and the value of A the microkernel multiplies.
+float stored(float v, WeightFormat format) { return format == WeightFormat::kF32 ? v : bf16_rounded(v); }
+float activation(float v, WeightFormat format) { return format == WeightFormat::kBF16Dot ? bf16_rounded(v) : v; }
 
 TEST(Microkernel, EveryTileShapeMatchesTheScalarReference) {
   for (const Case& c : all_cases()) {
+    if (c.format == WeightFormat::kBF16Dot) continue;  // its own layout: the next test
     const kernels::TileShape tile = kernels::tile_shape(c.isa);
     for (std::size_t kc : {1u, 7u, 64u}) {
       const std::size_t lda = kc + 3;
@@ -71,6 +76,35 @@ TEST(Microkernel, EveryTileShapeMatchesTheScalarReference) {
   }
 }
 
+TEST(Microkernel, Bf16DotTilesMatchTheirScalarReference) {
+  if (!weight_format_supported(WeightFormat::kBF16Dot, Isa::kAvx512)) return;  // no AVX512-BF16 here
+  const int mr = kernels::tile_shape(Isa::kAvx512).mr;
+  const int nr = kernels::tile_shape(Isa::kAvx512).nr;
+  for (std::size_t kc : {2u, 8u, 64u}) {
+    const std::size_t lda = kc + 4;
+    const auto values = random_values(mr * lda, 5);
+    std::vector<std::uint16_t> a(values.size());
+    for (std::size_t i = 0; i < a.size(); ++i) a[i] = float_to_bf16(values[i]);
+    const auto w = random_values(static_cast<std::size_t>(nr) * kc, 6);
+    const auto bias = random_values(nr, 7);
+    const PackedMatrix b =
+        PackedMatrix::from_weight(ConstMatrixRef(w.data(), nr, kc), Isa::kAvx512, WeightFormat::kBF16Dot);
+    for (int m = 1; m <= mr; ++m)
+      for (int n : {1, 17, nr})
+        for (bool accumulate : {false, true}) {
+          const std::size_t ldc = nr + 5;
+          std::vector<float> got = random_values(mr * ldc, 8);
+          std::vector<float> want = got;
+          kernels::MicroTile t{a.data(), lda, b.panel(0, 0), got.data(), ldc, kc, m, n, bias.data(), accumulate};
+          kernels::select_bf16_dot_microkernel(m)(t);
+          t.c = want.data();
+          kernels::microkernel_reference_bf16_dot(t, nr);
+          for (std::size_t i = 0; i < got.size(); ++i)
+            ASSERT_NEAR(got[i], want[i], 1e-5f * (1.0f + std::abs(want[i]))) << "m=" << m << " n=" << n << " kc=" << kc;
+        }
+  }
+}
+
 // C = A W^T + bias by a double-precision triple loop over A (m x k, row stride lda).
 void check_against_naive(std::size_t m, std::size_t k, std::size_t n, const Case& c) {
   const std::size_t lda = k + 1;
@@ -79,13 +113,14 @@ void check_against_naive(std::size_t m, std::size_t k, std::size_t n, const Case
   const auto bias = random_values(n, 13);
   const PackedMatrix b = PackedMatrix::from_weight(ConstMatrixRef(w.data(), n, k), c.isa, c.format);
   std::vector<float> out(m * n, NAN);
-  gemm(ConstMatrixRef(a.data(), m, k, lda), b, bias.data(), MatrixRef(out.data(), m, n));
+  AlignedBuffer<std::uint16_t> rounded;
+  gemm(ConstMatrixRef(a.data(), m, k, lda), b, bias.data(), MatrixRef(out.data(), m, n), nullptr, false, &rounded);
   for (std::size_t i = 0; i < m; ++i)
     for (std::size_t j = 0; j < n; ++j) {
       double sum = bias[j];
       double magnitude = std::abs(bias[j]);
       for (std::size_t kk = 0; kk < k; ++kk) {
-        const double term = double(a[i * lda + kk]) * stored(w[j * k + kk], c.format);
+        const double term = double(activation(a[i * lda + kk], c.format)) * stored(w[j * k + kk], c.format);
         sum += term;
         magnitude += std::abs(term);
       }
@@ -130,11 +165,19 @@ TEST(Gemm, PackingKByNEqualsPackingTheTransposedWeight) {
   std::vector<float> wt(k * n);
   for (std::size_t j = 0; j < n; ++j)
     for (std::size_t kk = 0; kk < k; ++kk) wt[kk * n + j] = w[j * k + kk];
-  PackedMatrix from_kn;
-  from_kn.pack(ConstMatrixRef(wt.data(), k, n));
-  const PackedMatrix from_nk = PackedMatrix::from_weight(ConstMatrixRef(w.data(), n, k));
-  ASSERT_EQ(from_kn.bytes(), from_nk.bytes());
-  EXPECT_EQ(std::memcmp(from_kn.panel(0, 0), from_nk.panel(0, 0), from_kn.bytes()), 0);
+  for (const Case& c : all_cases()) {
+    PackedMatrix from_kn(c.isa, c.format);
+    from_kn.pack(ConstMatrixRef(wt.data(), k, n));
+    const PackedMatrix from_nk = PackedMatrix::from_weight(ConstMatrixRef(w.data(), n, k), c.isa, c.format);
+    ASSERT_EQ(from_kn.bytes(), from_nk.bytes());
+    EXPECT_EQ(std::memcmp(from_kn.panel(0, 0), from_nk.panel(0, 0), from_kn.bytes()), 0)
+        << isa_name(c.isa) << " " << weight_format_name(c.format);
+  }
+}
+
+TEST(Gemm, Bf16DotWeightsAreRefusedWithoutAvx512Bf16) {
+  EXPECT_THROW(PackedMatrix(Isa::kAvx2, WeightFormat::kBF16Dot), Error);
+  EXPECT_EQ(weight_format_supported(WeightFormat::kBF16Dot, Isa::kAvx512), cpu_features().avx512_bf16);
 }
 
 TEST(Gemm, ResultsAreBitIdenticalForOneTwoAndThreeThreads) {
@@ -148,10 +191,12 @@ TEST(Gemm, ResultsAreBitIdenticalForOneTwoAndThreeThreads) {
       const auto bias = random_values(s.n, 43);
       const PackedMatrix b = PackedMatrix::from_weight(ConstMatrixRef(w.data(), s.n, s.k), c.isa, c.format);
       std::vector<std::vector<float>> results;
+      AlignedBuffer<std::uint16_t> rounded;
       for (int threads : {1, 2, 3}) {
         ThreadPool pool(threads);
         results.emplace_back(s.m * s.n);
-        gemm(ConstMatrixRef(a.data(), s.m, s.k), b, bias.data(), MatrixRef(results.back().data(), s.m, s.n), &pool);
+        gemm(ConstMatrixRef(a.data(), s.m, s.k), b, bias.data(), MatrixRef(results.back().data(), s.m, s.n), &pool,
+             false, &rounded);
       }
       for (std::size_t t = 1; t < results.size(); ++t)
         EXPECT_EQ(std::memcmp(results[0].data(), results[t].data(), results[0].size() * sizeof(float)), 0)

@@ -8,8 +8,10 @@
 
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
+#include "remapdp/core/aligned_buffer.hpp"
 #include "remapdp/core/cpu_features.hpp"
 #include "remapdp/core/error.hpp"
 #include "remapdp/core/thread_pool.hpp"
@@ -20,10 +22,12 @@
 
 namespace remapdp::nn {
 
-// Where a forward call runs: the pool (nullptr: the calling thread) and the row kernels' ISA.
+// Where a forward call runs: the pool (nullptr: the calling thread), the row kernels' ISA, and
+// the buffer that bf16-dot GEMMs round their activations into (needed only with kBF16Dot weights).
 struct Context {
   ThreadPool* pool = nullptr;
   Isa isa = cpu_features().best_isa();
+  AlignedBuffer<std::uint16_t>* bf16_activations = nullptr;
 };
 
 // How weights are packed at load: the GEMM's ISA and the stored precision.
@@ -56,7 +60,7 @@ class Linear {
   const PackedMatrix& weight() const { return weight_; }
 
   void forward(ConstMatrixRef x, MatrixRef y, const Context& ctx) const {
-    gemm(x, weight_, bias_.empty() ? nullptr : bias_.data(), y, ctx.pool);
+    gemm(x, weight_, bias_.empty() ? nullptr : bias_.data(), y, ctx.pool, false, ctx.bf16_activations);
   }
 
  private:

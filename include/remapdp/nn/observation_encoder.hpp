@@ -20,9 +20,11 @@
 #include <algorithm>
 #include <array>
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <vector>
 
+#include "remapdp/core/aligned_buffer.hpp"
 #include "remapdp/io/weights.hpp"
 #include "remapdp/nn/fusion.hpp"
 #include "remapdp/nn/layers.hpp"
@@ -76,6 +78,12 @@ class ObservationEncoder {
     dino_ws_ = VitWorkspace(rgb, isa);
     pointmap_ws_ = VitWorkspace(pmp, isa);
     fusion_ws_ = FusionWorkspace(fusion_.shape(), isa);
+    if (packing.format == WeightFormat::kBF16Dot) {
+      const std::size_t tokens = std::max({rgb.patches() + 1, pmp.patches() + 1, fusion_.shape().block.tokens});
+      const std::size_t depth = std::max({rgb.width, rgb.hidden, 3 * rgb.patch * rgb.patch, pmp.width, pmp.hidden,
+                                          3 * pmp.patch * pmp.patch, fusion_.width(), fusion_.shape().block.hidden});
+      bf16_activations_.resize(tokens * (depth + 1));
+    }
     frame_statistics_.resize(views());
     batch_statistics_.resize(views());
     batch_decisions_.resize(views());
@@ -100,8 +108,10 @@ class ObservationEncoder {
 
   // feature (feature_dim() values) of one frame, with the RGB chain's decisions given per rgb key.
   void encode_frame(const FrameObservation& frame, const RgbDecisions* decisions, float* feature,
-                    const Context& ctx) {
+                    const Context& caller) {
     check(frame);
+    Context ctx = caller;
+    ctx.bf16_activations = &bf16_activations_;
     for (std::size_t i = 0; i < views(); ++i) {
       chains_[i].apply(frame.rgb[i], pixels_, decisions[i], image_.data());
       dino_[i].forward(image_.data(), rgb_tokens_.matrix(), dino_ws_, ctx);
@@ -167,6 +177,7 @@ class ObservationEncoder {
   std::vector<RgbStatistics> frame_statistics_;
   std::vector<RgbStatistics> batch_statistics_;
   std::vector<RgbDecisions> batch_decisions_;
+  AlignedBuffer<std::uint16_t> bf16_activations_;
 };
 
 }  // namespace remapdp::nn

@@ -92,7 +92,8 @@ class ConditionalUnet1D {
     int in = config_.input_dim;
     for (int d = 0; d < levels; ++d) {
       const std::string p = "down_modules." + std::to_string(d);
-      down_.push_back({make_block(load, p + ".0", in, dims[d], length), make_block(load, p + ".1", dims[d], dims[d], length),
+      down_.push_back({make_block(load, p + ".0", in, dims[d], length),
+                       make_block(load, p + ".1", dims[d], dims[d], length),
                        d + 1 < levels ? load.conv(p + ".2.conv", dims[d], dims[d], 3, Conv1dKind::kDownsample, length)
                                       : PackedConv1d()});
       if (d + 1 < levels) reserve(down_.back().resample, length);

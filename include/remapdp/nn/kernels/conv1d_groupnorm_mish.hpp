@@ -147,8 +147,9 @@ inline void group_norm_mish(float* x, std::size_t length, std::size_t channels, 
     }
   }
 #if defined(REMAPDP_CONV1D_X86)
-  if (isa == Isa::kAvx512 && channels % 16 == 0) return conv1d_detail::scale_shift_mish_avx512(x, length, channels, scale, shift);
-  if (isa != Isa::kScalar && channels % 8 == 0) return conv1d_detail::scale_shift_mish_avx2(x, length, channels, scale, shift);
+  using namespace conv1d_detail;
+  if (isa == Isa::kAvx512 && channels % 16 == 0) return scale_shift_mish_avx512(x, length, channels, scale, shift);
+  if (isa != Isa::kScalar && channels % 8 == 0) return scale_shift_mish_avx2(x, length, channels, scale, shift);
 #endif
   conv1d_detail::scale_shift_mish_scalar(x, length, channels, scale, shift);
 }

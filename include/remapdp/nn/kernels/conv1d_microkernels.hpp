@@ -155,7 +155,8 @@ REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE void tap_avx2(__m256* acc, const W* w,
 template <typename Taps, int Chunk, typename W, int... Ks, typename Blocks>
 REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE void channels_avx512(__m512* acc, const W* w, std::size_t tap_step,
                                                                   const float* x, std::size_t in_channels,
-                                                                  std::size_t x_stride, std::integer_sequence<int, Ks...>,
+                                                                  std::size_t x_stride,
+                                                                  std::integer_sequence<int, Ks...>,
                                                                   Blocks blocks) {
   for (std::size_t i = 0; i < in_channels; ++i, w += sizeof...(Ks) * tap_step, x += x_stride) {
     (tap_avx512<Taps, Chunk, Ks>(acc, w, tap_step, x, blocks, std::make_integer_sequence<int, Chunk>()), ...);

@@ -3,11 +3,15 @@
 // A tile is C[0:m, 0:n] (+)= A[0:m, 0:kc] * B[0:kc, 0:n] (+ bias[0:n]) with m <= MR, n <= NR.
 // A is read in place (row-major, row stride lda); B is one packed panel: kc rows of NR values,
 // float32 or bfloat16 (widened to float32 on load, so activations and accumulation stay float32).
+// The bf16-dot kernels instead take A in bfloat16 too and B as k-pairs interleaved per column,
+// for AVX512-BF16's vdpbf16ps (two multiply-adds per lane per instruction).
 #pragma once
 
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
+#include <type_traits>
 #include <utility>
 
 #if defined(__x86_64__) || defined(__i386__)
@@ -30,7 +34,7 @@ constexpr TileShape tile_shape(Isa isa) {
 }
 
 struct MicroTile {
-  const float* a;          // m rows of A, stride lda, already offset to this K block
+  const void* a;           // m rows of A (float, or std::uint16_t bf16 for bf16-dot), stride lda
   std::size_t lda;
   const void* b;           // packed panel (float or std::uint16_t bf16), offset to this K block
   float* c;                // stride ldc
@@ -55,10 +59,26 @@ void microkernel_reference(const MicroTile& t, int nr) {
   const BType* b = static_cast<const BType*>(t.b);
   for (int i = 0; i < t.m; ++i) {
     float* c = t.c + static_cast<std::size_t>(i) * t.ldc;
-    const float* a = t.a + static_cast<std::size_t>(i) * t.lda;
+    const float* a = static_cast<const float*>(t.a) + static_cast<std::size_t>(i) * t.lda;
     for (int j = 0; j < t.n; ++j) {
       float acc = t.accumulate ? c[j] : 0.0f;
       for (std::size_t k = 0; k < t.kc; ++k) acc += a[k] * widen(b[k * static_cast<std::size_t>(nr) + j]);
+      c[j] = t.bias != nullptr ? acc + t.bias[j] : acc;
+    }
+  }
+}
+
+// The reference of the bf16-dot layout: A and B bfloat16, B's k-pairs interleaved per column
+// (element (k, j) at ((k / 2) * nr + j) * 2 + k % 2), kc even; sums in float32.
+inline void microkernel_reference_bf16_dot(const MicroTile& t, int nr) {
+  const std::uint16_t* b = static_cast<const std::uint16_t*>(t.b);
+  for (int i = 0; i < t.m; ++i) {
+    float* c = t.c + static_cast<std::size_t>(i) * t.ldc;
+    const std::uint16_t* a = static_cast<const std::uint16_t*>(t.a) + static_cast<std::size_t>(i) * t.lda;
+    for (int j = 0; j < t.n; ++j) {
+      float acc = t.accumulate ? c[j] : 0.0f;
+      for (std::size_t k = 0; k < t.kc; ++k)
+        acc += bf16_to_float(a[k]) * bf16_to_float(b[((k / 2) * static_cast<std::size_t>(nr) + j) * 2 + k % 2]);
       c[j] = t.bias != nullptr ? acc + t.bias[j] : acc;
     }
   }
@@ -87,32 +107,16 @@ REMAPDP_TARGET_AVX512 inline __m512 load16_avx512(const std::uint16_t* p) {
   return _mm512_castsi512_ps(_mm512_maskz_slli_epi32(__mmask16(0xffff), wide, 16));
 }
 
-// AVX-512: M (<= 14) rows x 32 columns in 2M zmm accumulators; columns past n are masked.
-template <int M, typename BType>
-REMAPDP_TARGET_AVX512 void microkernel_avx512(const MicroTile& t) {
-  constexpr int kNr = 32;
-  const __mmask16 mask0 = t.n >= 16 ? __mmask16(0xffff) : __mmask16((1u << t.n) - 1u);
-  const __mmask16 mask1 = t.n >= 32 ? __mmask16(0xffff) : t.n > 16 ? __mmask16((1u << (t.n - 16)) - 1u) : 0;
-  __m512 acc0[M];
-  __m512 acc1[M];
-#pragma GCC unroll 14
-  for (int i = 0; i < M; ++i) {
-    acc0[i] = _mm512_setzero_ps();
-    acc1[i] = _mm512_setzero_ps();
-  }
-  const BType* b = static_cast<const BType*>(t.b);
-  const float* a = t.a;
-  const std::size_t lda = t.lda;
-  for (std::size_t k = 0; k < t.kc; ++k) {
-    const __m512 b0 = load16_avx512(b + k * kNr);
-    const __m512 b1 = load16_avx512(b + k * kNr + 16);
-#pragma GCC unroll 14
-    for (int i = 0; i < M; ++i) {
-      const __m512 ai = _mm512_set1_ps(a[static_cast<std::size_t>(i) * lda + k]);
-      acc0[i] = _mm512_fmadd_ps(ai, b0, acc0[i]);
-      acc1[i] = _mm512_fmadd_ps(ai, b1, acc1[i]);
-    }
-  }
+// Column masks of a 32-wide tile n columns wide: columns [0, 16) and [16, 32).
+REMAPDP_TARGET_AVX512 inline __mmask16 column_mask_avx512(int n, int base) {
+  const int width = n - base;
+  return width >= 16 ? __mmask16(0xffff) : width > 0 ? __mmask16((1u << width) - 1u) : __mmask16(0);
+}
+
+// C (+)= the 2M accumulators (+ bias), columns past n masked.
+template <int M>
+REMAPDP_TARGET_AVX512 inline void store_tile_avx512(const MicroTile& t, const __m512* acc0, const __m512* acc1,
+                                                    __mmask16 mask0, __mmask16 mask1) {
   __m512 bias0 = _mm512_setzero_ps();
   __m512 bias1 = _mm512_setzero_ps();
   if (t.bias != nullptr) {
@@ -135,6 +139,77 @@ REMAPDP_TARGET_AVX512 void microkernel_avx512(const MicroTile& t) {
     _mm512_mask_storeu_ps(c, mask0, r0);
     _mm512_mask_storeu_ps(c + 16, mask1, r1);
   }
+}
+
+// AVX-512: M (<= 14) rows x 32 columns in 2M zmm accumulators; columns past n are masked.
+template <int M, typename BType>
+REMAPDP_TARGET_AVX512 void microkernel_avx512(const MicroTile& t) {
+  constexpr int kNr = 32;
+  const __mmask16 mask0 = column_mask_avx512(t.n, 0);
+  const __mmask16 mask1 = column_mask_avx512(t.n, 16);
+  __m512 acc0[M];
+  __m512 acc1[M];
+#pragma GCC unroll 14
+  for (int i = 0; i < M; ++i) {
+    acc0[i] = _mm512_setzero_ps();
+    acc1[i] = _mm512_setzero_ps();
+  }
+  const BType* b = static_cast<const BType*>(t.b);
+  const float* a = static_cast<const float*>(t.a);
+  const std::size_t lda = t.lda;
+  for (std::size_t k = 0; k < t.kc; ++k) {
+    const __m512 b0 = load16_avx512(b + k * kNr);
+    const __m512 b1 = load16_avx512(b + k * kNr + 16);
+#pragma GCC unroll 14
+    for (int i = 0; i < M; ++i) {
+      const __m512 ai = _mm512_set1_ps(a[static_cast<std::size_t>(i) * lda + k]);
+      acc0[i] = _mm512_fmadd_ps(ai, b0, acc0[i]);
+      acc1[i] = _mm512_fmadd_ps(ai, b1, acc1[i]);
+    }
+  }
+  store_tile_avx512<M>(t, acc0, acc1, mask0, mask1);
+}
+
+#define REMAPDP_TARGET_AVX512_BF16 __attribute__((target("avx512f,avx512bw,avx512dq,avx512vl,avx512bf16,fma")))
+
+// AVX512-BF16: M (<= 14) rows x 32 columns; per k-pair one 32-bit broadcast of A's two bf16 values
+// and two vdpbf16ps per row. kc is even (A rows and B panels are zero-padded to even K).
+template <int M>
+REMAPDP_TARGET_AVX512_BF16 void microkernel_avx512_bf16_dot(const MicroTile& t) {
+  const __mmask16 mask0 = column_mask_avx512(t.n, 0);
+  const __mmask16 mask1 = column_mask_avx512(t.n, 16);
+  __m512 acc0[M];
+  __m512 acc1[M];
+#pragma GCC unroll 14
+  for (int i = 0; i < M; ++i) {
+    acc0[i] = _mm512_setzero_ps();
+    acc1[i] = _mm512_setzero_ps();
+  }
+  const std::uint16_t* b = static_cast<const std::uint16_t*>(t.b);
+  const std::uint16_t* a = static_cast<const std::uint16_t*>(t.a);
+  for (std::size_t k = 0; k < t.kc; k += 2) {
+    const __m512bh b0 = reinterpret_cast<__m512bh>(_mm512_loadu_si512(b + k * 32));
+    const __m512bh b1 = reinterpret_cast<__m512bh>(_mm512_loadu_si512(b + k * 32 + 32));
+#pragma GCC unroll 14
+    for (int i = 0; i < M; ++i) {
+      std::int32_t pair;
+      std::memcpy(&pair, a + static_cast<std::size_t>(i) * t.lda + k, sizeof pair);
+      const __m512bh ai = reinterpret_cast<__m512bh>(_mm512_set1_epi32(pair));
+      acc0[i] = _mm512_dpbf16_ps(acc0[i], ai, b0);
+      acc1[i] = _mm512_dpbf16_ps(acc1[i], ai, b1);
+    }
+  }
+  store_tile_avx512<M>(t, acc0, acc1, mask0, mask1);
+}
+
+REMAPDP_TARGET_AVX512_BF16 inline void round_row_to_bf16_avx512(const float* src, std::size_t n, std::uint16_t* dst) {
+  std::size_t i = 0;
+  for (; i + 32 <= n; i += 32) {
+    const __m512bh packed = _mm512_cvtne2ps_pbh(_mm512_loadu_ps(src + i + 16), _mm512_loadu_ps(src + i));
+    _mm512_storeu_si512(dst + i, reinterpret_cast<__m512i>(packed));
+  }
+  for (; i < n; ++i) dst[i] = float_to_bf16(src[i]);
+  if (n % 2 != 0) dst[n] = 0;
 }
 
 REMAPDP_TARGET_AVX2 inline __m256 load8_avx2(const float* p) { return _mm256_loadu_ps(p); }
@@ -168,7 +243,7 @@ REMAPDP_TARGET_AVX2 void microkernel_avx2(const MicroTile& t) {
     const __m256 b1 = load8_avx2(b + k * kNr + 8);
 #pragma GCC unroll 6
     for (int i = 0; i < M; ++i) {
-      const __m256 ai = _mm256_broadcast_ss(t.a + static_cast<std::size_t>(i) * t.lda + k);
+      const __m256 ai = _mm256_broadcast_ss(static_cast<const float*>(t.a) + static_cast<std::size_t>(i) * t.lda + k);
       acc0[i] = _mm256_fmadd_ps(ai, b0, acc0[i]);
       acc1[i] = _mm256_fmadd_ps(ai, b1, acc1[i]);
     }
@@ -201,6 +276,10 @@ template <typename BType, std::size_t... Rows>
 constexpr std::array<Microkernel, sizeof...(Rows)> avx512_table(std::index_sequence<Rows...>) {
   return {&microkernel_avx512<static_cast<int>(Rows) + 1, BType>...};
 }
+template <std::size_t... Rows>
+constexpr std::array<Microkernel, sizeof...(Rows)> avx512_bf16_dot_table(std::index_sequence<Rows...>) {
+  return {&microkernel_avx512_bf16_dot<static_cast<int>(Rows) + 1>...};
+}
 template <typename BType, std::size_t... Rows>
 constexpr std::array<Microkernel, sizeof...(Rows)> avx2_table(std::index_sequence<Rows...>) {
   return {&microkernel_avx2<static_cast<int>(Rows) + 1, BType>...};
@@ -226,6 +305,26 @@ Microkernel select_microkernel(Isa isa, int m) {
   (void)m;
   (void)isa;
   return &microkernel_scalar<BType>;
+}
+
+// dst[0:n] = src[0:n] rounded to bfloat16 (to nearest even), then a zero if n is odd (even pairs).
+inline void round_row_to_bf16(const float* src, std::size_t n, std::uint16_t* dst) {
+#ifdef REMAPDP_X86
+  if (cpu_features().avx512_bf16) return round_row_to_bf16_avx512(src, n, dst);
+#endif
+  for (std::size_t i = 0; i < n; ++i) dst[i] = float_to_bf16(src[i]);
+  if (n % 2 != 0) dst[n] = 0;
+}
+
+// The bf16-dot microkernel for tiles of m rows (1 <= m <= 14); AVX512-BF16 only.
+inline Microkernel select_bf16_dot_microkernel(int m) {
+#ifdef REMAPDP_X86
+  static constexpr auto table = avx512_bf16_dot_table(std::make_index_sequence<14>());
+  return table[static_cast<std::size_t>(m - 1)];
+#else
+  (void)m;
+  return nullptr;
+#endif
 }
 
 }  // namespace remapdp::nn::kernels

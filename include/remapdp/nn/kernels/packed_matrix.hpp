@@ -3,7 +3,8 @@
 // Layout: N is cut into panels of NR columns (the ISA's tile width, zero-padded at the right);
 // panel p holds K rows of NR values contiguously, so a K block of a panel is one linear read.
 // Weights are packed once at load time, float32 or bfloat16; attention packs its K and V per head
-// into storage reserved at load time.
+// into storage reserved at load time. kBF16Dot interleaves k-pairs per column (K padded to even):
+// element (k, j) of a panel at ((k / 2) * NR + j) * 2 + k % 2, the operand order of vdpbf16ps.
 #pragma once
 
 #include <algorithm>
@@ -20,15 +21,30 @@
 
 namespace remapdp::nn {
 
-enum class WeightFormat { kF32, kBF16 };
+// kF32: float32 weights. kBF16: bfloat16 weights widened in the microkernel (activations and
+// accumulation float32, exact products of the stored weights). kBF16Dot: bfloat16 weights and
+// activations rounded to bfloat16 per GEMM, multiplied by AVX512-BF16's vdpbf16ps at about twice
+// the float32 rate; results differ from float32 by about 1e-2 relative. AVX512-BF16 machines only.
+enum class WeightFormat { kF32, kBF16, kBF16Dot };
 
-inline const char* weight_format_name(WeightFormat f) { return f == WeightFormat::kBF16 ? "bf16" : "f32"; }
+inline const char* weight_format_name(WeightFormat f) {
+  return f == WeightFormat::kBF16Dot ? "bf16-dot" : f == WeightFormat::kBF16 ? "bf16" : "f32";
+}
+
+// Whether this machine runs GEMMs with weights of `format` packed for `isa`.
+inline bool weight_format_supported(WeightFormat format, Isa isa) {
+  return format != WeightFormat::kBF16Dot || (isa == Isa::kAvx512 && cpu_features().avx512_bf16);
+}
 
 class PackedMatrix {
  public:
   PackedMatrix() : PackedMatrix(cpu_features().best_isa(), WeightFormat::kF32) {}
   PackedMatrix(Isa isa, WeightFormat format)
-      : isa_(isa), format_(format), nr_(static_cast<std::size_t>(kernels::tile_shape(isa).nr)) {}
+      : isa_(isa), format_(format), nr_(static_cast<std::size_t>(kernels::tile_shape(isa).nr)) {
+    require(weight_format_supported(format, isa), "PackedMatrix: weight format ", weight_format_name(format),
+            " needs AVX512-BF16 and the avx512 ISA; this is ", isa_name(isa),
+            cpu_features().avx512_bf16 ? "" : " without AVX512-BF16");
+  }
 
   // B = W^T for a PyTorch Linear weight W of n x k (row-major): B(kk, j) = W(j, kk).
   static PackedMatrix from_weight(ConstMatrixRef w, Isa isa = cpu_features().best_isa(),
@@ -56,10 +72,10 @@ class PackedMatrix {
         for (std::size_t j = width; j < nr_; ++j)
           for (std::size_t kk = 0; kk < k_; ++kk) out[kk * nr_ + j] = 0.0f;
       } else {
-        std::uint16_t* out = bf16_.data() + p * k_ * nr_;
         for (std::size_t j = 0; j < nr_; ++j) {
           const float* row = j < width ? src.row(j0 + j) : nullptr;
-          for (std::size_t kk = 0; kk < k_; ++kk) out[kk * nr_ + j] = row ? float_to_bf16(row[kk]) : 0;
+          for (std::size_t kk = 0; kk < padded_k(); ++kk)
+            *bf16_at(p, kk, j) = row != nullptr && kk < k_ ? float_to_bf16(row[kk]) : 0;
         }
       }
     }
@@ -71,15 +87,14 @@ class PackedMatrix {
     for (std::size_t p = 0; p < panels(); ++p) {
       const std::size_t j0 = p * nr_;
       const std::size_t width = std::min(nr_, n_ - j0);
-      for (std::size_t kk = 0; kk < k_; ++kk) {
-        const float* row = src.row(kk) + j0;
+      for (std::size_t kk = 0; kk < padded_k(); ++kk) {
+        const float* row = kk < k_ ? src.row(kk) + j0 : nullptr;
         if (format_ == WeightFormat::kF32) {
           float* out = f32_.data() + (p * k_ + kk) * nr_;
           std::memcpy(out, row, width * sizeof(float));
           for (std::size_t j = width; j < nr_; ++j) out[j] = 0.0f;
         } else {
-          std::uint16_t* out = bf16_.data() + (p * k_ + kk) * nr_;
-          for (std::size_t j = 0; j < nr_; ++j) out[j] = j < width ? float_to_bf16(row[j]) : 0;
+          for (std::size_t j = 0; j < nr_; ++j) *bf16_at(p, kk, j) = row != nullptr && j < width ? float_to_bf16(row[j]) : 0;
         }
       }
     }
@@ -89,21 +104,30 @@ class PackedMatrix {
   std::size_t n() const { return n_; }
   std::size_t nr() const { return nr_; }
   std::size_t panels() const { return (n_ + nr_ - 1) / nr_; }
+  // K as stored: rounded up to even for kBF16Dot (the pad row is zero).
+  std::size_t padded_k() const { return format_ == WeightFormat::kBF16Dot ? (k_ + 1) / 2 * 2 : k_; }
   Isa isa() const { return isa_; }
   WeightFormat format() const { return format_; }
   // Panel p from row kk on: float* or std::uint16_t* by format().
+  // kk is even for kBF16Dot.
   const void* panel(std::size_t p, std::size_t kk) const {
-    const std::size_t offset = (p * k_ + kk) * nr_;
+    const std::size_t offset = (p * padded_k() + kk) * nr_;
     if (format_ == WeightFormat::kF32) return f32_.data() + offset;
     return bf16_.data() + offset;
   }
   std::size_t bytes() const { return format_ == WeightFormat::kF32 ? f32_.size() * 4 : bf16_.size() * 2; }
 
  private:
+  std::uint16_t* bf16_at(std::size_t p, std::size_t kk, std::size_t j) {
+    const std::size_t row = p * padded_k() + kk;
+    if (format_ == WeightFormat::kBF16Dot) return bf16_.data() + (row / 2 * nr_ + j) * 2 + row % 2;
+    return bf16_.data() + row * nr_ + j;
+  }
+
   void resize(std::size_t k, std::size_t n) {
     k_ = k;
     n_ = n;
-    const std::size_t count = panels() * k_ * nr_;
+    const std::size_t count = panels() * padded_k() * nr_;
     if (format_ == WeightFormat::kF32) f32_.resize(count);
     else bf16_.resize(count);
   }
