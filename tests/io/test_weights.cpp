@@ -216,6 +216,36 @@ TEST(WeightsOpen, RefusesATableEntryCutOffByTheTableEnd) {
   expect_open_refused("cutoff", bytes, "tensor table ends inside an entry");
 }
 
+// Random byte flips in the header, metadata and table: each file is refused with an Error, or opens
+// into views that all lie inside the file.
+TEST(WeightsOpen, CorruptedHeadersAndTablesAreRefusedOrStayInBounds) {
+  const std::vector<char> original = small_file_bytes("mutate_src");
+  const std::size_t structure = test::data_offset(original);
+  const std::string path = scratch("mutate");
+  std::uint64_t state = 12345;
+  const auto next = [&] { return state = state * 6364136223846793005ull + 1442695040888963407ull; };
+  int refused = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    std::vector<char> bytes = original;
+    for (int k = 0, flips = 1 + static_cast<int>(next() >> 62); k < flips; ++k) {
+      bytes[(next() >> 33) % structure] ^= static_cast<char>(1 + (next() >> 56) % 255);
+    }
+    write_bytes(path, bytes);
+    try {
+      const Weights w = Weights::open(path);
+      const std::uint64_t data_begin = test::data_offset(bytes);
+      for (const TensorView& t : w.tensors()) {
+        ASSERT_LE(data_begin + t.offset + t.bytes, bytes.size()) << "trial " << trial << ", " << t.name;
+        ASSERT_EQ(t.data - w.tensors().front().data,
+                  static_cast<std::ptrdiff_t>(t.offset) - static_cast<std::ptrdiff_t>(w.tensors().front().offset));
+      }
+    } catch (const Error&) {
+      ++refused;
+    }
+  }
+  EXPECT_GT(refused, 200) << "most flips in the structure must be caught";
+}
+
 TEST(WeightsVerify, NamesTheTensorWhoseChecksumFails) {
   std::vector<char> bytes = small_file_bytes("checksum_src");
   const auto b = test::entry_fields(bytes, 1);
