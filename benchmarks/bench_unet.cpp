@@ -154,7 +154,13 @@ void BM_ReadBandwidth(benchmark::State& state) {
   for (auto _ : state) best = std::max(best, read_pass(pool));
   state.counters["best_GB_per_s"] = best / 1e9;
 }
-BENCHMARK(BM_ReadBandwidth)->ArgName("threads")->Arg(1)->Arg(2)->MinTime(1.0)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ReadBandwidth)
+    ->ArgName("threads")
+    ->Arg(1)
+    ->Arg(2)
+    ->MinTime(1.0)
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
 
 // Counters: weight_MB streamed per step; read_GB_per_s, the best read pass of these threads,
 // interleaved with the steps (untimed) so both see the same machine; limit_ms = weight bytes / that

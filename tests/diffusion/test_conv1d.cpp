@@ -121,7 +121,7 @@ TEST(Conv1d, MatchesTheDefinitionInDoubleForOddSizesAndLengths) {
     const std::vector<double> expected = definition(c, c.weight);
     ASSERT_EQ(y.size(), expected.size());
     for (std::size_t j = 0; j < y.size(); ++j) {
-      ASSERT_NEAR(y[j], expected[j], 2e-6 * std::sqrt(double(c.in * c.kernel)) * 4) << "in " << c.in << " element " << j;
+      ASSERT_NEAR(y[j], expected[j], 8e-6 * std::sqrt(double(c.in * c.kernel))) << "in " << c.in << " element " << j;
     }
   }
 }

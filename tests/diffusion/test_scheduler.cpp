@@ -53,11 +53,12 @@ TEST(Scheduler, DdpmHundredStepRunEqualsTorchBitForBit) {
 TEST(Scheduler, DdimRunsEqualTorchBitForBitWithDiffusersTimestepSpacing) {
   for (int steps : {10, 16, 100}) {
     const SchedulerConfig config = SchedulerConfig().ddim(steps);
-    const std::vector<std::int64_t> expected = golden("ddim" + std::to_string(steps) + "_timesteps").to_vector<std::int64_t>();
+    const std::string name = "ddim" + std::to_string(steps);
+    const std::vector<std::int64_t> expected = golden(name + "_timesteps").to_vector<std::int64_t>();
     const Scheduler scheduler(config);
     EXPECT_EQ(std::vector<std::int64_t>(scheduler.timesteps().begin(), scheduler.timesteps().end()), expected);
     EXPECT_EQ(scheduler.noise_draws(), 1);
-    EXPECT_EQ(run_recorded(config), golden("ddim" + std::to_string(steps)).to_vector<float>()) << steps << " steps";
+    EXPECT_EQ(run_recorded(config), golden(name).to_vector<float>()) << steps << " steps";
   }
 }
 
@@ -68,9 +69,10 @@ TEST(Scheduler, DdpmRefusesFewerStepsThanTrainingTimesteps) {
 }
 
 TEST(SchedulerConfig, ReadsTheModelConfigAndRejectsWhatItDoesNotImplement) {
-  nlohmann::json model = {{"scheduler", {{"type", "ddpm"}, {"num_train_timesteps", 100}, {"beta_schedule", "squaredcos_cap_v2"},
-                                         {"clip_sample", true}, {"clip_sample_range", 1.0}, {"prediction_type", "epsilon"},
-                                         {"variance_type", "fixed_small"}, {"num_inference_steps", 100}}}};
+  nlohmann::json model = {{"scheduler",
+                           {{"type", "ddpm"}, {"num_train_timesteps", 100}, {"beta_schedule", "squaredcos_cap_v2"},
+                            {"clip_sample", true}, {"clip_sample_range", 1.0}, {"prediction_type", "epsilon"},
+                            {"variance_type", "fixed_small"}, {"num_inference_steps", 100}}}};
   const SchedulerConfig c = SchedulerConfig::from_model_config(model);
   EXPECT_EQ(c.type, SchedulerType::kDdpm);
   EXPECT_EQ(c.num_inference_steps, 100);

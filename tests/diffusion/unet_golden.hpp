@@ -45,7 +45,8 @@ inline std::vector<float> predict_all(ConditionalUnet1D& unet, const Golden& g) 
 }
 
 // max |a - b| <= tolerance * max |b|: the "relative to scale" criterion.
-inline void expect_close(const std::vector<float>& a, const std::vector<float>& b, double tolerance, const std::string& what) {
+inline void expect_close(const std::vector<float>& a, const std::vector<float>& b, double tolerance,
+                         const std::string& what) {
   ASSERT_EQ(a.size(), b.size()) << what;
   double scale = 0, diff = 0;
   for (std::size_t i = 0; i < a.size(); ++i) {

@@ -74,7 +74,8 @@ class RecordedNoise final : public NoiseSource {
 
   void draw(float* out, std::size_t n) override {
     require(n == draw_size_, what_, ": a draw holds ", draw_size_, " values, ", n, " were asked for");
-    require(next_ < draws(), what_, ": all ", draws(), " draws are used up (a DDPM sample needs one more per noisy step)");
+    require(next_ < draws(), what_, ": all ", draws(),
+            " draws are used up (a DDPM sample needs one more per noisy step)");
     const float* begin = values_.data() + next_ * draw_size_;
     std::copy(begin, begin + n, out);
     ++next_;
