@@ -9,11 +9,12 @@ remapdp_add_python_step(diffusion_scheduler_goldens SCRIPT ${here}/make_schedule
                         FIXTURE scheduler_goldens)
 remapdp_add_test(test_scheduler SOURCES test_scheduler.cpp FIXTURES scheduler_goldens)
 
-foreach(model small small_k3_bias)
+foreach(model small small_k3_bias small_groups4)
   remapdp_add_python_step(diffusion_unet_goldens_${model} SCRIPT ${here}/make_unet_goldens.py ARGS ${model} ${model}
                           FIXTURE unet_goldens_${model})
 endforeach()
-remapdp_add_test(test_unet1d SOURCES test_unet1d.cpp FIXTURES unet_goldens_small unet_goldens_small_k3_bias)
+remapdp_add_test(test_unet1d SOURCES test_unet1d.cpp
+                 FIXTURES unet_goldens_small unet_goldens_small_k3_bias unet_goldens_small_groups4)
 
 # Published size: writes a 1.17 GB .rmap of seeded random weights into the test data directory.
 remapdp_add_python_step(diffusion_unet_goldens_published SCRIPT ${here}/make_unet_goldens.py ARGS published published

@@ -22,6 +22,9 @@ SIZES = {
                                         kernel_size=5, n_groups=8, cond_predict_scale=True)),
     "small_k3_bias": dict(horizon=8, unet=dict(input_dim=3, global_cond_dim=7, step_embed_dim=8, down_dims=[24, 40],
                                                kernel_size=3, n_groups=8, cond_predict_scale=False)),
+    # n_groups 4: the final Conv1dBlock keeps Diffusion Policy's default 8 groups regardless.
+    "small_groups4": dict(horizon=16, unet=dict(input_dim=4, global_cond_dim=9, step_embed_dim=8, down_dims=[16, 24],
+                                                kernel_size=5, n_groups=4, cond_predict_scale=True)),
     "published": dict(horizon=16, unet=dict(input_dim=14, global_cond_dim=1592, step_embed_dim=128,
                                             down_dims=[512, 1024, 2048], kernel_size=5, n_groups=8,
                                             cond_predict_scale=True)),

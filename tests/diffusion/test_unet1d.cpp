@@ -29,13 +29,22 @@ using namespace unet_golden;
 
 TEST(ConditionalUnet1D, SmallModelsMatchTorchInF32AndBf16Weights) {
   ThreadPool pool(2);
-  for (const char* name : {"small", "small_k3_bias"}) {
+  for (const char* name : {"small", "small_k3_bias", "small_groups4"}) {
     const Golden g = load(name);
     ConditionalUnet1D f32(g.weights, WeightFormat::kF32, pool);
     expect_close(predict_all(f32, g), g.eps, 1e-5, std::string(name) + " f32");
     ConditionalUnet1D bf16(g.weights, WeightFormat::kBF16, pool);
     expect_close(predict_all(bf16, g), g.eps_bf16, 1e-5, std::string(name) + " bf16");
   }
+}
+
+TEST(ConditionalUnet1D, Bf16DotRequestRunsAsBf16WeightsWithFloatActivations) {
+  const Golden g = load("small");
+  ThreadPool pool(1);
+  ConditionalUnet1D dot(g.weights, WeightFormat::kBF16Dot, pool);
+  ConditionalUnet1D bf16(g.weights, WeightFormat::kBF16, pool);
+  EXPECT_EQ(dot.format(), WeightFormat::kBF16);
+  EXPECT_EQ(predict_all(dot, g), predict_all(bf16, g));
 }
 
 TEST(ConditionalUnet1D, OneTwoAndThreeThreadsGiveTheSameBits) {

@@ -84,8 +84,8 @@ class ConditionalUnet1D {
   // Reads the U-Net tensors `prefix`* (published names) and packs them in `format`.
   ConditionalUnet1D(const io::Weights& weights, WeightFormat format, ThreadPool& pool,
                     const std::string& prefix = "model.")
-      : config_(UnetConfig::from_model_config(weights.model_config())), format_(format), pool_(pool) {
-    const Loader load{weights, prefix, format};
+      : config_(UnetConfig::from_model_config(weights.model_config())), format_(conv_format(format)), pool_(pool) {
+    const Loader load{weights, prefix, format_};
     const std::vector<int>& dims = config_.down_dims;
     const int levels = int(dims.size());
     int length = config_.horizon;
@@ -121,6 +121,7 @@ class ConditionalUnet1D {
   }
 
   const UnetConfig& config() const { return config_; }
+  // kF32 or kBF16 (what a kBF16Dot request runs as).
   WeightFormat format() const { return format_; }
   // Conv weight bytes one predict_noise() streams (the FiLM matrices are not read per step).
   std::size_t weight_bytes_per_step() const {
@@ -245,6 +246,12 @@ class ConditionalUnet1D {
       return n;
     }
   };
+
+  // bf16-dot (activations rounded to bf16 as well) speeds up compute-bound GEMMs; the U-Net is bound
+  // by weight bytes, so for it the request means bf16 weights with float32 activations.
+  static WeightFormat conv_format(WeightFormat requested) {
+    return requested == WeightFormat::kBF16Dot ? WeightFormat::kBF16 : requested;
+  }
 
   static std::size_t block_bytes(const ResidualBlock& b) {
     return b.conv0.weight_bytes() + b.conv1.weight_bytes() + (b.in != b.out ? b.residual.weight_bytes() : 0);

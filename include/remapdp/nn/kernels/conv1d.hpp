@@ -106,6 +106,8 @@ class PackedConv1d {
   PackedConv1d(Conv1dKind kind, int out, int in, int kernel, WeightFormat format, int length)
       : kind_(kind), out_(out), in_(in), kernel_(kernel), format_(format) {
     require(out >= 1 && in >= 1, "PackedConv1d: channel counts must be positive, got ", out, " x ", in);
+    require(format == WeightFormat::kF32 || format == WeightFormat::kBF16, "PackedConv1d: weight format ",
+            weight_format_name(format), " is not supported (f32 or bf16)");
     require(length >= 1, "PackedConv1d: planned length must be positive, got ", length);
     const Isa isa = cpu_features().best_isa();
     const int per_call = conv1d_detail::blocks_per_call(isa, conv1d_detail::chunk_at(isa, 0, output_length(length)));
