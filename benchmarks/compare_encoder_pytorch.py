@@ -54,8 +54,9 @@ def pytorch_times(repeats):
 
 
 def cpp_times(bench):
-    out = subprocess.run([bench, "--benchmark_format=json", "--benchmark_filter=DinoV2View/threads:[12]/format:0|PointMapViTView|"
-                          "EncodeFrame/threads:[12]/format:0"], check=True, capture_output=True, text=True).stdout
+    workloads = "DinoV2View/threads:[12]/format:0|PointMapViTView|EncodeFrame/threads:[12]/format:0"
+    out = subprocess.run([bench, "--benchmark_format=json", "--benchmark_filter=" + workloads],
+                         check=True, capture_output=True, text=True).stdout
     results = {}
     for b in json.loads(out)["benchmarks"]:
         name = b["name"].split("/")[0][3:]

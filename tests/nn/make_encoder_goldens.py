@@ -122,7 +122,8 @@ def sample_episode_frames(count):
 
 def add_real_views(out, encoder, cfg, norms):
     """real_<key>.npy inputs from the reprojected sample episode and real_features.npy."""
-    views = [(geometry.observation(cameras, geometry.ROBOTWIN_RIG), state) for cameras, state in sample_episode_frames(2)]
+    views = [(geometry.observation(cameras, geometry.ROBOTWIN_RIG), state)
+             for cameras, state in sample_episode_frames(2)]
     raw = {"agent_pos": torch.from_numpy(np.stack([state for _, state in views]))}
     for rgb_key, pmp_key in zip(encoder.rgb_keys, encoder.pointmap_keys):
         name = rgb_key[:-len("_plane")]

@@ -264,12 +264,14 @@ TEST(RgbChain, NormalisedMaximumExactlyOneTakesPyTorchsBranch) {
   const float pixel = frame_of(image, 1)[5 * image.shape[3] + 7];
   ASSERT_GT(std::fma(pixel, scale.values[0], offset.values[0]), 1.0f) << "a fused multiply-add would exceed 1.0";
   const RgbChain chain(Normalizer{scale.values, offset.values}, kImagenetMean, kImagenetStd);
-  const RgbStatistics stats = chain.statistics(frame_of(image, 0), pixels).merged(chain.statistics(frame_of(image, 1), pixels));
+  const RgbStatistics stats =
+      chain.statistics(frame_of(image, 0), pixels).merged(chain.statistics(frame_of(image, 1), pixels));
   EXPECT_EQ(stats.normalized_max, 1.0f);
   EXPECT_FALSE(stats.decisions().divide_input);
   EXPECT_TRUE(stats.decisions().divide_imagenet);
   std::vector<float> got(want.values.size());
-  for (std::size_t f = 0; f < 2; ++f) chain.apply(frame_of(image, f), pixels, stats.decisions(), got.data() + f * 3 * pixels);
+  for (std::size_t f = 0; f < 2; ++f)
+    chain.apply(frame_of(image, f), pixels, stats.decisions(), got.data() + f * 3 * pixels);
   EXPECT_EQ(std::memcmp(got.data(), want.values.data(), got.size() * sizeof(float)), 0);
 }
 

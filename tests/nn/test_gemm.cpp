@@ -63,7 +63,9 @@ TEST(Microkernel, EveryTileShapeMatchesTheScalarReference) {
             std::vector<float> want = got;
             kernels::MicroTile t{a.data(), lda, b.panel(0, 0), got.data(), ldc, kc, m, n, bias.data(), accumulate};
             const bool bf16 = c.format == WeightFormat::kBF16;
-            (bf16 ? kernels::select_microkernel<std::uint16_t>(c.isa, m) : kernels::select_microkernel<float>(c.isa, m))(t);
+            const kernels::Microkernel kernel = bf16 ? kernels::select_microkernel<std::uint16_t>(c.isa, m)
+                                                     : kernels::select_microkernel<float>(c.isa, m);
+            kernel(t);
             t.c = want.data();
             if (bf16) kernels::microkernel_reference<std::uint16_t>(t, tile.nr);
             else kernels::microkernel_reference<float>(t, tile.nr);

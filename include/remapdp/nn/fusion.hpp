@@ -86,7 +86,8 @@ class Fusion {
 
  private:
   static void add_to_rows(MatrixRef m, const float* row, const Context& ctx) {
-    for_each_row(ctx, m.rows, [&](std::size_t r) { kernels::residual_add_row(ctx.isa, m.row(r), row, nullptr, m.cols); });
+    for_each_row(ctx, m.rows,
+                 [&](std::size_t r) { kernels::residual_add_row(ctx.isa, m.row(r), row, nullptr, m.cols); });
   }
 
   FusionShape shape_{};

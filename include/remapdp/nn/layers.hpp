@@ -106,7 +106,8 @@ inline void softmax_rows(MatrixRef x, float scale, const Context& ctx) {
 // x += y, or x += scale * y with one scale per column (LayerScale) when scale is not nullptr.
 inline void residual_add(MatrixRef x, ConstMatrixRef y, const float* scale, const Context& ctx) {
   require(x.rows == y.rows && x.cols == y.cols, "residual_add: ", x.rows, "x", x.cols, " += ", y.rows, "x", y.cols);
-  for_each_row(ctx, x.rows, [&](std::size_t r) { kernels::residual_add_row(ctx.isa, x.row(r), y.row(r), scale, x.cols); });
+  for_each_row(ctx, x.rows,
+               [&](std::size_t r) { kernels::residual_add_row(ctx.isa, x.row(r), y.row(r), scale, x.cols); });
 }
 
 // Per-head scratch of attention: one head's scores and its packed keys and values.

@@ -69,7 +69,8 @@ class ObservationEncoder {
       lowdim_normalizers_.push_back(Normalizer::from_config(model, lowdim_keys_[i], lowdim_dims_[i]));
     const VitShape& rgb = dino_[0].shape();
     const VitShape& pmp = pointmap_vit_[0].shape();
-    fusion_ = Fusion(w, Fusion::shape_from_config(model.at("fusion"), rgb.patches(), rgb.width, pmp.patches(), pmp.width));
+    fusion_ = Fusion(w, Fusion::shape_from_config(model.at("fusion"), rgb.patches(), rgb.width, pmp.patches(),
+                                                  pmp.width));
     pixels_ = rgb.image_height * rgb.image_width;
     const Isa isa = packing.isa;
     image_.reshape({3 * pixels_});
@@ -134,7 +135,8 @@ class ObservationEncoder {
     std::fill(batch_statistics_.begin(), batch_statistics_.end(), RgbStatistics{});
     for (const FrameObservation& f : frames) {
       statistics(f, frame_statistics_.data());
-      for (std::size_t i = 0; i < views(); ++i) batch_statistics_[i] = batch_statistics_[i].merged(frame_statistics_[i]);
+      for (std::size_t i = 0; i < views(); ++i)
+        batch_statistics_[i] = batch_statistics_[i].merged(frame_statistics_[i]);
     }
     for (std::size_t i = 0; i < views(); ++i) batch_decisions_[i] = batch_statistics_[i].decisions();
     for (std::size_t f = 0; f < frames.size(); ++f)

@@ -41,8 +41,8 @@ class WeightLoader {
   PatchEmbedding patch_embedding(const std::string& prefix, std::size_t out, std::size_t patch) const {
     const std::int64_t p = static_cast<std::int64_t>(patch);
     const std::vector<float> w = values(prefix + "weight", {std::int64_t(out), 3, p, p});
-    return PatchEmbedding(ConstMatrixRef(w.data(), out, 3 * patch * patch), values(prefix + "bias", {std::int64_t(out)}),
-                          3, patch, packing_);
+    return PatchEmbedding(ConstMatrixRef(w.data(), out, 3 * patch * patch),
+                          values(prefix + "bias", {std::int64_t(out)}), 3, patch, packing_);
   }
 
  private:

@@ -94,7 +94,8 @@ class PackedMatrix {
           std::memcpy(out, row, width * sizeof(float));
           for (std::size_t j = width; j < nr_; ++j) out[j] = 0.0f;
         } else {
-          for (std::size_t j = 0; j < nr_; ++j) *bf16_at(p, kk, j) = row != nullptr && j < width ? float_to_bf16(row[j]) : 0;
+          for (std::size_t j = 0; j < nr_; ++j)
+            *bf16_at(p, kk, j) = row != nullptr && j < width ? float_to_bf16(row[j]) : 0;
         }
       }
     }
