@@ -1,6 +1,7 @@
 # nn: GEMM kernels, layers, the three transformers and the observation encoder.
 set(nn_scripts ${CMAKE_CURRENT_SOURCE_DIR})
 
+remapdp_add_test(nn_tensor SOURCES test_tensor.cpp)
 remapdp_add_test(nn_gemm SOURCES test_gemm.cpp)
 
 remapdp_add_python_step(nn_layer_goldens SCRIPT ${nn_scripts}/make_layer_goldens.py
