@@ -69,7 +69,7 @@ void BM_Crop(benchmark::State& state) {
   for (auto _ : state) {
     cropped.clear();
     for (std::size_t i = 0; i < all.size(); ++i) {  // refill, then crop in place
-      cropped.x[i] = all.x[i], cropped.y[i] = all.y[i], cropped.z[i] = all.z[i];
+      cropped.x[i] = all.x[i], cropped.y[i] = all.y[i], cropped.z[i] = all.z[i], cropped.rgb[i] = all.rgb[i];
     }
     cropped.set_size(all.size());
     crop_to_workspace(cropped, WorkspaceBounds::robotwin());

@@ -11,5 +11,9 @@ remapdp_add_test(geometry_voxel_grid SOURCES test_voxel_grid.cpp FIXTURES geomet
 remapdp_add_test(geometry_observation_parity SOURCES test_observation_parity.cpp FIXTURES geometry_goldens)
 # Bit parity must survive flags that let the compiler fuse multiply-adds.
 target_compile_options(geometry_observation_parity PRIVATE -march=native -ffp-contract=fast)
+# The same comparison through the scalar reference kernels.
+add_test(NAME geometry_observation_parity_scalar COMMAND geometry_observation_parity)
+set_tests_properties(geometry_observation_parity_scalar PROPERTIES
+  ENVIRONMENT "${REMAPDP_TEST_ENV};REMAPDP_ISA=scalar" FIXTURES_REQUIRED geometry_goldens)
 remapdp_add_test(geometry_cli SOURCES test_cli_reproject.cpp)
 add_dependencies(geometry_cli remapdp_cli)

@@ -32,9 +32,9 @@ TEST(Fusion, BackProjectsEveryPixelWithThePublishedFloat32Arithmetic) {
       EXPECT_EQ(cloud.x[i], float(double((float(u) - 1.5f) * z / 100.0f) + 0.5)) << i;
       EXPECT_EQ(cloud.y[i], float(double((float(v) - 1.0f) * z / 100.0f) - 0.25)) << i;
       EXPECT_EQ(cloud.z[i], float(double(z) + 1.0)) << i;
-      EXPECT_EQ(cloud.r[i], 10);
-      EXPECT_EQ(cloud.g[i], 20);
-      EXPECT_EQ(cloud.b[i], 30);
+      EXPECT_EQ(cloud.red(i), 10);
+      EXPECT_EQ(cloud.green(i), 20);
+      EXPECT_EQ(cloud.blue(i), 30);
     }
   }
 }
@@ -80,9 +80,9 @@ TEST(Fusion, ReadsBgrColourViews) {
                                                Eigen::Isometry3d::Identity());
   PointCloud cloud;
   fuse_frames({frame}, WorkspaceBounds::everywhere(), cloud);
-  EXPECT_EQ(cloud.r[0], 10);
-  EXPECT_EQ(cloud.g[0], 20);
-  EXPECT_EQ(cloud.b[0], 30);
+  EXPECT_EQ(cloud.red(0), 10);
+  EXPECT_EQ(cloud.green(0), 20);
+  EXPECT_EQ(cloud.blue(0), 30);
 }
 
 TEST(Fusion, ConcatenatesCamerasInOrderAndReusesStorage) {
@@ -91,8 +91,8 @@ TEST(Fusion, ConcatenatesCamerasInOrderAndReusesStorage) {
   PointCloud cloud;
   fuse_frames({a.frame, b.frame}, WorkspaceBounds::everywhere(), cloud);
   ASSERT_EQ(cloud.size(), 24u);
-  EXPECT_EQ(cloud.r[11], 1);
-  EXPECT_EQ(cloud.r[12], 2);
+  EXPECT_EQ(cloud.red(11), 1);
+  EXPECT_EQ(cloud.red(12), 2);
   const float* storage = cloud.x.data();
   fuse_frames({a.frame, b.frame}, WorkspaceBounds::everywhere(), cloud);
   EXPECT_EQ(cloud.x.data(), storage);
@@ -106,9 +106,9 @@ TEST(Fusion, WorkspaceCropIsInclusive) {
   cloud.push_back(0, 0, 1.5f, 4, 4, 4);        // on the upper z bound: kept
   crop_to_workspace(cloud, WorkspaceBounds::robotwin());
   ASSERT_EQ(cloud.size(), 3u);
-  EXPECT_EQ(cloud.r[0], 1);
-  EXPECT_EQ(cloud.r[1], 3);
-  EXPECT_EQ(cloud.r[2], 4);
+  EXPECT_EQ(cloud.red(0), 1);
+  EXPECT_EQ(cloud.red(1), 3);
+  EXPECT_EQ(cloud.red(2), 4);
 }
 
 TEST(Fusion, CropDuringFusionEqualsCropAfterwards) {

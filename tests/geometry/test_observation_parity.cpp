@@ -68,5 +68,44 @@ TEST(ObservationBuilder, RebuildingTheSameFramesGivesTheSameViewsInTheSameBuffer
   EXPECT_EQ(cv::norm(second[0].rgb, rgb, cv::NORM_INF), 0);
 }
 
+// The AVX-512 kernels are checked against the scalar references on real frames.
+TEST(ObservationKernels, EveryIsaGivesTheSameCloudVoxelsAndViews) {
+  const io::Episode episode = io::load_episode(testing::source_file("examples/data/sample_episode/episode.json"));
+  const io::LoadedFrame frame = io::load_frame(episode, 2);
+  const Rig rig = Rig::robotwin();
+  const Isa best = cpu_features().best_isa();
+  PointCloud scalar_cloud, best_cloud;
+  fuse_frames(frame.cameras, rig.workspace, scalar_cloud, Isa::kScalar);
+  fuse_frames(frame.cameras, rig.workspace, best_cloud, best);
+  ASSERT_EQ(scalar_cloud.size(), best_cloud.size());
+  ASSERT_GT(scalar_cloud.size(), 100000u);
+  for (std::size_t i = 0; i < scalar_cloud.size(); ++i) {
+    ASSERT_EQ(scalar_cloud.x[i], best_cloud.x[i]) << i;
+    ASSERT_EQ(scalar_cloud.y[i], best_cloud.y[i]) << i;
+    ASSERT_EQ(scalar_cloud.z[i], best_cloud.z[i]) << i;
+    ASSERT_EQ(scalar_cloud.rgb[i], best_cloud.rgb[i]) << i;
+  }
+  VoxelGrid grid(rig.voxel_size);
+  VoxelCloud scalar_voxels, best_voxels;
+  grid.down_sample(scalar_cloud, scalar_voxels, Isa::kScalar);
+  grid.down_sample(scalar_cloud, best_voxels, best);
+  ASSERT_EQ(scalar_voxels.size(), best_voxels.size());
+  for (std::size_t i = 0; i < scalar_voxels.size(); ++i) {
+    ASSERT_EQ(scalar_voxels.x[i], best_voxels.x[i]) << i;
+    ASSERT_EQ(scalar_voxels.r[i], best_voxels.r[i]) << i;
+  }
+  Reprojector reprojector(rig.width, rig.height);
+  for (const OutOfView mode : {OutOfView::kClampToBorder, OutOfView::kDiscard}) {
+    for (const RigView& rig_view : rig.views) {
+      RenderedView scalar_view, best_view;
+      reprojector.render(scalar_voxels, rig.camera(rig_view), rig.reprojection_options(mode), scalar_view, Isa::kScalar);
+      reprojector.render(scalar_voxels, rig.camera(rig_view), rig.reprojection_options(mode), best_view, best);
+      EXPECT_EQ(cv::norm(scalar_view.rgb, best_view.rgb, cv::NORM_INF), 0) << rig_view.name;
+      EXPECT_EQ(cv::norm(scalar_view.pointmap, best_view.pointmap, cv::NORM_INF), 0) << rig_view.name;
+      EXPECT_EQ(cv::norm(scalar_view.valid, best_view.valid, cv::NORM_INF), 0) << rig_view.name;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace remapdp::geometry

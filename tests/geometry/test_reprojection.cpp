@@ -22,6 +22,7 @@ VoxelCloud cloud_of(std::initializer_list<Point> points) {
     cloud.x[i] = p.x, cloud.y[i] = p.y, cloud.z[i] = p.z, cloud.r[i] = p.r, cloud.g[i] = p.g, cloud.b[i] = p.b;
     ++i;
   }
+  cloud.pack();
   return cloud;
 }
 
@@ -153,6 +154,14 @@ TEST(Reprojection, PointSizeSetsTheSquareHalfWidth) {
     options.point_size = point_size;
     EXPECT_EQ(valid_count(render(cloud_of({{0, 0, 1, 1, 1, 1}}), camera, options)), pixels) << point_size;
   }
+}
+
+TEST(Reprojection, RefusesACloudWhoseMeansChangedWithoutPack) {
+  VoxelCloud cloud;
+  cloud.resize(1);
+  Reprojector reprojector(11, 11);
+  RenderedView view;
+  EXPECT_THROW(reprojector.render(cloud, axis_camera(11, 11), {}, view), Error);
 }
 
 TEST(Reprojection, RejectsACameraOfAnotherSize) {

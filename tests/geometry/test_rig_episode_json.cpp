@@ -153,7 +153,7 @@ TEST_F(EpisodeFiles, EightBitDepthIsRefused) {
 
 TEST_F(EpisodeFiles, NonFiniteOrNonRigidPoseIsRefused) {
   camera()["world_to_camera"][0][3] = "HUGE";  // JSON has no infinity; an overflowing number is the closest
-  EXPECT_THAT(error_of([&] { load_episode(write(json_)); }), HasSubstr("episode.json: malformed JSON: number overflow"));
+  EXPECT_THAT(error_of([&] { load_episode(write(json_)); }), HasSubstr("number overflow parsing '1e999'"));
   camera()["world_to_camera"][0][3] = nullptr;
   EXPECT_THAT(error_of([&] { load_episode(write(json_)); }),
               HasSubstr("frames[0].cameras[0].world_to_camera[0][3]: expected a number"));

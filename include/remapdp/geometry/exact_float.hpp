@@ -1,12 +1,13 @@
 // REMAPDP_EXACT_FLOAT: keeps a*b+c as two roundings inside a function, whatever the user's flags.
 //
 // The published views are bit-exact functions of numpy's float32/float64 arithmetic; a fused
-// multiply-add (GCC contracts by default outside strict ISO modes, and with -march=native) changes
+// multiply-add (GCC contracts by default, -std=c++17 included, wherever FMA is enabled) changes
 // a last bit, which moves a point across a voxel or pixel boundary.
 #pragma once
 
 #if defined(__clang__)
-// Clang: the attribute is not available; REMAPDP_EXACT_FLOAT_BODY opens each such function body.
+// Clang: no such attribute; REMAPDP_EXACT_FLOAT_BODY (first in each such body) does it.
+// GCC never inlines a function with the attribute into one without it: put it on whole loops.
 #define REMAPDP_EXACT_FLOAT
 #define REMAPDP_EXACT_FLOAT_BODY _Pragma("clang fp contract(off)")
 #elif defined(__GNUC__)
@@ -15,4 +16,31 @@
 #else
 #define REMAPDP_EXACT_FLOAT
 #define REMAPDP_EXACT_FLOAT_BODY
+#endif
+
+// The same, for AVX-512 kernels (chosen at run time from remapdp::cpu_features()).
+#if defined(__clang__)
+#define REMAPDP_AVX512_EXACT_FLOAT __attribute__((target("avx512f,avx512bw,avx512dq,avx512vl")))
+#elif defined(__GNUC__)
+#define REMAPDP_AVX512_EXACT_FLOAT \
+  __attribute__((target("avx512f,avx512bw,avx512dq,avx512vl"), optimize("fp-contract=off")))
+#endif
+
+// Whether this compiler can build the AVX-512 kernels (x86-64 GCC or Clang).
+#if (defined(__GNUC__) || defined(__clang__)) && defined(__x86_64__)
+#define REMAPDP_HAVE_AVX512_KERNELS 1
+#else
+#define REMAPDP_HAVE_AVX512_KERNELS 0
+#endif
+
+// Around AVX-512 kernel definitions: GCC 12's own intrinsic headers trip -Wmaybe-uninitialized
+// (_mm512_undefined_*, GCC bug 105593) in every function that inlines them.
+#if defined(__GNUC__) && !defined(__clang__)
+#define REMAPDP_AVX512_KERNELS_BEGIN \
+  _Pragma("GCC diagnostic push") _Pragma("GCC diagnostic ignored \"-Wmaybe-uninitialized\"") \
+      _Pragma("GCC diagnostic ignored \"-Wuninitialized\"")
+#define REMAPDP_AVX512_KERNELS_END _Pragma("GCC diagnostic pop")
+#else
+#define REMAPDP_AVX512_KERNELS_BEGIN
+#define REMAPDP_AVX512_KERNELS_END
 #endif

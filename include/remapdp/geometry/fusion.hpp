@@ -15,7 +15,11 @@
 #include <vector>
 
 #include <Eigen/Core>
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
 
+#include "remapdp/core/cpu_features.hpp"
 #include "remapdp/geometry/exact_float.hpp"
 #include "remapdp/geometry/point_cloud.hpp"
 #include "remapdp/geometry/rgbd_frame.hpp"
@@ -40,35 +44,135 @@ struct WorkspaceBounds {
 
 namespace detail {
 
-// Appends the points of `frame` inside `bounds` to `cloud`, whose capacity is already enough.
-REMAPDP_EXACT_FLOAT inline void back_project_into(const RgbdFrame& frame, const WorkspaceBounds& bounds,
-                                                  PointCloud& cloud) {
-  REMAPDP_EXACT_FLOAT_BODY
-  const int width = frame.intrinsics.width, height = frame.intrinsics.height;
-  const float fx = float(frame.intrinsics.fx), fy = float(frame.intrinsics.fy);
-  const float cx = float(frame.intrinsics.cx), cy = float(frame.intrinsics.cy);
-  const float units_per_metre = float(1.0 / frame.depth.depth_scale);
-  const Eigen::Matrix4d& m = frame.world_from_camera.matrix();
-  const int red = frame.color.order == ChannelOrder::kRgb ? 0 : 2;
-  std::size_t n = cloud.size();
-  float *X = cloud.x.data(), *Y = cloud.y.data(), *Z = cloud.z.data();
-  std::uint8_t *R = cloud.r.data(), *G = cloud.g.data(), *B = cloud.b.data();
-  const bool is_u16 = frame.depth.format == DepthView::Format::kUint16;
-  for (int v = 0; v < height; ++v) {
-    const std::uint8_t* rgb = frame.color.data + v * frame.color.row_stride;
-    const float row_y = float(v) - cy;
-    for (int u = 0; u < width; ++u) {
-      const float z = is_u16 ? float(frame.depth.u16(v, u)) / units_per_metre : frame.depth.f32(v, u);
-      if (!(z > 0) || !std::isfinite(z)) continue;
-      const double x = double((float(u) - cx) * z / fx), y = double(row_y * z / fy), zd = double(z);
-      const float wx = float(m(0, 0) * x + m(0, 1) * y + m(0, 2) * zd + m(0, 3));
-      const float wy = float(m(1, 0) * x + m(1, 1) * y + m(1, 2) * zd + m(1, 3));
-      const float wz = float(m(2, 0) * x + m(2, 1) * y + m(2, 2) * zd + m(2, 3));
-      if (!bounds.contains(wx, wy, wz)) continue;
-      X[n] = wx, Y[n] = wy, Z[n] = wz;
-      R[n] = rgb[3 * u + red], G[n] = rgb[3 * u + 1], B[n] = rgb[3 * u + 2 - red];
-      ++n;
+// The per-frame constants of back-projection, in the precisions the published code uses.
+struct BackProjection {
+  int width, height;
+  float fx, fy, cx, cy;
+  float units_per_metre;  // 1 / depth_scale in float32: millimetres give exactly d / 1000
+  double m[3][4];         // world_from_camera
+  float lo[3], hi[3];     // workspace bounds in float32
+  bool bgr;
+
+  BackProjection(const RgbdFrame& frame, const WorkspaceBounds& bounds)
+      : width(frame.intrinsics.width),
+        height(frame.intrinsics.height),
+        fx(float(frame.intrinsics.fx)),
+        fy(float(frame.intrinsics.fy)),
+        cx(float(frame.intrinsics.cx)),
+        cy(float(frame.intrinsics.cy)),
+        units_per_metre(float(1.0 / frame.depth.depth_scale)),
+        bgr(frame.color.order == ChannelOrder::kBgr) {
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 4; ++c) m[r][c] = frame.world_from_camera.matrix()(r, c);
+      lo[r] = float(bounds.min(r)), hi[r] = float(bounds.max(r));
     }
+  }
+};
+
+// Pixels [u_begin, u_end) of row v; returns the new point count. The scalar reference.
+REMAPDP_EXACT_FLOAT inline std::size_t back_project_span(const BackProjection& k, const RgbdFrame& frame, int v,
+                                                         int u_begin, int u_end, PointCloud& cloud, std::size_t n) {
+  REMAPDP_EXACT_FLOAT_BODY
+  const std::uint8_t* rgb = frame.color.data + v * frame.color.row_stride;
+  const bool is_u16 = frame.depth.format == DepthView::Format::kUint16;
+  const float row_y = float(v) - k.cy;
+  for (int u = u_begin; u < u_end; ++u) {
+    const float z = is_u16 ? float(frame.depth.u16(v, u)) / k.units_per_metre : frame.depth.f32(v, u);
+    if (!(z > 0) || !std::isfinite(z)) continue;
+    const double x = double((float(u) - k.cx) * z / k.fx), y = double(row_y * z / k.fy), zd = double(z);
+    const float wx = float(k.m[0][0] * x + k.m[0][1] * y + k.m[0][2] * zd + k.m[0][3]);
+    const float wy = float(k.m[1][0] * x + k.m[1][1] * y + k.m[1][2] * zd + k.m[1][3]);
+    const float wz = float(k.m[2][0] * x + k.m[2][1] * y + k.m[2][2] * zd + k.m[2][3]);
+    if (!(wx >= k.lo[0] && wx <= k.hi[0] && wy >= k.lo[1] && wy <= k.hi[1] && wz >= k.lo[2] && wz <= k.hi[2])) continue;
+    const std::uint8_t* c = rgb + 3 * u;
+    cloud.x[n] = wx, cloud.y[n] = wy, cloud.z[n] = wz;
+    cloud.rgb[n] = k.bgr ? pack_rgb(c[2], c[1], c[0]) : pack_rgb(c[0], c[1], c[2]);
+    ++n;
+  }
+  return n;
+}
+
+#if REMAPDP_HAVE_AVX512_KERNELS
+REMAPDP_AVX512_KERNELS_BEGIN
+// (m0 x + m1 y) + m2 z + m3 on 8 doubles, rounded to float32: the scalar code's order of operations.
+REMAPDP_AVX512_EXACT_FLOAT inline __m256 world_coordinate(const double* m, __m512d x, __m512d y, __m512d z) {
+  REMAPDP_EXACT_FLOAT_BODY
+  __m512d w = _mm512_add_pd(_mm512_mul_pd(_mm512_set1_pd(m[0]), x), _mm512_mul_pd(_mm512_set1_pd(m[1]), y));
+  w = _mm512_add_pd(w, _mm512_mul_pd(_mm512_set1_pd(m[2]), z));
+  return _mm512_cvtpd_ps(_mm512_add_pd(w, _mm512_set1_pd(m[3])));
+}
+
+// One row, 16 pixels at a time with compressed stores; bit-identical to back_project_span.
+REMAPDP_AVX512_EXACT_FLOAT inline std::size_t back_project_row_avx512(const BackProjection& k, const RgbdFrame& frame,
+                                                                      int v, PointCloud& cloud, std::size_t n) {
+  REMAPDP_EXACT_FLOAT_BODY
+  const std::uint8_t* rgb = frame.color.data + v * frame.color.row_stride;
+  const auto* depth_row = static_cast<const std::uint8_t*>(frame.depth.data) + v * frame.depth.row_stride;
+  const bool is_u16 = frame.depth.format == DepthView::Format::kUint16;
+  const __m512 lanes = _mm512_setr_ps(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  const __m512i byte_offsets = _mm512_mullo_epi32(_mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15),
+                                                  _mm512_set1_epi32(3));
+  // Swaps bytes 0 and 2 of each 32-bit lane (BGR -> RGB) and clears byte 3.
+  const __m512i swap = _mm512_set4_epi32(int(0x800c0d0eu), int(0x8008090au), int(0x80040506u), int(0x80000102u));
+  const __m512i keep_three = _mm512_set1_epi32(0x00ffffff);
+  const __m512 row_y = _mm512_set1_ps(float(v) - k.cy);
+  const __m512 cx = _mm512_set1_ps(k.cx), fx = _mm512_set1_ps(k.fx), fy = _mm512_set1_ps(k.fy);
+  const __m512 units = _mm512_set1_ps(k.units_per_metre), zero = _mm512_setzero_ps();
+  const __m512 infinity = _mm512_set1_ps(std::numeric_limits<float>::infinity());
+  // The colour gather reads 4 bytes per pixel, so the last pixel of a row is left to the scalar code.
+  int u = 0;
+  for (; u + 16 < k.width; u += 16) {
+    __m512 z;
+    if (is_u16) {
+      const __m256i d = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(depth_row + 2 * u));
+      z = _mm512_div_ps(_mm512_cvtepi32_ps(_mm512_cvtepu16_epi32(d)), units);
+    } else {
+      z = _mm512_loadu_ps(reinterpret_cast<const float*>(depth_row) + u);
+    }
+    __mmask16 keep = _mm512_cmp_ps_mask(z, zero, _CMP_GT_OQ) & _mm512_cmp_ps_mask(z, infinity, _CMP_LT_OQ);
+    if (keep == 0) continue;
+    const __m512 column = _mm512_add_ps(_mm512_set1_ps(float(u)), lanes);
+    const __m512 x = _mm512_div_ps(_mm512_mul_ps(_mm512_sub_ps(column, cx), z), fx);
+    const __m512 y = _mm512_div_ps(_mm512_mul_ps(row_y, z), fy);
+    __m512 world[3];
+    for (int half = 0; half < 2; ++half) {
+      const __m512d xd = _mm512_cvtps_pd(half ? _mm512_extractf32x8_ps(x, 1) : _mm512_castps512_ps256(x));
+      const __m512d yd = _mm512_cvtps_pd(half ? _mm512_extractf32x8_ps(y, 1) : _mm512_castps512_ps256(y));
+      const __m512d zd = _mm512_cvtps_pd(half ? _mm512_extractf32x8_ps(z, 1) : _mm512_castps512_ps256(z));
+      for (int r = 0; r < 3; ++r) {
+        const __m256 w = world_coordinate(k.m[r], xd, yd, zd);
+        world[r] = half ? _mm512_insertf32x8(world[r], w, 1) : _mm512_castps256_ps512(w);
+      }
+    }
+    for (int r = 0; r < 3; ++r) {
+      keep &= _mm512_cmp_ps_mask(world[r], _mm512_set1_ps(k.lo[r]), _CMP_GE_OQ) &
+              _mm512_cmp_ps_mask(world[r], _mm512_set1_ps(k.hi[r]), _CMP_LE_OQ);
+    }
+    __m512i color = _mm512_i32gather_epi32(byte_offsets, rgb + 3 * u, 1);
+    color = k.bgr ? _mm512_shuffle_epi8(color, swap) : _mm512_and_si512(color, keep_three);
+    _mm512_mask_compressstoreu_ps(cloud.x.data() + n, keep, world[0]);
+    _mm512_mask_compressstoreu_ps(cloud.y.data() + n, keep, world[1]);
+    _mm512_mask_compressstoreu_ps(cloud.z.data() + n, keep, world[2]);
+    _mm512_mask_compressstoreu_epi32(cloud.rgb.data() + n, keep, color);
+    n += std::size_t(__builtin_popcount(keep));
+  }
+  return back_project_span(k, frame, v, u, k.width, cloud, n);
+}
+REMAPDP_AVX512_KERNELS_END
+#endif
+
+// Appends the points of `frame` inside `bounds` to `cloud`, whose capacity is already enough.
+inline void back_project_into(const RgbdFrame& frame, const WorkspaceBounds& bounds, PointCloud& cloud, Isa isa) {
+  const BackProjection k(frame, bounds);
+  std::size_t n = cloud.size();
+  for (int v = 0; v < k.height; ++v) {
+#if REMAPDP_HAVE_AVX512_KERNELS
+    if (isa == Isa::kAvx512) {
+      n = back_project_row_avx512(k, frame, v, cloud, n);
+      continue;
+    }
+#endif
+    n = back_project_span(k, frame, v, 0, k.width, cloud, n);
   }
   cloud.set_size(n);
 }
@@ -78,7 +182,9 @@ REMAPDP_EXACT_FLOAT inline void back_project_into(const RgbdFrame& frame, const 
 // Replaces `cloud` with the points of all `frames` inside `bounds` (pass WorkspaceBounds::everywhere()
 // for no crop). Reuses the cloud's storage: after the first call with frames of a given size this
 // does not allocate.
-inline void fuse_frames(const std::vector<RgbdFrame>& frames, const WorkspaceBounds& bounds, PointCloud& cloud) {
+// `isa` picks the kernel (all give the same bits); the default is the best this CPU runs.
+inline void fuse_frames(const std::vector<RgbdFrame>& frames, const WorkspaceBounds& bounds, PointCloud& cloud,
+                        Isa isa = cpu_features().best_isa()) {
   std::size_t pixels = 0;
   for (const RgbdFrame& frame : frames) {
     frame.validate();
@@ -86,7 +192,7 @@ inline void fuse_frames(const std::vector<RgbdFrame>& frames, const WorkspaceBou
   }
   cloud.clear();
   cloud.reserve(pixels);
-  for (const RgbdFrame& frame : frames) detail::back_project_into(frame, bounds, cloud);
+  for (const RgbdFrame& frame : frames) detail::back_project_into(frame, bounds, cloud, isa);
 }
 
 // Keeps, in order, the points of `cloud` inside `bounds`.
@@ -95,7 +201,7 @@ inline void crop_to_workspace(PointCloud& cloud, const WorkspaceBounds& bounds) 
   for (std::size_t i = 0; i < cloud.size(); ++i) {
     if (!bounds.contains(cloud.x[i], cloud.y[i], cloud.z[i])) continue;
     cloud.x[kept] = cloud.x[i], cloud.y[kept] = cloud.y[i], cloud.z[kept] = cloud.z[i];
-    cloud.r[kept] = cloud.r[i], cloud.g[kept] = cloud.g[i], cloud.b[kept] = cloud.b[i];
+    cloud.rgb[kept] = cloud.rgb[i];
     ++kept;
   }
   cloud.set_size(kept);

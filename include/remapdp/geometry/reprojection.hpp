@@ -19,8 +19,12 @@
 #include <string>
 
 #include <opencv2/core.hpp>
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
 
 #include "remapdp/core/aligned_buffer.hpp"
+#include "remapdp/core/cpu_features.hpp"
 #include "remapdp/core/error.hpp"
 #include "remapdp/geometry/camera.hpp"
 #include "remapdp/geometry/exact_float.hpp"
@@ -69,77 +73,175 @@ class Reprojector {
   int width() const { return width_; }
   int height() const { return height_; }
 
+  // `isa` picks the projection kernel (all give the same bits); the default is the best this CPU runs.
   void render(const VoxelCloud& cloud, const VirtualCamera& camera, const ReprojectionOptions& options,
-              RenderedView& out) {
+              RenderedView& out, Isa isa = cpu_features().best_isa()) {
     require(camera.width == width_ && camera.height == height_, "reprojector: camera is ", camera.width, "x",
             camera.height, ", reprojector is ", width_, "x", height_);
     require(options.point_size >= 0, "reprojector: point size must be >= 0, got ", options.point_size);
+    require(cloud.packed(), "reprojector: VoxelCloud::pack() was not called after its means changed");
+    const std::size_t n = cloud.size();
+    column_.resize(n), row_.resize(n), camera_z_.resize(n);
+    const Projection k(camera, options.out_of_view == OutOfView::kDiscard);
+#if REMAPDP_HAVE_AVX512_KERNELS
+    if (isa == Isa::kAvx512) {
+      project_avx512(cloud, k);
+    } else
+#endif
+    {
+      project(cloud, k, 0, n);
+    }
     std::fill(depth_.begin(), depth_.end(), std::numeric_limits<double>::infinity());
     std::fill(winner_.begin(), winner_.end(), kEmpty);
-    for (std::size_t i = 0; i < cloud.size(); ++i) splat(cloud, i, camera, options);
+    splat_all(n, options.point_size / 2);
     out.allocate(width_, height_);
     write_images(cloud, options.channel_order, out);
   }
 
  private:
   static constexpr std::uint32_t kEmpty = std::numeric_limits<std::uint32_t>::max();
+  static constexpr std::int32_t kDropped = -1;
 
-  REMAPDP_EXACT_FLOAT void splat(const VoxelCloud& cloud, std::size_t i, const VirtualCamera& camera,
-                                 const ReprojectionOptions& options) {
+  // The view's constants, as VirtualCamera::to_camera and ::pixel use them.
+  struct Projection {
+    double position[3], right[3], up[3], forward[3];
+    double umin, vmax, u_range, v_range, last_column, last_row;
+    bool discard;
+
+    Projection(const VirtualCamera& c, bool discard_out_of_view)
+        : umin(c.umin),
+          vmax(c.vmax),
+          u_range(c.umax - c.umin),
+          v_range(c.vmax - c.vmin),
+          last_column(c.width - 1),
+          last_row(c.height - 1),
+          discard(discard_out_of_view) {
+      for (int a = 0; a < 3; ++a) position[a] = c.position(a), right[a] = c.right(a), up[a] = c.up(a), forward[a] = c.forward(a);
+    }
+  };
+
+  // Scalar reference: each voxel's rounded, clamped pixel (or kDropped) and camera z.
+  REMAPDP_EXACT_FLOAT void project(const VoxelCloud& cloud, const Projection& k, std::size_t begin, std::size_t end) {
     REMAPDP_EXACT_FLOAT_BODY
-    const Eigen::Vector3d p = camera.to_camera({cloud.x[i], cloud.y[i], cloud.z[i]});
-    if (!(p.z() > VirtualCamera::kNearPlane)) return;
-    const Eigen::Vector2d pixel = camera.pixel(p);
-    // nearbyint rounds half to even in the default rounding mode, as np.round.
-    double px = std::nearbyint(pixel.x()), py = std::nearbyint(pixel.y());
-    const bool inside = px >= 0 && px <= width_ - 1 && py >= 0 && py <= height_ - 1;
-    if (!inside && options.out_of_view == OutOfView::kDiscard) return;
-    px = std::clamp(px, 0.0, double(width_ - 1));
-    py = std::clamp(py, 0.0, double(height_ - 1));
-    const int cx = int(px), cy = int(py), r = options.point_size / 2;
-    const int x0 = std::max(cx - r, 0), x1 = std::min(cx + r, width_ - 1);
-    const int y0 = std::max(cy - r, 0), y1 = std::min(cy + r, height_ - 1);
-    const double z = p.z();
-    for (int y = y0; y <= y1; ++y) {
-      double* depth = depth_.data() + std::size_t(y) * width_;
-      std::uint32_t* winner = winner_.data() + std::size_t(y) * width_;
-      for (int x = x0; x <= x1; ++x) {
-        if (z <= depth[x]) depth[x] = z, winner[x] = std::uint32_t(i);
+    for (std::size_t i = begin; i < end; ++i) {
+      const double dx = cloud.x[i] - k.position[0], dy = cloud.y[i] - k.position[1], dz = cloud.z[i] - k.position[2];
+      const double x = dx * k.right[0] + dy * k.right[1] + dz * k.right[2];
+      const double y = dx * k.up[0] + dy * k.up[1] + dz * k.up[2];
+      const double z = dx * k.forward[0] + dy * k.forward[1] + dz * k.forward[2];
+      column_[i] = kDropped;
+      camera_z_[i] = z;
+      if (!(z > VirtualCamera::kNearPlane)) continue;
+      // nearbyint rounds half to even in the default rounding mode, as np.round.
+      double px = std::nearbyint((x / z - k.umin) / k.u_range * k.last_column);
+      double py = std::nearbyint((k.vmax - y / z) / k.v_range * k.last_row);
+      if (k.discard && !(px >= 0 && px <= k.last_column && py >= 0 && py <= k.last_row)) continue;
+      column_[i] = std::int32_t(std::clamp(px, 0.0, k.last_column));
+      row_[i] = std::int32_t(std::clamp(py, 0.0, k.last_row));
+    }
+  }
+
+#if REMAPDP_HAVE_AVX512_KERNELS
+REMAPDP_AVX512_KERNELS_BEGIN
+  // dx a0 + dy a1 + dz a2, left to right.
+  REMAPDP_AVX512_EXACT_FLOAT static __m512d dot(__m512d dx, __m512d dy, __m512d dz, const double* a) {
+    REMAPDP_EXACT_FLOAT_BODY
+    const __m512d xy = _mm512_add_pd(_mm512_mul_pd(dx, _mm512_set1_pd(a[0])), _mm512_mul_pd(dy, _mm512_set1_pd(a[1])));
+    return _mm512_add_pd(xy, _mm512_mul_pd(dz, _mm512_set1_pd(a[2])));
+  }
+  REMAPDP_AVX512_EXACT_FLOAT void project_avx512(const VoxelCloud& cloud, const Projection& k) {
+    REMAPDP_EXACT_FLOAT_BODY
+    const std::size_t n = cloud.size(), full = n / 8 * 8;
+    const __m512d px0 = _mm512_set1_pd(k.position[0]), py0 = _mm512_set1_pd(k.position[1]), pz0 = _mm512_set1_pd(k.position[2]);
+    const __m512d near = _mm512_set1_pd(VirtualCamera::kNearPlane), zero = _mm512_setzero_pd();
+    const __m512d umin = _mm512_set1_pd(k.umin), vmax = _mm512_set1_pd(k.vmax);
+    const __m512d u_range = _mm512_set1_pd(k.u_range), v_range = _mm512_set1_pd(k.v_range);
+    const __m512d last_column = _mm512_set1_pd(k.last_column), last_row = _mm512_set1_pd(k.last_row);
+    constexpr int kRound = _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC;
+    for (std::size_t i = 0; i < full; i += 8) {
+      const __m512d dx = _mm512_sub_pd(_mm512_loadu_pd(cloud.x.data() + i), px0);
+      const __m512d dy = _mm512_sub_pd(_mm512_loadu_pd(cloud.y.data() + i), py0);
+      const __m512d dz = _mm512_sub_pd(_mm512_loadu_pd(cloud.z.data() + i), pz0);
+      const __m512d x = dot(dx, dy, dz, k.right), y = dot(dx, dy, dz, k.up), z = dot(dx, dy, dz, k.forward);
+      _mm512_storeu_pd(camera_z_.data() + i, z);
+      __mmask8 keep = _mm512_cmp_pd_mask(z, near, _CMP_GT_OQ);
+      const __m512d u = _mm512_div_pd(x, z), v = _mm512_div_pd(y, z);
+      __m512d px = _mm512_roundscale_pd(_mm512_mul_pd(_mm512_div_pd(_mm512_sub_pd(u, umin), u_range), last_column), kRound);
+      __m512d py = _mm512_roundscale_pd(_mm512_mul_pd(_mm512_div_pd(_mm512_sub_pd(vmax, v), v_range), last_row), kRound);
+      if (k.discard) {
+        keep &= _mm512_cmp_pd_mask(px, zero, _CMP_GE_OQ) & _mm512_cmp_pd_mask(px, last_column, _CMP_LE_OQ) &
+                _mm512_cmp_pd_mask(py, zero, _CMP_GE_OQ) & _mm512_cmp_pd_mask(py, last_row, _CMP_LE_OQ);
+      }
+      px = _mm512_min_pd(_mm512_max_pd(px, zero), last_column);
+      py = _mm512_min_pd(_mm512_max_pd(py, zero), last_row);
+      const __m256i column = _mm512_mask_cvttpd_epi32(_mm256_set1_epi32(kDropped), keep, px);
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(column_.data() + i), column);
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(row_.data() + i), _mm512_cvttpd_epi32(py));
+    }
+    project(cloud, k, full, n);
+  }
+REMAPDP_AVX512_KERNELS_END
+#endif
+
+  // Nearest wins; on equal depth the later voxel wins (<=). Branch-free: the order of depths is
+  // unpredictable, so branches would mispredict about half the time.
+  void splat_all(std::size_t n, int r) {
+    double* depth = depth_.data();
+    std::uint32_t* winner = winner_.data();
+    const std::int32_t* columns = column_.data();
+    const std::int32_t* rows = row_.data();
+    const double* camera_z = camera_z_.data();
+    for (std::size_t i = 0; i < n; ++i) {
+      const int cx = columns[i];
+      if (cx == kDropped) continue;
+      const int cy = rows[i];
+      const double z = camera_z[i];
+      const int x0 = std::max(cx - r, 0), x1 = std::min(cx + r, width_ - 1);
+      const int y0 = std::max(cy - r, 0), y1 = std::min(cy + r, height_ - 1);
+      for (int y = y0; y <= y1; ++y) {
+        double* depth_row = depth + std::size_t(y) * width_;
+        std::uint32_t* winner_row = winner + std::size_t(y) * width_;
+        for (int x = x0; x <= x1; ++x) {
+          const double old = depth_row[x];
+          const std::uint32_t take = 0u - std::uint32_t(z <= old);
+          depth_row[x] = z < old ? z : old;
+          winner_row[x] = (std::uint32_t(i) & take) | (winner_row[x] & ~take);
+        }
       }
     }
   }
 
   void write_images(const VoxelCloud& cloud, ChannelOrder order, RenderedView& out) const {
-    const int red = order == ChannelOrder::kRgb ? 0 : 2;
+    const bool bgr = order == ChannelOrder::kBgr;
+    const float* xyz32 = cloud.xyz32.data();
+    const std::uint32_t* rgb8 = cloud.rgb8.data();
     for (int y = 0; y < height_; ++y) {
       std::uint8_t* rgb = out.rgb.ptr<std::uint8_t>(y);
       float* xyz = out.pointmap.ptr<float>(y);
       float* depth = out.depth.ptr<float>(y);
       std::uint8_t* valid = out.valid.ptr<std::uint8_t>(y);
+      const std::uint32_t* winners = winner_.data() + std::size_t(y) * width_;
+      const double* depths = depth_.data() + std::size_t(y) * width_;
       for (int x = 0; x < width_; ++x) {
-        const std::size_t pixel = std::size_t(y) * width_ + x;
-        const std::uint32_t w = winner_[pixel];
-        if (w == kEmpty) {
-          rgb[3 * x] = rgb[3 * x + 1] = rgb[3 * x + 2] = 0;
-          xyz[3 * x] = xyz[3 * x + 1] = xyz[3 * x + 2] = 0;
-          depth[x] = 0, valid[x] = 0;
-          continue;
-        }
-        rgb[3 * x + red] = to_byte(cloud.r[w]), rgb[3 * x + 1] = to_byte(cloud.g[w]);
-        rgb[3 * x + 2 - red] = to_byte(cloud.b[w]);
-        xyz[3 * x] = float(cloud.x[w]), xyz[3 * x + 1] = float(cloud.y[w]), xyz[3 * x + 2] = float(cloud.z[w]);
-        depth[x] = float(depth_[pixel]), valid[x] = 1;
+        const std::uint32_t w = winners[x];
+        const bool filled = w != kEmpty;
+        const std::uint32_t c = filled ? rgb8[w] : 0;
+        const float* p = filled ? xyz32 + 4 * std::size_t(w) : kZeros;
+        rgb[3 * x] = std::uint8_t(bgr ? c >> 16 : c), rgb[3 * x + 1] = std::uint8_t(c >> 8);
+        rgb[3 * x + 2] = std::uint8_t(bgr ? c : c >> 16);
+        xyz[3 * x] = p[0], xyz[3 * x + 1] = p[1], xyz[3 * x + 2] = p[2];
+        depth[x] = filled ? float(depths[x]) : 0.0f;
+        valid[x] = filled;
       }
     }
   }
 
-  static std::uint8_t to_byte(double c) {
-    return std::uint8_t(std::clamp(std::nearbyint(c * 255.0), 0.0, 255.0));
-  }
+  static constexpr float kZeros[4] = {0, 0, 0, 0};
 
   int width_, height_;
-  AlignedBuffer<double> depth_;
-  AlignedBuffer<std::uint32_t> winner_;
+  AlignedBuffer<double> depth_;            // z-buffer
+  AlignedBuffer<std::uint32_t> winner_;    // voxel per pixel
+  AlignedBuffer<std::int32_t> column_, row_;  // per voxel: its pixel, column kDropped if not drawn
+  AlignedBuffer<double> camera_z_;          // per voxel
 };
 
 }  // namespace remapdp::geometry

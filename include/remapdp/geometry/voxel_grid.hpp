@@ -16,28 +16,49 @@
 #include <limits>
 
 #include <Eigen/Core>
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
 
 #include "remapdp/core/aligned_buffer.hpp"
+#include "remapdp/core/cpu_features.hpp"
 #include "remapdp/core/error.hpp"
 #include "remapdp/geometry/exact_float.hpp"
 #include "remapdp/geometry/point_cloud.hpp"
 
 namespace remapdp::geometry {
 
-// One point per occupied voxel: mean position (metres) and mean colour in [0, 1], in double.
+// One point per occupied voxel: mean position (metres) and mean colour in [0, 1], in double; and
+// the forms a rendered view stores, made by pack(): position as float32 (x, y, z, 0) and colour as
+// pack_rgb of round_half_even(c * 255) clipped to [0, 255].
 struct VoxelCloud {
   AlignedBuffer<double> x, y, z, r, g, b;
+  AlignedBuffer<float> xyz32;        // 4 per voxel, one 16-byte load per pixel when rendering
+  AlignedBuffer<std::uint32_t> rgb8;
   Eigen::Vector3d anchor = Eigen::Vector3d::Zero();  // the grid's origin, min corner - voxel / 2
 
   std::size_t size() const { return size_; }
   bool empty() const { return size_ == 0; }
+  bool packed() const { return packed_ == size_; }
   void resize(std::size_t count) {
     x.resize(count), y.resize(count), z.resize(count), r.resize(count), g.resize(count), b.resize(count);
     size_ = count;
+    packed_ = count == 0 ? 0 : ~std::size_t{0};
   }
+  // Call after writing the double means (VoxelGrid does); reprojection reads the packed forms.
+  void pack() {
+    xyz32.resize(4 * size_), rgb8.resize(size_);
+    for (std::size_t i = 0; i < size_; ++i) {
+      xyz32[4 * i] = float(x[i]), xyz32[4 * i + 1] = float(y[i]), xyz32[4 * i + 2] = float(z[i]), xyz32[4 * i + 3] = 0;
+      rgb8[i] = pack_rgb(to_byte(r[i]), to_byte(g[i]), to_byte(b[i]));
+    }
+    packed_ = size_;
+  }
+  static std::uint8_t to_byte(double c) { return std::uint8_t(std::clamp(std::nearbyint(c * 255.0), 0.0, 255.0)); }
 
  private:
   std::size_t size_ = 0;
+  std::size_t packed_ = 0;
 };
 
 class VoxelGrid {
@@ -49,50 +70,118 @@ class VoxelGrid {
 
   double voxel_size() const { return voxel_size_; }
 
-  // Replaces `out` with the down-sampled `cloud` (empty in, empty out).
-  REMAPDP_EXACT_FLOAT void down_sample(const PointCloud& cloud, VoxelCloud& out) {
-    REMAPDP_EXACT_FLOAT_BODY
+  // Replaces `out` with the down-sampled `cloud` (empty in, empty out). `isa` picks the kernel (all
+  // give the same bits); the default is the best this CPU runs.
+  void down_sample(const PointCloud& cloud, VoxelCloud& out, Isa isa = cpu_features().best_isa()) {
     const std::size_t n = cloud.size();
     if (n == 0) {
       out.resize(0);
       return;
     }
     float lo[3], hi[3];
-    bounds(cloud.x.data(), n, lo[0], hi[0]);
-    bounds(cloud.y.data(), n, lo[1], hi[1]);
-    bounds(cloud.z.data(), n, lo[2], hi[2]);
+    bounds(cloud, lo, hi, isa);
     const double half = voxel_size_ * 0.5;
-    const double ax = double(lo[0]) - half, ay = double(lo[1]) - half, az = double(lo[2]) - half;
-    out.anchor = {ax, ay, az};
+    const Eigen::Vector3d anchor(double(lo[0]) - half, double(lo[1]) - half, double(lo[2]) - half);
+    out.anchor = anchor;
     // Indices are monotone in the coordinate, so the largest index is the maximum point's.
-    const std::uint64_t nx = index(hi[0], ax) + 1, ny = index(hi[1], ay) + 1, nz = index(hi[2], az) + 1;
+    const Eigen::Vector3d extent = voxel_index(Eigen::Vector3d(hi[0], hi[1], hi[2]), anchor);
     const int index_bits = bits_for(n - 1);
-    const int y_bits = bits_for(ny - 1), z_bits = bits_for(nz - 1);
-    const int key_bits = bits_for(nx - 1) + y_bits + z_bits;
-    require(key_bits + index_bits <= 64, "voxel grid: cloud extent ", nx, "x", ny, "x", nz, " voxels with ", n,
-            " points does not fit a 64-bit sort key; crop the cloud or use a larger voxel");
-
+    const int z_bits = bits_for(std::uint64_t(extent.z())), y_bits = bits_for(std::uint64_t(extent.y()));
+    const int key_bits = bits_for(std::uint64_t(extent.x())) + y_bits + z_bits;
+    require(key_bits + index_bits <= 64, "voxel grid: cloud extent of ", extent.x() + 1, "x", extent.y() + 1, "x",
+            extent.z() + 1, " voxels with ", n, " points does not fit a 64-bit sort key; crop or use larger voxels");
     keys_.resize(n);
     scratch_.resize(n);
-    std::uint64_t* keys = keys_.data();
-    const float *X = cloud.x.data(), *Y = cloud.y.data(), *Z = cloud.z.data();
-    for (std::size_t i = 0; i < n; ++i) {
-      const std::uint64_t key = (index(X[i], ax) << (y_bits + z_bits)) | (index(Y[i], ay) << z_bits) | index(Z[i], az);
-      keys[i] = (key << index_bits) | i;
+    const KeyLayout layout{anchor, voxel_size_, index_bits, y_bits + z_bits, z_bits};
+#if REMAPDP_HAVE_AVX512_KERNELS
+    if (isa == Isa::kAvx512) {
+      make_keys_avx512(cloud, layout, keys_.data());
+    } else
+#endif
+    {
+      make_keys(cloud, layout, 0, n, keys_.data());
     }
     radix_sort(index_bits, key_bits);
     reduce(cloud, index_bits, out);
   }
 
  private:
-  static void bounds(const float* v, std::size_t n, float& lo, float& hi) {
-    float a = v[0], b = v[0];
-    for (std::size_t i = 1; i < n; ++i) a = std::min(a, v[i]), b = std::max(b, v[i]);
-    lo = a, hi = b;
-  }
-  REMAPDP_EXACT_FLOAT std::uint64_t index(float p, double anchor) const {
+  // A point's sort key: (ix << x_shift | iy << y_shift | iz) << index_bits | point index.
+  struct KeyLayout {
+    Eigen::Vector3d anchor;
+    double voxel;
+    int index_bits, x_shift, y_shift;
+  };
+
+  // floor((p - anchor) / voxel) per axis, in double, as Open3D.
+  REMAPDP_EXACT_FLOAT Eigen::Vector3d voxel_index(const Eigen::Vector3d& p, const Eigen::Vector3d& anchor) const {
     REMAPDP_EXACT_FLOAT_BODY
-    return std::uint64_t(std::floor((double(p) - anchor) / voxel_size_));
+    return {std::floor((p.x() - anchor.x()) / voxel_size_), std::floor((p.y() - anchor.y()) / voxel_size_),
+            std::floor((p.z() - anchor.z()) / voxel_size_)};
+  }
+
+  // The scalar reference.
+  REMAPDP_EXACT_FLOAT static void make_keys(const PointCloud& cloud, const KeyLayout& k, std::size_t begin,
+                                            std::size_t end, std::uint64_t* keys) {
+    REMAPDP_EXACT_FLOAT_BODY
+    for (std::size_t i = begin; i < end; ++i) {
+      const std::uint64_t ix = std::uint64_t(std::floor((double(cloud.x[i]) - k.anchor.x()) / k.voxel));
+      const std::uint64_t iy = std::uint64_t(std::floor((double(cloud.y[i]) - k.anchor.y()) / k.voxel));
+      const std::uint64_t iz = std::uint64_t(std::floor((double(cloud.z[i]) - k.anchor.z()) / k.voxel));
+      keys[i] = ((ix << k.x_shift | iy << k.y_shift | iz) << k.index_bits) | i;
+    }
+  }
+
+#if REMAPDP_HAVE_AVX512_KERNELS
+REMAPDP_AVX512_KERNELS_BEGIN
+  REMAPDP_AVX512_EXACT_FLOAT static __m512i axis_index(const float* p, __m512d anchor, __m512d voxel) {
+    REMAPDP_EXACT_FLOAT_BODY
+    const __m512d q = _mm512_div_pd(_mm512_sub_pd(_mm512_cvtps_pd(_mm256_loadu_ps(p)), anchor), voxel);
+    return _mm512_cvttpd_epu64(_mm512_roundscale_pd(q, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC));
+  }
+  REMAPDP_AVX512_EXACT_FLOAT static void make_keys_avx512(const PointCloud& cloud, const KeyLayout& k,
+                                                          std::uint64_t* keys) {
+    REMAPDP_EXACT_FLOAT_BODY
+    const std::size_t n = cloud.size(), full = n / 8 * 8;
+    const __m512d voxel = _mm512_set1_pd(k.voxel);
+    const __m512d ax = _mm512_set1_pd(k.anchor.x()), ay = _mm512_set1_pd(k.anchor.y()), az = _mm512_set1_pd(k.anchor.z());
+    const __m512i x_shift = _mm512_set1_epi64(k.x_shift), y_shift = _mm512_set1_epi64(k.y_shift);
+    const __m512i index_shift = _mm512_set1_epi64(k.index_bits), step = _mm512_set1_epi64(8);
+    __m512i index = _mm512_setr_epi64(0, 1, 2, 3, 4, 5, 6, 7);
+    for (std::size_t i = 0; i < full; i += 8) {
+      __m512i key = _mm512_sllv_epi64(axis_index(cloud.x.data() + i, ax, voxel), x_shift);
+      key = _mm512_or_si512(key, _mm512_sllv_epi64(axis_index(cloud.y.data() + i, ay, voxel), y_shift));
+      key = _mm512_or_si512(key, axis_index(cloud.z.data() + i, az, voxel));
+      _mm512_storeu_si512(keys + i, _mm512_or_si512(_mm512_sllv_epi64(key, index_shift), index));
+      index = _mm512_add_epi64(index, step);
+    }
+    make_keys(cloud, k, full, n, keys);
+  }
+  __attribute__((target("avx512f"))) static void bounds_avx512(const float* v, std::size_t n, float& lo, float& hi) {
+    __m512 a = _mm512_set1_ps(v[0]), b = a;
+    std::size_t i = 0;
+    for (; i + 16 <= n; i += 16) {
+      const __m512 x = _mm512_loadu_ps(v + i);
+      a = _mm512_min_ps(a, x), b = _mm512_max_ps(b, x);
+    }
+    lo = _mm512_reduce_min_ps(a), hi = _mm512_reduce_max_ps(b);
+    for (; i < n; ++i) lo = std::min(lo, v[i]), hi = std::max(hi, v[i]);
+  }
+REMAPDP_AVX512_KERNELS_END
+#endif
+
+  static void bounds(const PointCloud& cloud, float lo[3], float hi[3], Isa isa) {
+    const float* axes[3] = {cloud.x.data(), cloud.y.data(), cloud.z.data()};
+    for (int a = 0; a < 3; ++a) {
+#if REMAPDP_HAVE_AVX512_KERNELS
+      if (isa == Isa::kAvx512) {
+        bounds_avx512(axes[a], cloud.size(), lo[a], hi[a]);
+        continue;
+      }
+#endif
+      lo[a] = hi[a] = axes[a][0];
+      for (std::size_t i = 1; i < cloud.size(); ++i) lo[a] = std::min(lo[a], axes[a][i]), hi[a] = std::max(hi[a], axes[a][i]);
+    }
   }
   static int bits_for(std::uint64_t max_value) {
     int bits = 0;
@@ -100,7 +189,8 @@ class VoxelGrid {
     return bits;
   }
 
-  // Stable LSD radix sort of keys_ on bits [low, low + count), digits of at most kDigitBits.
+  // Stable LSD radix sort of keys_ on bits [low, low + count), digits of at most kDigitBits; the
+  // histograms of all passes come from one read.
   void radix_sort(int low, int count) {
     const int passes = (count + kDigitBits - 1) / kDigitBits;
     if (passes == 0) return;
@@ -109,17 +199,22 @@ class VoxelGrid {
     const std::size_t n = keys_.size();
     std::uint64_t* from = keys_.data();
     std::uint64_t* to = scratch_.data();
+    histograms_.resize(std::size_t(passes) << digit);
+    histograms_.zero();
+    std::uint32_t* histograms = histograms_.data();
+    for (std::size_t i = 0; i < n; ++i) {
+      for (int pass = 0; pass < passes; ++pass) ++histograms[(std::size_t(pass) << digit) + ((from[i] >> (low + pass * digit)) & mask)];
+    }
     for (int pass = 0; pass < passes; ++pass) {
       const int shift = low + pass * digit;
-      std::fill(histogram_.begin(), histogram_.end(), 0u);
-      for (std::size_t i = 0; i < n; ++i) ++histogram_[(from[i] >> shift) & mask];
+      std::uint32_t* offsets = histograms + (std::size_t(pass) << digit);
       std::uint32_t offset = 0;
       for (std::uint64_t d = 0; d <= mask; ++d) {
-        const std::uint32_t c = histogram_[d];
-        histogram_[d] = offset;
+        const std::uint32_t c = offsets[d];
+        offsets[d] = offset;
         offset += c;
       }
-      for (std::size_t i = 0; i < n; ++i) to[histogram_[(from[i] >> shift) & mask]++] = from[i];
+      for (std::size_t i = 0; i < n; ++i) to[offsets[(from[i] >> shift) & mask]++] = from[i];
       std::swap(from, to);
     }
     if (from != keys_.data()) std::copy(from, from + n, keys_.data());
@@ -128,34 +223,41 @@ class VoxelGrid {
   // One output point per run of equal keys, summing its points in input (= index) order.
   void reduce(const PointCloud& cloud, int index_bits, VoxelCloud& out) const {
     const std::size_t n = keys_.size();
+    const std::uint64_t* keys = keys_.data();
     const std::uint64_t index_mask = index_bits == 0 ? 0 : (~std::uint64_t{0} >> (64 - index_bits));
-    std::size_t voxels = 0;
-    for (std::size_t i = 0; i < n; ++i) voxels += i == 0 || (keys_[i] >> index_bits) != (keys_[i - 1] >> index_bits);
+    std::size_t voxels = 1;
+    for (std::size_t i = 1; i < n; ++i) voxels += (keys[i] >> index_bits) != (keys[i - 1] >> index_bits);
     out.resize(voxels);
+    const float *X = cloud.x.data(), *Y = cloud.y.data(), *Z = cloud.z.data();
+    const std::uint32_t* rgb = cloud.rgb.data();
+    const double* color = color_of_byte_.data();
+    double *OX = out.x.data(), *OY = out.y.data(), *OZ = out.z.data();
+    double *OR = out.r.data(), *OG = out.g.data(), *OB = out.b.data();
     std::size_t v = 0;
-    for (std::size_t begin = 0; begin < n;) {
-      const std::uint64_t key = keys_[begin] >> index_bits;
+    for (std::size_t begin = 0; begin < n; ++v) {
+      const std::uint64_t key = keys[begin] >> index_bits;
       double sx = 0, sy = 0, sz = 0, sr = 0, sg = 0, sb = 0;
       std::size_t end = begin;
-      for (; end < n && (keys_[end] >> index_bits) == key; ++end) {
-        const std::size_t p = keys_[end] & index_mask;
-        sx += cloud.x[p], sy += cloud.y[p], sz += cloud.z[p];
-        sr += color_of_byte_[cloud.r[p]], sg += color_of_byte_[cloud.g[p]], sb += color_of_byte_[cloud.b[p]];
+      for (; end < n && (keys[end] >> index_bits) == key; ++end) {
+        const std::size_t p = keys[end] & index_mask;
+        const std::uint32_t c = rgb[p];
+        sx += X[p], sy += Y[p], sz += Z[p];
+        sr += color[c & 0xff], sg += color[(c >> 8) & 0xff], sb += color[c >> 16];
       }
       const double count = double(end - begin);
-      out.x[v] = sx / count, out.y[v] = sy / count, out.z[v] = sz / count;
-      out.r[v] = sr / count, out.g[v] = sg / count, out.b[v] = sb / count;
-      ++v;
+      OX[v] = sx / count, OY[v] = sy / count, OZ[v] = sz / count;
+      OR[v] = sr / count, OG[v] = sg / count, OB[v] = sb / count;
       begin = end;
     }
+    out.pack();
   }
 
-  static constexpr int kDigitBits = 12;  // 4096 counters: 16 KiB, stays in L1
+  static constexpr int kDigitBits = 8;  // 256 buckets: the scatter's open cache lines fit in L1
 
   double voxel_size_;
   std::array<double, 256> color_of_byte_{};
   AlignedBuffer<std::uint64_t> keys_, scratch_;
-  std::array<std::uint32_t, std::size_t{1} << kDigitBits> histogram_{};
+  AlignedBuffer<std::uint32_t> histograms_;
 };
 
 }  // namespace remapdp::geometry

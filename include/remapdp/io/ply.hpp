@@ -45,13 +45,13 @@ void write_ply_points(const std::string& path, std::size_t count, PointAt point)
 inline void write_ply(const std::string& path, const geometry::PointCloud& cloud) {
   detail::write_ply_points(path, cloud.size(), [&](std::size_t i, float* xyz, std::uint8_t* rgb) {
     xyz[0] = cloud.x[i], xyz[1] = cloud.y[i], xyz[2] = cloud.z[i];
-    rgb[0] = cloud.r[i], rgb[1] = cloud.g[i], rgb[2] = cloud.b[i];
+    rgb[0] = cloud.red(i), rgb[1] = cloud.green(i), rgb[2] = cloud.blue(i);
   });
 }
 
 // Voxel means as float32, colours as round(c * 255).
 inline void write_ply(const std::string& path, const geometry::VoxelCloud& cloud) {
-  const auto byte = [](double c) { return std::uint8_t(std::clamp(std::nearbyint(c * 255.0), 0.0, 255.0)); };
+  const auto byte = geometry::VoxelCloud::to_byte;
   detail::write_ply_points(path, cloud.size(), [&](std::size_t i, float* xyz, std::uint8_t* rgb) {
     xyz[0] = float(cloud.x[i]), xyz[1] = float(cloud.y[i]), xyz[2] = float(cloud.z[i]);
     rgb[0] = byte(cloud.r[i]), rgb[1] = byte(cloud.g[i]), rgb[2] = byte(cloud.b[i]);
