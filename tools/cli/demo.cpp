@@ -1,0 +1,147 @@
+// `remapdp demo`: the main job on the bundled default. Three RGB-D cameras film the tabletop mesh
+// scene over several control steps; each step is reprojected, encoded and sampled by a policy of
+// the published size, with per-stage latency, and the views and trajectory are written as pictures.
+// Without --model the policy is a seeded, UNTRAINED model: its actions are meaningless motion.
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "commands.hpp"
+#include "remapdp/diffusion/noise.hpp"
+#include "remapdp/geometry/scene.hpp"
+#include "remapdp/io/npy.hpp"
+#include "remapdp/io/rig_json.hpp"
+#include "remapdp/io/seeded_model.hpp"
+#include "remapdp/policy.hpp"
+#include "sample_cameras.hpp"
+#include "view_pictures.hpp"
+
+namespace remapdp::cli {
+namespace {
+
+struct DemoOptions {
+  std::string out = "out/demo", model, data, weights = "f32", sampler = "ddpm";
+  int steps = 3, ddim_steps = 10, threads = ThreadPool::default_thread_count();
+};
+
+// The bundled data: --data, else the source tree's examples/data, else the installed copy.
+std::string data_dir(const DemoOptions& o) {
+  if (!o.data.empty()) return o.data;
+  for (const char* dir : {REMAPDP_SOURCE_DATA_DIR, REMAPDP_INSTALLED_DATA_DIR}) {
+    if (std::filesystem::exists(std::string(dir) + "/scene/tabletop.obj")) return dir;
+  }
+  throw Error("demo: bundled data not found in " REMAPDP_SOURCE_DATA_DIR " or " REMAPDP_INSTALLED_DATA_DIR
+              "; pass --data");
+}
+
+std::string demo_model(const DemoOptions& o, const std::string& data) {
+  if (!o.model.empty()) return o.model;
+  const std::string path = o.out + "/demo_model.rmap";
+  if (!std::filesystem::exists(path)) {
+    std::printf("writing a seeded, UNTRAINED policy of the published size to %s (once) ...\n", path.c_str());
+    const nlohmann::json config = io::read_json_file(data + "/published_model_config.json");
+    io::write_seeded_model(config.at("model"), 0, io::DType::kF32, path);
+  }
+  return path;
+}
+
+// The horizon's action dimensions over time; executed rows on a lighter background.
+cv::Mat trajectory_picture(const ActionChunk& chunk, int n_obs_steps) {
+  const int width = 640, height = 360, margin = 20;
+  cv::Mat picture(height, width, CV_8UC3, cv::Scalar(255, 255, 255));
+  const auto x_of = [&](int t) { return margin + t * (width - 2 * margin) / std::max(1, chunk.horizon - 1); };
+  cv::rectangle(picture, {x_of(n_obs_steps - 1), 0}, {x_of(n_obs_steps - 2 + chunk.n_action_steps), height},
+                cv::Scalar(235, 245, 235), cv::FILLED);
+  float lo = chunk.trajectory.front(), hi = lo;
+  for (float v : chunk.trajectory) lo = std::min(lo, v), hi = std::max(hi, v);
+  const auto y_of = [&](float v) { return height - margin - int((v - lo) / std::max(hi - lo, 1e-6f) * (height - 2 * margin)); };
+  for (int d = 0; d < chunk.action_dim; ++d) {
+    cv::Mat hue(1, 1, CV_8UC3, cv::Scalar(180 * d / chunk.action_dim, 200, 200)), bgr;
+    cv::cvtColor(hue, bgr, cv::COLOR_HSV2BGR);
+    const cv::Vec3b c = bgr.at<cv::Vec3b>(0, 0);
+    for (int t = 1; t < chunk.horizon; ++t) {
+      cv::line(picture, {x_of(t - 1), y_of(chunk.trajectory[std::size_t((t - 1) * chunk.action_dim + d)])},
+               {x_of(t), y_of(chunk.trajectory[std::size_t(t * chunk.action_dim + d)])}, cv::Scalar(c[0], c[1], c[2]),
+               2, cv::LINE_AA);
+    }
+  }
+  return picture;
+}
+
+void run_demo(const DemoOptions& o) {
+  require(o.steps >= 1, "--steps must be at least 1, got ", o.steps);
+  std::filesystem::create_directories(o.out);
+  const std::string data = data_dir(o);
+  const std::string model = demo_model(o, data);
+
+  PolicyOptions options;
+  options.threads = o.threads;
+  options.weights = o.weights == "bf16" ? nn::WeightFormat::kBF16 : nn::WeightFormat::kF32;
+  const auto load_start = std::chrono::steady_clock::now();
+  Policy policy(model, options);
+  std::printf("policy loaded in %.0f ms (%s weights, %d threads)\n",
+              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - load_start).count(),
+              o.weights.c_str(), o.threads);
+
+  const geometry::Scene scene = geometry::Scene::load(data + "/scene/tabletop.obj");
+  const geometry::PinholeIntrinsics intrinsics = sample_intrinsics();
+  SamplerOptions sampler;
+  sampler.kind = o.sampler == "ddim" ? SamplerKind::kDdim : SamplerKind::kTrained;
+  sampler.steps = o.ddim_steps;
+  std::vector<cv::Mat> colors(3), depths(3);
+  std::printf("%-5s %10s %10s %10s %10s\n", "step", "render", "reproject", "encode", "sample");
+  for (int t = 0; t < o.steps; ++t) {
+    const auto render_start = std::chrono::steady_clock::now();
+    const auto poses = sample_camera_poses(t);
+    std::vector<geometry::RgbdFrame> cameras;
+    for (std::size_t c : {0, 2, 3}) {  // head and both wrists
+      const std::size_t i = cameras.size();
+      geometry::render_rgbd(scene, intrinsics, poses[c].second, 0.001, colors[i], depths[i], geometry::ChannelOrder::kBgr);
+      cameras.push_back(geometry::RgbdFrame::from_mats(poses[c].first, colors[i], geometry::ChannelOrder::kBgr,
+                                                       depths[i], 0.001, intrinsics, poses[c].second));
+    }
+    const double render_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - render_start).count();
+    const std::vector<float> state = sample_state(t);
+    policy.observe(cameras, state.data(), state.size());
+    diffusion::GaussianNoise noise(static_cast<std::uint64_t>(t));
+    const ActionChunk& chunk = policy.predict(noise, sampler);
+    const StageTimings& s = policy.timings();
+    std::printf("%-5d %8.1fms %8.1fms %8.1fms %8.1fms\n", t, render_ms, s.reproject_ms, s.encode_ms, s.sample_ms);
+    if (t + 1 == o.steps) {
+      for (const geometry::RenderedView& view : policy.last_views()) write_view(view, policy.rig().channel_order, o.out);
+      require(cv::imwrite(o.out + "/trajectory.png", trajectory_picture(chunk, policy.n_obs_steps())), o.out,
+              "/trajectory.png: cannot write");
+      io::write_npy(o.out + "/actions.npy", chunk.executed.data(),
+                    {std::size_t(chunk.n_action_steps), std::size_t(chunk.action_dim)});
+    }
+  }
+  std::printf("wrote the last step's views (NAME.png, NAME_pointmap.png), trajectory.png and actions.npy to %s\n",
+              o.out.c_str());
+}
+
+}  // namespace
+
+void add_demo_command(CLI::App& app) {
+  auto o = std::make_shared<DemoOptions>();
+  CLI::App* cmd = app.add_subcommand("demo", "The main job: a rendered tabletop scene through a published-size policy");
+  cmd->add_option("--out", o->out, "output folder")->capture_default_str();
+  cmd->add_option("--steps", o->steps, "control steps")->capture_default_str();
+  cmd->add_option("--model", o->model, "a .rmap policy (default: a seeded, untrained published-size model)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--data", o->data, "the bundled data folder (scene, model config)");
+  cmd->add_option("--threads", o->threads, "worker threads")->check(CLI::Range(1, 256));
+  cmd->add_option("--weights", o->weights, "f32 (published) or bf16 (fast mode)")->check(CLI::IsMember({"f32", "bf16"}));
+  cmd->add_option("--sampler", o->sampler, "ddpm (trained) or ddim")->check(CLI::IsMember({"ddpm", "ddim"}));
+  cmd->add_option("--ddim-steps", o->ddim_steps, "DDIM steps")->check(CLI::Range(1, 1000));
+  cmd->callback([o] { run_demo(*o); });
+}
+
+}  // namespace remapdp::cli
