@@ -91,9 +91,7 @@ class Reprojector {
     {
       project(cloud, k, 0, n);
     }
-    std::fill(depth_.begin(), depth_.end(), std::numeric_limits<double>::infinity());
-    std::fill(winner_.begin(), winner_.end(), kEmpty);
-    splat_all(n, options.point_size / 2);
+    splat_all(n, options.point_size / 2, isa);
     out.allocate(width_, height_);
     write_images(cloud, options.channel_order, out);
   }
@@ -182,33 +180,86 @@ REMAPDP_AVX512_KERNELS_BEGIN
 REMAPDP_AVX512_KERNELS_END
 #endif
 
-  // Nearest wins; on equal depth the later voxel wins (<=). Branch-free: the order of depths is
-  // unpredictable, so branches would mispredict about half the time.
-  void splat_all(std::size_t n, int r) {
-    double* depth = depth_.data();
-    std::uint32_t* winner = winner_.data();
-    const std::int32_t* columns = column_.data();
-    const std::int32_t* rows = row_.data();
-    const double* camera_z = camera_z_.data();
+  // Nearest wins; on equal depth the later voxel wins. Equivalent to painting every square, but
+  // cheaper: each voxel first competes for its centre pixel only, then every pixel takes the best
+  // centre of its (2r+1) x (2r+1) window, as a row pass and a column pass (the best of a set is the
+  // best of the bests of its parts, for this total order on (depth, voxel index)). The centre and
+  // row buffers have an r-wide border of empty pixels, which stands for the clipping at the edges.
+  void splat_all(std::size_t n, int r, Isa isa) {
+    const std::size_t padded_width = std::size_t(width_ + 2 * r), padded = padded_width * std::size_t(height_ + 2 * r);
+    for (auto* buffer : {&centre_depth_, &row_best_depth_}) buffer->resize(padded);
+    for (auto* buffer : {&centre_winner_, &row_best_winner_}) buffer->resize(padded);
+    std::fill(centre_depth_.begin(), centre_depth_.end(), std::numeric_limits<double>::infinity());
+    std::fill(centre_winner_.begin(), centre_winner_.end(), kEmpty);
+    std::fill(row_best_depth_.begin(), row_best_depth_.end(), std::numeric_limits<double>::infinity());
+    std::fill(row_best_winner_.begin(), row_best_winner_.end(), kEmpty);
     for (std::size_t i = 0; i < n; ++i) {
-      const int cx = columns[i];
-      if (cx == kDropped) continue;
-      const int cy = rows[i];
-      const double z = camera_z[i];
-      const int x0 = std::max(cx - r, 0), x1 = std::min(cx + r, width_ - 1);
-      const int y0 = std::max(cy - r, 0), y1 = std::min(cy + r, height_ - 1);
-      for (int y = y0; y <= y1; ++y) {
-        double* depth_row = depth + std::size_t(y) * width_;
-        std::uint32_t* winner_row = winner + std::size_t(y) * width_;
-        for (int x = x0; x <= x1; ++x) {
-          const double old = depth_row[x];
-          const std::uint32_t take = 0u - std::uint32_t(z <= old);
-          depth_row[x] = z < old ? z : old;
-          winner_row[x] = (std::uint32_t(i) & take) | (winner_row[x] & ~take);
-        }
-      }
+      if (column_[i] == kDropped) continue;
+      const std::size_t pixel = std::size_t(row_[i] + r) * padded_width + std::size_t(column_[i] + r);
+      // Voxels come in index order, so on equal depth the later one is i.
+      if (camera_z_[i] <= centre_depth_[pixel]) centre_depth_[pixel] = camera_z_[i], centre_winner_[pixel] = std::uint32_t(i);
+    }
+    for (int y = 0; y < height_; ++y) {
+      const std::size_t row = std::size_t(y + r) * padded_width;
+      best_of_windows(centre_depth_.data() + row, centre_winner_.data() + row, 1, 2 * r + 1,
+                      row_best_depth_.data() + row + r, row_best_winner_.data() + row + r, isa);
+    }
+    for (int y = 0; y < height_; ++y) {
+      const std::size_t row = std::size_t(y) * padded_width + r;
+      best_of_windows(row_best_depth_.data() + row, row_best_winner_.data() + row, padded_width, 2 * r + 1,
+                      depth_.data() + std::size_t(y) * width_, winner_.data() + std::size_t(y) * width_, isa);
     }
   }
+
+  // For x in [0, width): out[x] = the best of in[x + k * step], k in [0, window).
+  void best_of_windows(const double* depth, const std::uint32_t* winner, std::size_t step, int window,
+                       double* out_depth, std::uint32_t* out_winner, Isa isa) const {
+    int x = 0;
+#if REMAPDP_HAVE_AVX512_KERNELS
+    if (isa == Isa::kAvx512) x = best_of_windows_avx512(depth, winner, step, window, out_depth, out_winner);
+#endif
+    for (; x < width_; ++x) {
+      double d = depth[x];
+      std::uint32_t w = winner[x];
+      for (int k = 1; k < window; ++k) {
+        const double dk = depth[x + k * step];
+        const std::uint32_t wk = winner[x + k * step];
+        // Empty pixels (kEmpty, infinite depth) tie only with each other.
+        const bool take = dk < d || (dk == d && wk > w);
+        d = take ? dk : d;
+        w = take ? wk : w;
+      }
+      out_depth[x] = d;
+      out_winner[x] = w;
+    }
+  }
+
+#if REMAPDP_HAVE_AVX512_KERNELS
+REMAPDP_AVX512_KERNELS_BEGIN
+  // 8 pixels at a time; returns how many pixels it did.
+  __attribute__((target("avx512f,avx512vl"))) int best_of_windows_avx512(const double* depth,
+                                                                        const std::uint32_t* winner, std::size_t step,
+                                                                        int window, double* out_depth,
+                                                                        std::uint32_t* out_winner) const {
+    int x = 0;
+    for (; x + 8 <= width_; x += 8) {
+      __m512d d = _mm512_loadu_pd(depth + x);
+      __m256i w = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(winner + x));
+      for (int k = 1; k < window; ++k) {
+        const __m512d dk = _mm512_loadu_pd(depth + x + k * step);
+        const __m256i wk = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(winner + x + k * step));
+        const __mmask8 take = _mm512_cmp_pd_mask(dk, d, _CMP_LT_OQ) |
+                              (_mm512_cmp_pd_mask(dk, d, _CMP_EQ_OQ) & _mm256_cmpgt_epu32_mask(wk, w));
+        d = _mm512_mask_blend_pd(take, d, dk);
+        w = _mm256_mask_blend_epi32(take, w, wk);
+      }
+      _mm512_storeu_pd(out_depth + x, d);
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(out_winner + x), w);
+    }
+    return x;
+  }
+REMAPDP_AVX512_KERNELS_END
+#endif
 
   void write_images(const VoxelCloud& cloud, ChannelOrder order, RenderedView& out) const {
     const bool bgr = order == ChannelOrder::kBgr;
@@ -238,8 +289,9 @@ REMAPDP_AVX512_KERNELS_END
   static constexpr float kZeros[4] = {0, 0, 0, 0};
 
   int width_, height_;
-  AlignedBuffer<double> depth_;            // z-buffer
-  AlignedBuffer<std::uint32_t> winner_;    // voxel per pixel
+  AlignedBuffer<double> depth_, centre_depth_, row_best_depth_;          // per pixel: depth of its winner
+  AlignedBuffer<std::uint32_t> winner_, centre_winner_, row_best_winner_;  // per pixel: winning voxel
+  // centre_* and row_best_* are (H + 2r) x (W + 2r), with the r-wide empty border.
   AlignedBuffer<std::int32_t> column_, row_;  // per voxel: its pixel, column kDropped if not drawn
   AlignedBuffer<double> camera_z_;          // per voxel
 };

@@ -239,6 +239,10 @@ REMAPDP_AVX512_KERNELS_END
       double sx = 0, sy = 0, sz = 0, sr = 0, sg = 0, sb = 0;
       std::size_t end = begin;
       for (; end < n && (keys[end] >> index_bits) == key; ++end) {
+        // The points are visited in key order, i.e. scattered in memory: fetch ahead.
+        const std::size_t ahead = keys[std::min(end + kPrefetchDistance, n - 1)] & index_mask;
+        __builtin_prefetch(X + ahead), __builtin_prefetch(Y + ahead), __builtin_prefetch(Z + ahead);
+        __builtin_prefetch(rgb + ahead);
         const std::size_t p = keys[end] & index_mask;
         const std::uint32_t c = rgb[p];
         sx += X[p], sy += Y[p], sz += Z[p];
@@ -252,7 +256,8 @@ REMAPDP_AVX512_KERNELS_END
     out.pack();
   }
 
-  static constexpr int kDigitBits = 8;  // 256 buckets: the scatter's open cache lines fit in L1
+  static constexpr std::size_t kPrefetchDistance = 16;
+  static constexpr int kDigitBits = 12;  // 2 passes for the RoboTwin workspace (24-bit keys); 11 or 8 bits was slower
 
   double voxel_size_;
   std::array<double, 256> color_of_byte_{};
