@@ -162,6 +162,40 @@ BENCHMARK(BM_ReadBandwidth)
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 
+// One Conv1d(k 5) at batch 1, length L, 1 thread: `in` x 256 output channels. in 2048 streams 10 MB
+// per call from memory (the U-Net's case); in 128 (655 kB f32) stays in L2 and shows the kernel's
+// arithmetic ceiling. bytes_per_second: packed weight bytes per second.
+void BM_Conv1d(benchmark::State& state) {
+  const int in = int(state.range(0)), length = int(state.range(1)), out = 256;
+  const auto format = state.range(2) ? nn::WeightFormat::kBF16 : nn::WeightFormat::kF32;
+  Uniform uniform{7};
+  std::vector<float> w(std::size_t(in) * out * 5), bias(std::size_t(out));
+  std::vector<float> x(std::size_t(in) * length), y(std::size_t(out) * length);
+  for (float& v : w) v = 0.01f * uniform();
+  for (float& v : x) v = uniform();
+  // Enough copies that a pass over them leaves the last-level cache, unless one fits in L2.
+  const std::size_t copies = in >= 1024 ? 16 : 1;
+  std::vector<nn::PackedConv1d> convs;
+  for (std::size_t c = 0; c < copies; ++c) {
+    convs.push_back(nn::PackedConv1d::conv(w.data(), bias.data(), out, in, 5, nn::Conv1dKind::kSame, format, length));
+  }
+  ThreadPool pool(1);
+  nn::Conv1dWorkspace workspace;
+  workspace.reserve(convs[0], length);
+  std::size_t next = 0;
+  for (auto _ : state) {
+    nn::conv1d(convs[next], x.data(), length, y.data(), workspace, pool);
+    next = (next + 1) % copies;
+  }
+  benchmark::DoNotOptimize(y.data());
+  state.SetBytesProcessed(std::int64_t(convs[0].weight_bytes()) * state.iterations());
+}
+BENCHMARK(BM_Conv1d)
+    ->ArgNames({"in", "L", "bf16"})
+    ->ArgsProduct({{128, 2048}, {4, 8, 16}, {0, 1}})
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
+
 // Counters: weight_MB streamed per step; read_GB_per_s, the best read pass of these threads,
 // interleaved with the steps (untimed) so both see the same machine; limit_ms = weight bytes / that
 // bandwidth; best_ms, the fastest step (the machine is shared); best_over_limit, their ratio.
