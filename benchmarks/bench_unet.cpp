@@ -169,7 +169,7 @@ void BM_Conv1d(benchmark::State& state) {
   const int in = int(state.range(0)), length = int(state.range(1)), out = 256;
   const auto format = state.range(2) ? nn::WeightFormat::kBF16 : nn::WeightFormat::kF32;
   Uniform uniform{7};
-  std::vector<float> w(std::size_t(in) * out * 5), bias(std::size_t(out));
+  std::vector<float> w(std::size_t(in) * out * 5), bias(static_cast<std::size_t>(out));
   std::vector<float> x(std::size_t(in) * length), y(std::size_t(out) * length);
   for (float& v : w) v = 0.01f * uniform();
   for (float& v : x) v = uniform();
