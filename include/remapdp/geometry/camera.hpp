@@ -140,6 +140,8 @@ struct VirtualCamera {
     camera.forward = normalized(lookat - position);
     Eigen::Vector3d side = cross(camera.forward, up);
     if (length(side) < 1e-6) side = cross(camera.forward, Eigen::Vector3d::UnitY());
+    require(length(side) >= 1e-6,
+            "virtual camera: up is parallel to the viewing direction, and so is the fallback up (0, 1, 0)");
     camera.right = normalized(side);
     camera.up = normalized(cross(camera.right, camera.forward));
     camera.width = width;

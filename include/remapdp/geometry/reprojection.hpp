@@ -118,6 +118,12 @@ class Reprojector {
     }
   };
 
+  // max then min as _mm512_max_pd/_mm512_min_pd do, so NaN (inf - inf far away) lands on 0, not UB.
+  static std::int32_t clamped_pixel(double p, double last) {
+    const double low = p > 0.0 ? p : 0.0;
+    return std::int32_t(low < last ? low : last);
+  }
+
   // Scalar reference: each voxel's rounded, clamped pixel (or kDropped) and camera z.
   REMAPDP_EXACT_FLOAT void project(const VoxelCloud& cloud, const Projection& k, std::size_t begin, std::size_t end) {
     REMAPDP_EXACT_FLOAT_BODY
@@ -133,8 +139,8 @@ class Reprojector {
       double px = std::nearbyint((x / z - k.umin) / k.u_range * k.last_column);
       double py = std::nearbyint((k.vmax - y / z) / k.v_range * k.last_row);
       if (k.discard && !(px >= 0 && px <= k.last_column && py >= 0 && py <= k.last_row)) continue;
-      column_[i] = std::int32_t(std::clamp(px, 0.0, k.last_column));
-      row_[i] = std::int32_t(std::clamp(py, 0.0, k.last_row));
+      column_[i] = clamped_pixel(px, k.last_column);
+      row_[i] = clamped_pixel(py, k.last_row);
     }
   }
 

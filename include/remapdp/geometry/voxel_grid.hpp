@@ -86,8 +86,8 @@ class VoxelGrid {
     // Indices are monotone in the coordinate, so the largest index is the maximum point's.
     const Eigen::Vector3d extent = voxel_index(Eigen::Vector3d(hi[0], hi[1], hi[2]), anchor);
     const int index_bits = bits_for(n - 1);
-    const int z_bits = bits_for(std::uint64_t(extent.z())), y_bits = bits_for(std::uint64_t(extent.y()));
-    const int key_bits = bits_for(std::uint64_t(extent.x())) + y_bits + z_bits;
+    const int z_bits = bits_for_index(extent.z()), y_bits = bits_for_index(extent.y());
+    const int key_bits = bits_for_index(extent.x()) + y_bits + z_bits;
     require(key_bits + index_bits <= 64, "voxel grid: cloud extent of ", extent.x() + 1, "x", extent.y() + 1, "x",
             extent.z() + 1, " voxels with ", n, " points does not fit a 64-bit sort key; crop or use larger voxels");
     keys_.resize(n);
@@ -182,6 +182,10 @@ REMAPDP_AVX512_KERNELS_END
       lo[a] = hi[a] = axes[a][0];
       for (std::size_t i = 1; i < cloud.size(); ++i) lo[a] = std::min(lo[a], axes[a][i]), hi[a] = std::max(hi[a], axes[a][i]);
     }
+  }
+  // An index too large for 64 bits (or not finite) takes all 64, so the key check refuses it.
+  static int bits_for_index(double max_index) {
+    return max_index < 0x1p63 ? bits_for(std::uint64_t(max_index)) : 64;
   }
   static int bits_for(std::uint64_t max_value) {
     int bits = 0;
