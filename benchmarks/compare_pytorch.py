@@ -61,7 +61,20 @@ def best_ms(fn, repeats):
 def run_json(program, *args, env=None):
     out = subprocess.run([program, "--benchmark_format=json", *args], check=True, capture_output=True, text=True,
                          env=env).stdout
-    return {b["name"]: b for b in json.loads(out)["benchmarks"]}
+    return Results(json.loads(out)["benchmarks"])
+
+
+class Results:
+    """Google Benchmark results looked up by name without the suffixes it appends (/real_time ...)."""
+
+    def __init__(self, benchmarks):
+        self.benchmarks = benchmarks
+
+    def __getitem__(self, name):
+        for b in self.benchmarks:
+            if b["name"] == name or b["name"].startswith(name + "/"):
+                return b
+        raise KeyError(f"no benchmark {name} in {[b['name'] for b in self.benchmarks]}")
 
 
 def prepare_model(cache, rig):
@@ -145,12 +158,12 @@ def main():
     np.save(noise_path, noise)
     load_before = os.getloadavg()
 
-    peak = run_json(bench("bench_gemm"), "--benchmark_filter=BM_FmaPeak_Avx512$")["BM_FmaPeak_Avx512"]["GFLOP/s"]
-    unet = run_json(bench("bench_unet"), f"--benchmark_filter=BM_UnetStep/bf16:./threads:{n}$")
+    peak = run_json(bench("bench_gemm"), "--benchmark_filter=BM_FmaPeak_Avx512")["BM_FmaPeak_Avx512"]["GFLOP/s"]
+    unet = run_json(bench("bench_unet"), f"--benchmark_filter=BM_UnetStep/bf16:./threads:{n}/")
     vit = run_json(bench("bench_vit"), f"--benchmark_filter=(BM_DinoV2View/threads:{n}/format:0|"
-                                       f"BM_PointMapViTView/threads:{n}|BM_EncodeFrame/threads:{n}/format:[01])$")
+                                       f"BM_PointMapViTView/threads:{n}|BM_EncodeFrame/threads:{n}/format:[01])/")
     env = dict(os.environ, REMAPDP_POLICY_MODEL=model_path, REMAPDP_POLICY_EPISODE=EPISODE)
-    pol = run_json(bench("bench_policy"), f"--benchmark_filter=/threads:{n}", env=env)
+    pol = run_json(bench("bench_policy"), f"--benchmark_filter=/threads:{n}/", env=env)
     torch_t, torch_action = pytorch_times(policy, frames, rig, noise, args.repeats)
     cli = os.path.join(args.build, "tools", "remapdp")
     published, load_f32 = cli_actions(cli, model_path, EPISODE, noise_path, args.cache, n, "f32", "ddpm100")

@@ -12,4 +12,8 @@ file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/headers_alone/main.cpp
      CONTENT "// Each other source of this program includes one public header and nothing else.\nint main() { return 0; }\n")
 add_executable(core_every_header_compiles_alone ${CMAKE_CURRENT_BINARY_DIR}/headers_alone/main.cpp ${header_sources})
 target_link_libraries(core_every_header_compiles_alone PRIVATE remapdp::remapdp remapdp_build_flags)
+# Parsing is what is tested: skip optimisation, the slow part of building ~50 heavy translation units.
+target_compile_options(core_every_header_compiles_alone PRIVATE -O0)
 add_test(NAME core_every_header_compiles_alone COMMAND core_every_header_compiles_alone)
+
+remapdp_add_test(core_aligned_buffer SOURCES test_aligned_buffer.cpp)

@@ -7,9 +7,14 @@
 #include <memory>
 #include <new>
 
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
+
 namespace remapdp {
 
 inline constexpr std::size_t kCacheLine = 64;
+inline constexpr std::size_t kHugePage = std::size_t(2) << 20;  // x86-64 transparent huge page
 
 template <typename T>
 class AlignedBuffer {
@@ -23,9 +28,15 @@ class AlignedBuffer {
       size_ = count;
       return;
     }
+    // Buffers of a huge page or more (packed weights) start on a huge page and ask for huge pages:
+    // first-touch faults of 4 KiB pages dominated loading a published model on a VM.
     const std::size_t bytes = (count * sizeof(T) + kCacheLine - 1) / kCacheLine * kCacheLine;
-    void* memory = std::aligned_alloc(kCacheLine, bytes);
-    if (memory == nullptr) throw std::bad_alloc();
+    const std::size_t alignment = bytes >= kHugePage ? kHugePage : kCacheLine;
+    void* memory = nullptr;
+    if (::posix_memalign(&memory, alignment, bytes) != 0) throw std::bad_alloc();
+#ifdef MADV_HUGEPAGE
+    if (alignment == kHugePage) ::madvise(memory, bytes, MADV_HUGEPAGE);
+#endif
     data_.reset(static_cast<T*>(memory));
     size_ = capacity_ = count;
   }

@@ -1,0 +1,40 @@
+// AlignedBuffer: cache-line alignment always, huge-page alignment for buffers of a huge page or
+// more (packed weights), and no reallocation when a workspace shrinks or regrows within capacity.
+#include <gtest/gtest.h>
+
+#include <cstdint>
+
+#include "remapdp/core/aligned_buffer.hpp"
+
+namespace {
+
+using remapdp::AlignedBuffer;
+
+std::uintptr_t address(const void* p) { return reinterpret_cast<std::uintptr_t>(p); }
+
+TEST(AlignedBuffer, SmallBuffersStartOnACacheLine) {
+  for (std::size_t count : {1, 3, 17, 1000}) {
+    AlignedBuffer<float> b(count);
+    EXPECT_EQ(address(b.data()) % remapdp::kCacheLine, 0u) << count;
+  }
+}
+
+TEST(AlignedBuffer, BuffersOfAHugePageOrMoreStartOnAHugePage) {
+  for (std::size_t bytes : {remapdp::kHugePage, remapdp::kHugePage + 4, 3 * remapdp::kHugePage + 100}) {
+    AlignedBuffer<std::uint16_t> b(bytes / sizeof(std::uint16_t));
+    EXPECT_EQ(address(b.data()) % remapdp::kHugePage, 0u) << bytes;
+    b.zero();
+    EXPECT_EQ(b[b.size() - 1], 0u);
+  }
+}
+
+TEST(AlignedBuffer, ShrinkingAndRegrowingWithinCapacityKeepsTheMemory) {
+  AlignedBuffer<float> b(5000);
+  const float* first = b.data();
+  b.resize(10);
+  b.resize(5000);
+  EXPECT_EQ(b.data(), first);
+  EXPECT_EQ(b.size(), 5000u);
+}
+
+}  // namespace
