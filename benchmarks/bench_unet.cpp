@@ -7,6 +7,7 @@
 #include <benchmark/benchmark.h>
 
 #include <immintrin.h>
+#include <time.h>
 
 #include <algorithm>
 #include <chrono>
@@ -17,7 +18,6 @@
 #include <string>
 #include <vector>
 
-#include "remapdp/core/aligned_buffer.hpp"
 #include "remapdp/core/thread_pool.hpp"
 #include "remapdp/io/model_spec.hpp"
 #include "remapdp/io/weights.hpp"
@@ -129,30 +129,41 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-// One pass over 256 MiB (8x the L3) split across the pool's threads: bytes per second.
-double read_pass(ThreadPool& pool) {
-  static AlignedBuffer<float> buffer;
-  if (buffer.size() == 0) {
-    buffer.resize(std::size_t(1) << 26);
-    std::fill(buffer.begin(), buffer.end(), 1.0f);
-  }
+// CPU time of this thread: on a shared machine, the time a single-threaded run actually ran.
+double thread_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
+struct Seconds {
+  double wall, cpu;
+};
+
+// One pass over 256 MiB (8x the L3) split across the pool's threads: its wall and CPU seconds. The
+// buffer is a WeightBuffer, so it sits on the same kind of pages as the packed weights.
+Seconds read_pass(ThreadPool& pool) {
+  static nn::WeightBuffer<float> buffer(std::size_t(1) << 26);
   const std::size_t parts = std::size_t(pool.size());
-  const std::size_t per_part = buffer.size() / parts / 64 * 64;
+  const std::size_t per_part = buffer.size() / parts;  // 2^26 floats: a multiple of 64 for 1 or 2 parts
   float sums[64] = {};
   const auto start = std::chrono::steady_clock::now();
+  const double cpu_start = thread_seconds();
   pool.parallel_for(parts, [&](std::size_t begin, std::size_t end) {
     for (std::size_t q = begin; q < end; ++q) sums[q] = read_sum(buffer.data() + q * per_part, per_part);
   });
-  const double seconds = seconds_since(start);
+  const Seconds spent{seconds_since(start), thread_seconds() - cpu_start};
   benchmark::DoNotOptimize(sums);
-  return double(per_part * parts * sizeof(float)) / seconds;
+  return spent;
 }
+
+constexpr double kReadPassBytes = double(std::size_t(1) << 28);
 
 void BM_ReadBandwidth(benchmark::State& state) {
   ThreadPool pool(int(state.range(0)));
-  double best = 0;
-  for (auto _ : state) best = std::max(best, read_pass(pool));
-  state.counters["best_GB_per_s"] = best / 1e9;
+  double best = 1e30;
+  for (auto _ : state) best = std::min(best, read_pass(pool).wall);
+  state.counters["best_GB_per_s"] = kReadPassBytes / best / 1e9;
 }
 BENCHMARK(BM_ReadBandwidth)
     ->ArgName("threads")
@@ -198,7 +209,8 @@ BENCHMARK(BM_Conv1d)
 
 // Counters: weight_MB streamed per step; read_GB_per_s, the best read pass of these threads,
 // interleaved with the steps (untimed) so both see the same machine; limit_ms = weight bytes / that
-// bandwidth; best_ms, the fastest step (the machine is shared); best_over_limit, their ratio.
+// bandwidth; best_ms, the fastest step (the machine is shared); best_over_limit, their ratio. With
+// one thread, the cpu_ counters repeat this in thread CPU time (both sides as they ran when scheduled).
 void BM_UnetStep(benchmark::State& state) {
   const auto format = state.range(0) ? nn::WeightFormat::kBF16 : nn::WeightFormat::kF32;
   ThreadPool pool(int(state.range(1)));
@@ -212,26 +224,34 @@ void BM_UnetStep(benchmark::State& state) {
       eps(x.size());
   unet->set_global_condition(cond.data());
   unet->predict_noise(x.data(), 99, eps.data());  // warm-up: first touch of the workspaces
-  double bandwidth = read_pass(pool);
-  double best = 1e30;
+  Seconds read = read_pass(pool), step{1e30, 1e30};
   int timestep = 99;
   for (auto _ : state) {
     const auto start = std::chrono::steady_clock::now();
+    const double cpu_start = thread_seconds();
     unet->predict_noise(x.data(), timestep, eps.data());
-    best = std::min(best, seconds_since(start));
+    step = {std::min(step.wall, seconds_since(start)), std::min(step.cpu, thread_seconds() - cpu_start)};
     timestep = timestep == 0 ? 99 : timestep - 1;
     state.PauseTiming();
-    bandwidth = std::max(bandwidth, read_pass(pool));
+    const Seconds pass = read_pass(pool);
+    read = {std::min(read.wall, pass.wall), std::min(read.cpu, pass.cpu)};
     state.ResumeTiming();
   }
   benchmark::DoNotOptimize(eps.data());
   const double bytes = double(unet->weight_bytes_per_step());
+  const double limit = bytes / (kReadPassBytes / read.wall);
   state.SetBytesProcessed(std::int64_t(bytes) * state.iterations());
   state.counters["weight_MB"] = bytes / 1e6;
-  state.counters["read_GB_per_s"] = bandwidth / 1e9;
-  state.counters["limit_ms"] = 1e3 * bytes / bandwidth;
-  state.counters["best_ms"] = 1e3 * best;
-  state.counters["best_over_limit"] = best / (bytes / bandwidth);
+  state.counters["read_GB_per_s"] = kReadPassBytes / read.wall / 1e9;
+  state.counters["limit_ms"] = 1e3 * limit;
+  state.counters["best_ms"] = 1e3 * step.wall;
+  state.counters["best_over_limit"] = step.wall / limit;
+  if (pool.size() == 1) {
+    const double cpu_limit = bytes / (kReadPassBytes / read.cpu);
+    state.counters["cpu_read_GB_per_s"] = kReadPassBytes / read.cpu / 1e9;
+    state.counters["cpu_best_ms"] = 1e3 * step.cpu;
+    state.counters["cpu_best_over_limit"] = step.cpu / cpu_limit;
+  }
 }
 BENCHMARK(BM_UnetStep)
     ->ArgNames({"bf16", "threads"})

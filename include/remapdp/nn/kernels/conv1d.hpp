@@ -17,6 +17,7 @@
 #include "remapdp/core/error.hpp"
 #include "remapdp/core/thread_pool.hpp"
 #include "remapdp/nn/kernels/conv1d_microkernels.hpp"
+#include "remapdp/nn/kernels/conv1d_weight_buffer.hpp"
 #include "remapdp/nn/kernels/packed_matrix.hpp"
 
 namespace remapdp::nn {
@@ -123,13 +124,7 @@ class PackedConv1d {
   void pack(const float* weight, const float* bias, Index index) {
     const std::size_t total = group_elements() * groups();
     const bool bf16 = format_ == WeightFormat::kBF16;
-    if (bf16) {
-      bf16_.resize(total);
-      bf16_.zero();
-    } else {
-      f32_.resize(total);
-      f32_.zero();
-    }
+    if (bf16) bf16_ = WeightBuffer<std::uint16_t>(total); else f32_ = WeightBuffer<float>(total);
     const std::size_t tap_step = std::size_t(interleave_) * conv1d_detail::kLanes;
     for (int o = 0; o < out_; ++o) {
       const int block = o / conv1d_detail::kLanes;
@@ -150,8 +145,8 @@ class PackedConv1d {
   Conv1dKind kind_ = Conv1dKind::kSame;
   int out_ = 0, in_ = 0, kernel_ = 1, interleave_ = 1;
   WeightFormat format_ = WeightFormat::kF32;
-  AlignedBuffer<float> f32_;
-  AlignedBuffer<std::uint16_t> bf16_;
+  WeightBuffer<float> f32_;
+  WeightBuffer<std::uint16_t> bf16_;
   AlignedBuffer<float> bias_;
 };
 
