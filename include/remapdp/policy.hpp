@@ -39,7 +39,8 @@ namespace remapdp {
 
 struct PolicyOptions {
   int threads = ThreadPool::default_thread_count();
-  nn::WeightFormat weights = nn::WeightFormat::kF32;  // kBF16: matrices packed bf16 (fast mode)
+  // kBF16: matrices stored bf16 (fast mode); kBF16Dot: also bf16 activations in the encoder GEMMs.
+  nn::WeightFormat weights = nn::WeightFormat::kF32;
   // Published (QUIRK): points outside a virtual view pile up on its border; kDiscard drops them.
   geometry::OutOfView out_of_view = geometry::OutOfView::kClampToBorder;
   std::optional<geometry::Rig> rig;  // replaces the model's rig (same views and image size)

@@ -83,7 +83,7 @@ void run_demo(const DemoOptions& o) {
 
   PolicyOptions options;
   options.threads = o.threads;
-  options.weights = o.weights == "bf16" ? nn::WeightFormat::kBF16 : nn::WeightFormat::kF32;
+  options.weights = weight_format(o.weights);
   const auto load_start = std::chrono::steady_clock::now();
   Policy policy(model, options);
   std::printf("policy loaded in %.0f ms (%s weights, %d threads)\n",
@@ -138,7 +138,8 @@ void add_demo_command(CLI::App& app) {
       ->check(CLI::ExistingFile);
   cmd->add_option("--data", o->data, "the bundled data folder (scene, model config)");
   cmd->add_option("--threads", o->threads, "worker threads")->check(CLI::Range(1, 256));
-  cmd->add_option("--weights", o->weights, "f32 (published) or bf16 (fast mode)")->check(CLI::IsMember({"f32", "bf16"}));
+  cmd->add_option("--weights", o->weights, "f32 (published), bf16 or bf16-dot (fast modes)")
+      ->check(CLI::IsMember({"f32", "bf16", "bf16-dot"}));
   cmd->add_option("--sampler", o->sampler, "ddpm (trained) or ddim")->check(CLI::IsMember({"ddpm", "ddim"}));
   cmd->add_option("--ddim-steps", o->ddim_steps, "DDIM steps")->check(CLI::Range(1, 1000));
   cmd->callback([o] { run_demo(*o); });

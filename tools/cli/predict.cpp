@@ -44,7 +44,7 @@ void run_predict(const PredictOptions& o) {
   const io::Episode episode = io::load_episode(o.episode);
   PolicyOptions policy_options;
   policy_options.threads = o.threads;
-  policy_options.weights = o.weights == "bf16" ? nn::WeightFormat::kBF16 : nn::WeightFormat::kF32;
+  policy_options.weights = weight_format(o.weights);
   policy_options.out_of_view = o.discard_out_of_view ? geometry::OutOfView::kDiscard : geometry::OutOfView::kClampToBorder;
   policy_options.rig = episode.rig;
   const auto load_start = std::chrono::steady_clock::now();
@@ -107,8 +107,8 @@ void add_predict_command(CLI::App& app) {
       ->check(CLI::IsMember({"ddpm", "ddim"}));
   cmd->add_option("--steps", o->steps, "DDIM steps")->check(CLI::Range(1, 1000));
   cmd->add_option("--threads", o->threads, "worker threads")->check(CLI::Range(1, 256));
-  cmd->add_option("--weights", o->weights, "f32 (published) or bf16 (fast mode) matrices")
-      ->check(CLI::IsMember({"f32", "bf16"}));
+  cmd->add_option("--weights", o->weights, "f32 (published), bf16 (matrices stored bf16) or bf16-dot (also bf16 activations in the encoder GEMMs; AVX512-BF16)")
+      ->check(CLI::IsMember({"f32", "bf16", "bf16-dot"}));
   cmd->add_flag("--discard-out-of-view", o->discard_out_of_view,
                 "drop points outside a virtual view instead of clamping them to its border (not published)");
   cmd->add_option("--out", o->out, "executed chunk .npy (n_action_steps x action_dim)")->required();
