@@ -5,6 +5,7 @@ function(remapdp_add_benchmark name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE remapdp::remapdp remapdp_build_flags benchmark::benchmark)
   target_compile_options(${name} PRIVATE -march=native)
+  target_compile_definitions(${name} PRIVATE REMAPDP_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/examples/data")
 endfunction()
 
 file(GLOB benchmark_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)

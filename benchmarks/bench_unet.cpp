@@ -22,40 +22,12 @@
 #include "remapdp/io/model_spec.hpp"
 #include "remapdp/io/weights.hpp"
 #include "remapdp/nn/unet1d.hpp"
+#include "bench_support.hpp"
 
 namespace {
 
 using namespace remapdp;
 
-// docs/model-config.md's published sizes; normaliser values are placeholders (the U-Net reads none).
-nlohmann::json published_model_config() {
-  nlohmann::json model = {
-      {"horizon", 16}, {"n_obs_steps", 2}, {"n_action_steps", 8}, {"action_dim", 14},
-      {"rgb_keys", {"xy_plane", "xz_plane", "yz_plane"}},
-      {"pointmap_keys", {"pmp_xy_plane", "pmp_xz_plane", "pmp_yz_plane"}},
-      {"lowdim_keys", {"agent_pos"}}, {"lowdim_dims", {28}}, {"image_size", {224, 224}},
-      {"dino", {{"embed_dim", 384}, {"depth", 12}, {"num_heads", 6}, {"mlp_dim", 1536}, {"patch_size", 14},
-                {"ln_eps", 1e-6}, {"pos_embed_grid", 37}, {"interpolate_offset", 0.1}}},
-      {"pointmap_vit", {{"embed_dim", 128}, {"depth", 4}, {"num_heads", 4}, {"ff_dim", 512}, {"patch_size", 14},
-                        {"ln_eps", 1e-5}}},
-      {"fusion", {{"d_model", 256}, {"depth", 2}, {"num_heads", 4}, {"ff_dim", 1024}, {"ln_eps", 1e-5}}},
-      {"unet", {{"input_dim", 14}, {"global_cond_dim", 1592}, {"step_embed_dim", 128},
-                {"down_dims", {512, 1024, 2048}}, {"kernel_size", 5}, {"n_groups", 8}, {"cond_predict_scale", true}}},
-      {"scheduler", {{"type", "ddpm"}, {"num_train_timesteps", 100}, {"beta_schedule", "squaredcos_cap_v2"},
-                     {"clip_sample", true}, {"clip_sample_range", 1.0}, {"prediction_type", "epsilon"},
-                     {"variance_type", "fixed_small"}, {"num_inference_steps", 100}}},
-      {"preprocess", {{"mode", "published"}, {"rgb_input", "uint8/255"}, {"channel_order", "bgr"}}}};
-  const auto normalizer = [](int dim) {
-    return nlohmann::json{{"scale", std::vector<float>(std::size_t(dim), 1.0f)},
-                          {"offset", std::vector<float>(std::size_t(dim), 0.0f)}};
-  };
-  for (const char* key : {"xy_plane", "xz_plane", "yz_plane", "pmp_xy_plane", "pmp_xz_plane", "pmp_yz_plane"}) {
-    model["normalizer"][key] = normalizer(3);
-  }
-  model["normalizer"]["agent_pos"] = normalizer(28);
-  model["normalizer"]["action"] = normalizer(14);
-  return model;
-}
 
 // splitmix64: a fast seeded stream of uniform floats in [-1, 1).
 struct Uniform {
@@ -70,7 +42,7 @@ struct Uniform {
 
 // U-Net tensors with PyTorch-like spreads: matrices U(+-1/sqrt(fan_in)), norms near 1, small biases.
 void write_published_weights(const std::string& path) {
-  const nlohmann::json model = published_model_config();
+  const nlohmann::json model = bench::published_model_config();
   io::WeightsWriter writer;
   writer.set_metadata({{"model", model}});
   Uniform uniform{20251214};

@@ -14,6 +14,7 @@
 
 #include "remapdp/io/model_spec.hpp"
 #include "remapdp/io/weights.hpp"
+#include "bench_support.hpp"
 
 namespace {
 
@@ -22,41 +23,9 @@ using remapdp::io::Weights;
 
 const char* const kPath = "/tmp/remapdp_bench_published_f32.rmap";
 
-nlohmann::json normalizer(int width) {
-  return {{"scale", std::vector<double>(static_cast<std::size_t>(width), 2.0)},
-          {"offset", std::vector<double>(static_cast<std::size_t>(width), -1.0)}};
-}
-
-// The published RoboTwin sizes of docs/model-config.md.
-nlohmann::json published_config() {
-  nlohmann::json model = {
-      {"horizon", 16}, {"n_obs_steps", 2}, {"n_action_steps", 8}, {"action_dim", 14},
-      {"rgb_keys", {"xy_plane", "xz_plane", "yz_plane"}},
-      {"pointmap_keys", {"pmp_xy_plane", "pmp_xz_plane", "pmp_yz_plane"}},
-      {"lowdim_keys", {"agent_pos"}}, {"lowdim_dims", {28}}, {"image_size", {224, 224}},
-      {"dino", {{"embed_dim", 384}, {"depth", 12}, {"num_heads", 6}, {"mlp_dim", 1536}, {"patch_size", 14},
-                {"ln_eps", 1e-6}, {"pos_embed_grid", 37}, {"interpolate_offset", 0.1}}},
-      {"pointmap_vit", {{"embed_dim", 128}, {"depth", 4}, {"num_heads", 4}, {"ff_dim", 512}, {"patch_size", 14},
-                        {"ln_eps", 1e-5}}},
-      {"fusion", {{"d_model", 256}, {"depth", 2}, {"num_heads", 4}, {"ff_dim", 1024}, {"ln_eps", 1e-5}}},
-      {"unet", {{"input_dim", 14}, {"global_cond_dim", 1592}, {"step_embed_dim", 128},
-                {"down_dims", {512, 1024, 2048}}, {"kernel_size", 5}, {"n_groups", 8}, {"cond_predict_scale", true}}},
-      {"scheduler", {{"type", "ddpm"}, {"num_train_timesteps", 100}, {"beta_schedule", "squaredcos_cap_v2"},
-                     {"clip_sample", true}, {"clip_sample_range", 1.0}, {"prediction_type", "epsilon"},
-                     {"variance_type", "fixed_small"}, {"num_inference_steps", 100}}},
-      {"preprocess", {{"mode", "published"}, {"rgb_input", "uint8/255"}, {"channel_order", "bgr"}}},
-      {"rig", nlohmann::json::object()}};
-  for (const char* key : {"xy_plane", "xz_plane", "yz_plane", "pmp_xy_plane", "pmp_xz_plane", "pmp_yz_plane"}) {
-    model["normalizer"][key] = normalizer(3);
-  }
-  model["normalizer"]["agent_pos"] = normalizer(28);
-  model["normalizer"]["action"] = normalizer(14);
-  return model;
-}
-
 // Distinct values per tensor, except that the three DINOv2 copies are equal (and so stored once).
 void write_published_file() {
-  const nlohmann::json model = published_config();
+  const nlohmann::json model = remapdp::bench::published_model_config();
   remapdp::io::WeightsWriter writer;
   writer.set_metadata({{"format", "remapdp.rmap"}, {"model", model}});
   std::vector<float> values;
