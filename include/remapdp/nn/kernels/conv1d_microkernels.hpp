@@ -26,6 +26,10 @@
 namespace remapdp::nn::conv1d_detail {
 
 inline constexpr int kLanes = 16;  // output channels per packed block
+// Weights are read once per step, so each vector is prefetched this far ahead of its load, past
+// the caches (non-temporal): the hardware prefetcher alone left a thread at about half of its
+// read bandwidth (docs/benchmarks.md).
+inline constexpr int kPrefetchBytes = 4096;
 
 // Conv1d with K taps and stride S over an input padded by the conv's padding: output position l
 // (within a chunk) reads padded positions S*l + k; a chunk of C outputs reads S*(C-1) + K of them.
@@ -119,6 +123,11 @@ REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE __m256 load8(const std::uint16_t* w) {
   return _mm256_castsi256_ps(_mm256_slli_epi32(_mm256_cvtepu16_epi32(half), 16));
 }
 
+template <typename W>
+REMAPDP_CONV1D_INLINE void prefetch_ahead(const W* w) {
+  _mm_prefetch(reinterpret_cast<const char*>(w) + kPrefetchBytes, _MM_HINT_NTA);
+}
+
 // One (tap, chunk output) pair: broadcast its input once, one FMA per block.
 template <int Chunk, int P, int C, int... Bs>
 REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE void position_avx512(__m512* acc, const __m512* wk, const float* x,
@@ -141,6 +150,7 @@ template <typename Taps, int Chunk, int K, typename W, int... Bs, int... Cs>
 REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE void tap_avx512(__m512* acc, const W* w, std::size_t tap_step,
                                                              const float* x, std::integer_sequence<int, Bs...> blocks,
                                                              std::integer_sequence<int, Cs...>) {
+  (prefetch_ahead(w + K * tap_step + Bs * kLanes), ...);
   const __m512 wk[] = {load16(w + K * tap_step + Bs * kLanes)...};
   (position_avx512<Chunk, input_of<Taps, Chunk>(Cs, K), Cs>(acc, wk, x, blocks), ...);
 }
@@ -148,6 +158,7 @@ template <typename Taps, int Chunk, int K, typename W, int... Bs, int... Cs>
 REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE void tap_avx2(__m256* acc, const W* w, std::size_t tap_step,
                                                         const float* x, std::integer_sequence<int, Bs...> blocks,
                                                         std::integer_sequence<int, Cs...>) {
+  (prefetch_ahead(w + K * tap_step + Bs * kLanes), ...);
   const __m256 wk[] = {load8(w + K * tap_step + Bs * kLanes)...};
   (position_avx2<Chunk, input_of<Taps, Chunk>(Cs, K), Cs>(acc, wk, x, blocks), ...);
 }
