@@ -1,6 +1,7 @@
 // Whole remapdp::Policy calls at the published size: construction, observe() (reprojection and
 // encoding of one new frame), predict() (DDPM 100 or DDIM 10) and one control step (observe a new
-// frame + predict), float32 and bf16 weights, 1 and 2 threads. Counters carry Policy::timings().
+// frame + predict), weights f32, bf16 and bf16-dot, 1 and 2 threads. Counters carry
+// Policy::timings().
 //
 //   REMAPDP_POLICY_MODEL=M.rmap REMAPDP_POLICY_EPISODE=episode.json bench_policy
 //
@@ -94,9 +95,12 @@ void fill_history(Policy& policy) {
   for (int i = 0; i < policy.n_obs_steps(); ++i) observe_next(policy);
 }
 
-// Mean of Policy::timings() over the iterations, in ms.
+// Mean of Policy::timings() over the iterations, in ms: a kAvgIterations counter divides its
+// value by the iteration count, so each iteration adds to it.
 void add_stage_counter(benchmark::State& state, const char* name, double ms) {
-  state.counters[name] = benchmark::Counter(ms, benchmark::Counter::kAvgIterations);
+  benchmark::Counter& counter = state.counters[name];
+  counter.value += ms;
+  counter.flags = benchmark::Counter::kAvgIterations;
 }
 
 // The trained sampler is allocated with the policy; a DDIM sampler on its first call.
@@ -147,7 +151,9 @@ void BM_Call(benchmark::State& state, nn::WeightFormat format, int threads, Samp
 
 void register_all() {
   const SamplerOptions ddpm{SamplerKind::kTrained, 100}, ddim{SamplerKind::kDdim, 10};
-  for (const auto& [format, fname] : {std::pair{nn::WeightFormat::kF32, "f32"}, std::pair{nn::WeightFormat::kBF16, "bf16"}}) {
+  for (nn::WeightFormat format : {nn::WeightFormat::kF32, nn::WeightFormat::kBF16, nn::WeightFormat::kBF16Dot}) {
+    if (!nn::weight_format_supported(format, cpu_features().best_isa())) continue;
+    const std::string fname = nn::weight_format_name(format);
     for (int threads : {1, 2}) {
       const std::string suffix = std::string("/") + fname + "/threads:" + std::to_string(threads);
       const auto unit = [](benchmark::internal::Benchmark* b, int iterations) {

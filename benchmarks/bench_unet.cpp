@@ -1,6 +1,7 @@
 // One denoising step of the published-size ConditionalUnet1D (293 M parameters; 244 M conv weights
-// read per step), f32 and bf16 weights, 1 and 2 threads, against the weight-streaming limit measured
-// in the same run: conv weight bytes per step / read bandwidth of the same threads.
+// read per step), weight formats f32, bf16 and bf16-dot (args 0, 1, 2), 1 and 2 threads, against
+// the weight-streaming limit measured in the same run: conv weight bytes per step / read bandwidth
+// of the same threads.
 //
 // The weights are seeded random values with the published shapes (io::model_tensor_specs), written
 // once to $TMPDIR/remapdp_bench_unet_published.rmap (1.17 GB) and reused by later runs.
@@ -150,7 +151,8 @@ BENCHMARK(BM_ReadBandwidth)
 // arithmetic ceiling. bytes_per_second: packed weight bytes per second.
 void BM_Conv1d(benchmark::State& state) {
   const int in = int(state.range(0)), length = int(state.range(1)), out = 256;
-  const auto format = state.range(2) ? nn::WeightFormat::kBF16 : nn::WeightFormat::kF32;
+  const auto format = static_cast<nn::WeightFormat>(state.range(2));
+  if (!nn::weight_format_supported(format, cpu_features().best_isa())) return state.SkipWithError("no AVX512-BF16");
   Uniform uniform{7};
   std::vector<float> w(std::size_t(in) * out * 5), bias(static_cast<std::size_t>(out));
   std::vector<float> x(std::size_t(in) * length), y(std::size_t(out) * length);
@@ -174,8 +176,8 @@ void BM_Conv1d(benchmark::State& state) {
   state.SetBytesProcessed(std::int64_t(convs[0].weight_bytes()) * state.iterations());
 }
 BENCHMARK(BM_Conv1d)
-    ->ArgNames({"in", "L", "bf16"})
-    ->ArgsProduct({{128, 2048}, {4, 8, 16}, {0, 1}})
+    ->ArgNames({"in", "L", "format"})
+    ->ArgsProduct({{128, 2048}, {4, 8, 16}, {0, 1, 2}})
     ->UseRealTime()
     ->Unit(benchmark::kMicrosecond);
 
@@ -184,7 +186,8 @@ BENCHMARK(BM_Conv1d)
 // bandwidth; best_ms, the fastest step (the machine is shared); best_over_limit, their ratio. With
 // one thread, the cpu_ counters repeat this in thread CPU time (both sides as they ran when scheduled).
 void BM_UnetStep(benchmark::State& state) {
-  const auto format = state.range(0) ? nn::WeightFormat::kBF16 : nn::WeightFormat::kF32;
+  const auto format = static_cast<nn::WeightFormat>(state.range(0));
+  if (!nn::weight_format_supported(format, cpu_features().best_isa())) return state.SkipWithError("no AVX512-BF16");
   ThreadPool pool(int(state.range(1)));
   std::unique_ptr<nn::ConditionalUnet1D> unet;
   {
@@ -226,11 +229,8 @@ void BM_UnetStep(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_UnetStep)
-    ->ArgNames({"bf16", "threads"})
-    ->Args({0, 1})
-    ->Args({0, 2})
-    ->Args({1, 1})
-    ->Args({1, 2})
+    ->ArgNames({"format", "threads"})
+    ->ArgsProduct({{0, 1, 2}, {1, 2}})
     ->MinTime(2.0)
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);

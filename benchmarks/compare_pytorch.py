@@ -31,6 +31,7 @@ from remapdp_reference.checkpoint import model_config, published_state_dict, ran
 from remapdp_reference.scheduler import DDIMScheduler, make_scheduler, sample  # noqa: E402
 
 EPISODE = os.path.join(ROOT, "examples", "data", "sample_episode", "episode.json")
+FAST = "bf16-dot"  # the fast mode's weights: bf16 weights and activations
 
 
 def layer_flops(t, d, ff):
@@ -159,7 +160,7 @@ def main():
     load_before = os.getloadavg()
 
     peak = run_json(bench("bench_gemm"), "--benchmark_filter=BM_FmaPeak_Avx512")["BM_FmaPeak_Avx512"]["GFLOP/s"]
-    unet = run_json(bench("bench_unet"), f"--benchmark_filter=BM_UnetStep/bf16:./threads:{n}/")
+    unet = run_json(bench("bench_unet"), f"--benchmark_filter=BM_UnetStep/format:[02]/threads:{n}/")
     vit = run_json(bench("bench_vit"), f"--benchmark_filter=(BM_DinoV2View/threads:{n}/format:0|"
                                        f"BM_PointMapViTView/threads:{n}|BM_EncodeFrame/threads:{n}/format:[01])/")
     env = dict(os.environ, REMAPDP_POLICY_MODEL=model_path, REMAPDP_POLICY_EPISODE=EPISODE)
@@ -167,13 +168,13 @@ def main():
     torch_t, torch_action = pytorch_times(policy, frames, rig, noise, args.repeats)
     cli = os.path.join(args.build, "tools", "remapdp")
     published, load_f32 = cli_actions(cli, model_path, EPISODE, noise_path, args.cache, n, "f32", "ddpm100")
-    fast, load_bf16 = cli_actions(cli, model_path, EPISODE, noise_path, args.cache, n, "bf16", "ddim10")
+    fast, load_fast = cli_actions(cli, model_path, EPISODE, noise_path, args.cache, n, FAST, "ddim10")
     f32_ddim, _ = cli_actions(cli, model_path, EPISODE, noise_path, args.cache, n, "f32", "ddim10")
     load_after = os.getloadavg()
 
     cfg = policy.model_cfg
     gflops = peak * n
-    step = {fmt: unet[f"BM_UnetStep/bf16:{b}/threads:{n}"] for fmt, b in (("f32", 0), ("bf16", 1))}
+    step = {fmt: unet[f"BM_UnetStep/format:{i}/threads:{n}"] for fmt, i in (("f32", 0), (FAST, 2))}
     bandwidth = step["f32"]["read_GB_per_s"]
     bandwidth_1 = bandwidth / n  # one thread's share (GB/s)
     image_bytes = sum(c["rgb"].nbytes + c["depth"].nbytes for c in frames[-1][0])
@@ -188,7 +189,7 @@ def main():
     def row(stage, ours, torch_ms, bound_ms, how):
         rows.append((stage, ours, torch_ms, bound_ms, how))
 
-    for fmt in ("f32", "bf16"):
+    for fmt in ("f32", FAST):
         obs_b = pol[f"BM_Observe/{fmt}/threads:{n}"]
         step_b = step[fmt]
         limit = step_b["limit_ms"]
@@ -199,8 +200,10 @@ def main():
             row("PointMap ViT, 3 views", pmp, torch_t["pointmap"], pmp_f / gflops / 1e6, "FLOPs / FMA peak")
             row("fusion, 3 views (frame - ViTs)", frame - dino - pmp, torch_t["fusion"], fus_f / gflops / 1e6,
                 "FLOPs / FMA peak")
-        row(f"encode 1 frame [{fmt}]", obs_b["encode_ms"], torch_t["encode"], (dino_f + pmp_f + fus_f) / gflops / 1e6,
-            "FLOPs / FMA peak")
+        # vdpbf16ps does two multiply-adds per lane where an FMA does one.
+        encode_bound = (dino_f + pmp_f + fus_f) / (gflops if fmt == "f32" else 2 * gflops) / 1e6
+        row(f"encode 1 frame [{fmt}]", obs_b["encode_ms"], torch_t["encode"], encode_bound,
+            "FLOPs / FMA peak" if fmt == "f32" else "FLOPs / (2 x FMA peak)")
         row(f"U-Net step [{fmt}]", step_b["best_ms"], torch_t["unet_step"], limit, "weight bytes / read BW")
         row(f"DDPM-100 chunk [{fmt}]", pol[f"BM_Predict/{fmt}/threads:{n}/ddpm100"]["sample_ms"], torch_t["ddpm100"],
             100 * limit, "100 x step bound")
@@ -208,12 +211,11 @@ def main():
             10 * limit, "10 x step bound")
         for sampler, steps in (("ddpm100", 100), ("ddim10", 10)):
             call = pol[f"BM_Call/{fmt}/threads:{n}/{sampler}"]
-            encode_bound = (dino_f + pmp_f + fus_f) / gflops / 1e6
             row(f"predict call, 1 new frame + {sampler} [{fmt}]", call["real_time"],
                 torch_t["predict"] if sampler == "ddpm100" else None, encode_bound + steps * limit,
                 "encode + steps x step bound (PyTorch: predict_action, 2 frames)")
         row(f"Policy construction [{fmt}]", pol[f"BM_PolicyLoad/{fmt}/threads:{n}"]["real_time"], None, None,
-            f"remapdp predict's own load: {load_f32 if fmt == 'f32' else load_bf16:.0f} ms")
+            f"remapdp predict's own load: {load_f32 if fmt == 'f32' else load_fast:.0f} ms")
 
     print(f"torch {torch.__version__}, {n} threads, {os.cpu_count()} CPUs; load average "
           f"{load_before[0]:.1f} before, {load_after[0]:.1f} after; FMA peak {peak:.0f} GFLOP/s per core; "
@@ -228,8 +230,8 @@ def main():
     scale = np.abs(published).max()
     print(f"actions (executed chunk, same frames {len(frames) - 2},{len(frames) - 1} and noise): "
           f"max |remapdp f32 DDPM-100 - PyTorch predict_action| = {np.abs(published - torch_action).max():.2e}; "
-          f"max |fast (bf16, DDIM-10) - published (f32, DDPM-100)| = {np.abs(fast - published).max():.3f} "
-          f"(of max |action| {scale:.3f}); of which bf16 alone: max |bf16 DDIM-10 - f32 DDIM-10| = "
+          f"max |fast ({FAST}, DDIM-10) - published (f32, DDPM-100)| = {np.abs(fast - published).max():.3f} "
+          f"(of max |action| {scale:.3f}); of which {FAST} alone: max |{FAST} DDIM-10 - f32 DDIM-10| = "
           f"{np.abs(fast - f32_ddim).max():.2e}")
 
 

@@ -39,7 +39,7 @@ namespace remapdp {
 
 struct PolicyOptions {
   int threads = ThreadPool::default_thread_count();
-  // kBF16: matrices stored bf16 (fast mode); kBF16Dot: also bf16 activations in the encoder GEMMs.
+  // kBF16: matrices stored bf16; kBF16Dot (fast mode): bf16 activations too, in every GEMM and conv.
   nn::WeightFormat weights = nn::WeightFormat::kF32;
   // Published (QUIRK): points outside a virtual view pile up on its border; kDiscard drops them.
   geometry::OutOfView out_of_view = geometry::OutOfView::kClampToBorder;

@@ -150,6 +150,29 @@ TEST(Conv1d, Bf16WeightsGiveExactlyTheF32ResultOfTheRoundedWeights) {
   }
 }
 
+float bf16_rounded(float v) { return bf16_to_float(float_to_bf16(v)); }
+
+// vdpbf16ps multiplies bf16 weights and inputs exactly and sums in float32: the double definition
+// on the rounded operands, to float32 summation error (odd channel counts test the zero pair).
+TEST(Conv1d, Bf16DotMatchesTheDefinitionOnBf16RoundedWeightsAndInputs) {
+  if (!weight_format_supported(WeightFormat::kBF16Dot, cpu_features().best_isa())) GTEST_SKIP() << "no AVX512-BF16";
+  for (Case c : random_cases()) {
+    const PackedConv1d conv = pack(c, WeightFormat::kBF16Dot);
+    const std::vector<float> y = run(conv, c, 2);
+    for (auto* v : {&c.weight, &c.x}) {
+      for (float& f : *v) f = bf16_rounded(f);
+    }
+    const std::vector<double> expected = definition(c, c.weight);
+    ASSERT_EQ(y.size(), expected.size());
+    for (std::size_t j = 0; j < y.size(); ++j) {
+      ASSERT_NEAR(y[j], expected[j], 8e-6 * std::sqrt(double(c.in * c.kernel))) << "in " << c.in << " element " << j;
+    }
+    EXPECT_EQ(run(conv, c, 1), y) << "1 vs 2 threads, in " << c.in;
+    EXPECT_EQ(run(conv, c, 3), y) << "3 vs 2 threads, in " << c.in;
+    EXPECT_THROW(run(conv, c, 1, Isa::kAvx2), Error);
+  }
+}
+
 TEST(Conv1d, EveryIsaGivesTheSameBits) {
   std::vector<Isa> isas = {Isa::kScalar};
   if (cpu_features().avx2_fma) isas.push_back(Isa::kAvx2);

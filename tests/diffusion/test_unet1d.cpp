@@ -38,13 +38,14 @@ TEST(ConditionalUnet1D, SmallModelsMatchTorchInF32AndBf16Weights) {
   }
 }
 
-TEST(ConditionalUnet1D, Bf16DotRequestRunsAsBf16WeightsWithFloatActivations) {
+// bf16-dot also rounds each conv's input to bf16: about 1e-2 of the torch bf16-weight result.
+TEST(ConditionalUnet1D, Bf16DotStaysNearTheTorchBf16WeightResult) {
+  if (!weight_format_supported(WeightFormat::kBF16Dot, cpu_features().best_isa())) GTEST_SKIP() << "no AVX512-BF16";
   const Golden g = load("small");
-  ThreadPool pool(1);
+  ThreadPool pool(2);
   ConditionalUnet1D dot(g.weights, WeightFormat::kBF16Dot, pool);
-  ConditionalUnet1D bf16(g.weights, WeightFormat::kBF16, pool);
-  EXPECT_EQ(dot.format(), WeightFormat::kBF16);
-  EXPECT_EQ(predict_all(dot, g), predict_all(bf16, g));
+  EXPECT_EQ(dot.format(), WeightFormat::kBF16Dot);
+  expect_close(predict_all(dot, g), g.eps_bf16, 3e-2, "small bf16-dot");
 }
 
 TEST(ConditionalUnet1D, OneTwoAndThreeThreadsGiveTheSameBits) {

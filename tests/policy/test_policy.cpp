@@ -149,6 +149,24 @@ TEST_F(PolicyParity, DdimTenStepsMatchesReference) {
   expect_close(chunk.trajectory, golden("ddim10_horizon.npy"), 1e-4f);
 }
 
+// Fast mode (bf16-dot weights and activations, DDIM-10) against the float32 reference: bf16's
+// 8-bit mantissa moved the actions by 0.036 (of a scale of 1 or more) when this test was written.
+TEST_F(PolicyParity, FastModeStaysNearTheReferenceDdimTenSteps) {
+  if (!nn::weight_format_supported(nn::WeightFormat::kBF16Dot, cpu_features().best_isa())) {
+    GTEST_SKIP() << "no AVX512-BF16";
+  }
+  PolicyOptions options;
+  options.threads = 2;
+  options.weights = nn::WeightFormat::kBF16Dot;
+  policy_.emplace(golden("model.rmap"), options);
+  observe(1);
+  observe(2);
+  SamplerOptions ddim;
+  ddim.kind = SamplerKind::kDdim;
+  ddim.steps = 10;
+  expect_close(predict(ddim).executed, golden("ddim10_action.npy"), 0.1f);
+}
+
 TEST_F(PolicyParity, SameInputsGiveBitIdenticalActionsForAnyThreadCount) {
   observe(1);
   observe(2);

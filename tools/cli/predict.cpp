@@ -107,7 +107,7 @@ void add_predict_command(CLI::App& app) {
       ->check(CLI::IsMember({"ddpm", "ddim"}));
   cmd->add_option("--steps", o->steps, "DDIM steps")->check(CLI::Range(1, 1000));
   cmd->add_option("--threads", o->threads, "worker threads")->check(CLI::Range(1, 256));
-  cmd->add_option("--weights", o->weights, "f32 (published), bf16 (matrices stored bf16) or bf16-dot (also bf16 activations in the encoder GEMMs; AVX512-BF16)")
+  cmd->add_option("--weights", o->weights, "f32 (published), bf16 (matrices stored bf16) or bf16-dot (also bf16 activations in every GEMM and conv; AVX512-BF16)")
       ->check(CLI::IsMember({"f32", "bf16", "bf16-dot"}));
   cmd->add_flag("--discard-out-of-view", o->discard_out_of_view,
                 "drop points outside a virtual view instead of clamping them to its border (not published)");

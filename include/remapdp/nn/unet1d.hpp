@@ -9,6 +9,8 @@
 // where PyTorch's single GEMM is not, so results differ from PyTorch in summation order only.
 //
 // Activations are position-major [length][channels], the layout of the (horizon, action_dim) input.
+// Convolutions run in the requested WeightFormat: kBF16Dot rounds each conv's input to bf16 too,
+// which a step needs: widening bf16 weights costs as much arithmetic as the f32 multiply itself.
 #pragma once
 
 #include <algorithm>
@@ -84,7 +86,7 @@ class ConditionalUnet1D {
   // Reads the U-Net tensors `prefix`* (published names) and packs them in `format`.
   ConditionalUnet1D(const io::Weights& weights, WeightFormat format, ThreadPool& pool,
                     const std::string& prefix = "model.")
-      : config_(UnetConfig::from_model_config(weights.model_config())), format_(conv_format(format)), pool_(pool) {
+      : config_(UnetConfig::from_model_config(weights.model_config())), format_(format), pool_(pool) {
     const Loader load{weights, prefix, format_};
     const std::vector<int>& dims = config_.down_dims;
     const int levels = int(dims.size());
@@ -121,7 +123,6 @@ class ConditionalUnet1D {
   }
 
   const UnetConfig& config() const { return config_; }
-  // kF32 or kBF16 (what a kBF16Dot request runs as).
   WeightFormat format() const { return format_; }
   // Conv weight bytes one predict_noise() streams (the FiLM matrices are not read per step).
   std::size_t weight_bytes_per_step() const {
@@ -246,12 +247,6 @@ class ConditionalUnet1D {
       return n;
     }
   };
-
-  // bf16-dot (activations rounded to bf16 as well) speeds up compute-bound GEMMs; the U-Net is bound
-  // by weight bytes, so for it the request means bf16 weights with float32 activations.
-  static WeightFormat conv_format(WeightFormat requested) {
-    return requested == WeightFormat::kBF16Dot ? WeightFormat::kBF16 : requested;
-  }
 
   static std::size_t block_bytes(const ResidualBlock& b) {
     return b.conv0.weight_bytes() + b.conv1.weight_bytes() + (b.in != b.out ? b.residual.weight_bytes() : 0);

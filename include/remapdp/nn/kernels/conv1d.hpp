@@ -93,46 +93,58 @@ class PackedConv1d {
   int interleave() const { return interleave_; }
   int groups() const { return (blocks() + interleave_ - 1) / interleave_; }
   // Bytes streamed per call (padding included): the figure that bounds the call's time.
-  std::size_t weight_bytes() const { return group_elements() * groups() * (format_ == WeightFormat::kBF16 ? 2 : 4); }
+  std::size_t weight_bytes() const { return group_elements() * groups() * (is_bf16() ? 2 : 4); }
   // Block `block` of the group that holds it, at its first row.
   const void* block_weights(int block) const {
     const std::size_t offset = group_elements() * std::size_t(block / interleave_) +
-                               std::size_t(block % interleave_) * conv1d_detail::kLanes;
-    return format_ == WeightFormat::kBF16 ? static_cast<const void*>(bf16_.data() + offset)
-                                          : static_cast<const void*>(f32_.data() + offset);
+                               std::size_t(block % interleave_) * lane_elements();
+    return is_bf16() ? static_cast<const void*>(bf16_.data() + offset)
+                     : static_cast<const void*>(f32_.data() + offset);
   }
+  // kBF16Dot: input channels the weights hold, padded to whole pairs with zeros.
+  int stored_in_channels() const { return format_ == WeightFormat::kBF16Dot ? (in_ + 1) / 2 * 2 : in_; }
   const float* bias() const { return bias_.data(); }
 
  private:
   PackedConv1d(Conv1dKind kind, int out, int in, int kernel, WeightFormat format, int length)
       : kind_(kind), out_(out), in_(in), kernel_(kernel), format_(format) {
     require(out >= 1 && in >= 1, "PackedConv1d: channel counts must be positive, got ", out, " x ", in);
-    require(format == WeightFormat::kF32 || format == WeightFormat::kBF16, "PackedConv1d: weight format ",
-            weight_format_name(format), " is not supported (f32 or bf16)");
-    require(length >= 1, "PackedConv1d: planned length must be positive, got ", length);
     const Isa isa = cpu_features().best_isa();
+    require(weight_format_supported(format, isa), "PackedConv1d: weight format ", weight_format_name(format),
+            " needs AVX512-BF16, which this machine lacks");
+    require(length >= 1, "PackedConv1d: planned length must be positive, got ", length);
     const int per_call = conv1d_detail::blocks_per_call(isa, conv1d_detail::chunk_at(isa, 0, output_length(length)));
     interleave_ = std::min(per_call, blocks());
     while (interleave_ & (interleave_ - 1)) interleave_ &= interleave_ - 1;  // a power of two
   }
 
-  std::size_t group_elements() const { return std::size_t(in_) * kernel_ * interleave_ * conv1d_detail::kLanes; }
+  bool is_bf16() const { return format_ != WeightFormat::kF32; }
+  // Elements of one block's row: 16 lanes, times 2 channels per lane for kBF16Dot.
+  std::size_t lane_elements() const {
+    return std::size_t(conv1d_detail::kLanes) * (format_ == WeightFormat::kBF16Dot ? 2 : 1);
+  }
+  std::size_t group_elements() const {
+    return std::size_t(stored_in_channels()) * kernel_ * interleave_ * conv1d_detail::kLanes;
+  }
 
   // Walks the source in (o, i, k) order and scatters into the blocks: a block being filled stays in
   // cache, while gathering 16 rows at once would touch 16 pages per packed vector.
   template <typename Index>
   void pack(const float* weight, const float* bias, Index index) {
     const std::size_t total = group_elements() * groups();
-    const bool bf16 = format_ == WeightFormat::kBF16;
+    const bool bf16 = is_bf16();
     if (bf16) bf16_ = WeightBuffer<std::uint16_t>(total); else f32_ = WeightBuffer<float>(total);
-    const std::size_t tap_step = std::size_t(interleave_) * conv1d_detail::kLanes;
+    // Channels per lane (2 for kBF16Dot: channel i at half i % 2 of row i / 2).
+    const int per_lane = int(lane_elements()) / conv1d_detail::kLanes;
+    const std::size_t tap_step = std::size_t(interleave_) * lane_elements();
     for (int o = 0; o < out_; ++o) {
       const int block = o / conv1d_detail::kLanes;
       const std::size_t base = group_elements() * std::size_t(block / interleave_) +
-                               std::size_t(block % interleave_) * conv1d_detail::kLanes + o % conv1d_detail::kLanes;
+                               std::size_t(block % interleave_) * lane_elements() +
+                               std::size_t(o % conv1d_detail::kLanes) * per_lane;
       for (int i = 0; i < in_; ++i) {
         for (int k = 0; k < kernel_; ++k) {
-          const std::size_t at = base + (std::size_t(i) * kernel_ + k) * tap_step;
+          const std::size_t at = base + (std::size_t(i / per_lane) * kernel_ + k) * tap_step + i % per_lane;
           const float w = weight[index(o, i, k)];
           if (bf16) bf16_[at] = float_to_bf16(w); else f32_[at] = w;
         }
@@ -197,6 +209,39 @@ Microkernel pick(const PackedConv1d& conv, Isa isa, int chunk, int nb) {
   return pick<ConvTaps<1, 1>, W>(isa, chunk, nb);
 }
 
+#if defined(REMAPDP_CONV1D_X86)
+template <typename Taps, int Chunk>
+DotMicrokernel pick_dot(int nb) {
+  if constexpr (Chunk <= 1) if (nb == 16) return &microkernel_avx512_dot<Taps, Chunk, 16>;
+  if constexpr (Chunk <= 2) if (nb == 8) return &microkernel_avx512_dot<Taps, Chunk, 8>;
+  if constexpr (Chunk <= 4) if (nb == 4) return &microkernel_avx512_dot<Taps, Chunk, 4>;
+  if constexpr (Chunk <= 8) if (nb == 2) return &microkernel_avx512_dot<Taps, Chunk, 2>;
+  return &microkernel_avx512_dot<Taps, Chunk, 1>;
+}
+
+template <typename Taps>
+DotMicrokernel pick_dot(int chunk, int nb) {
+  switch (chunk) {
+    case 16: return pick_dot<Taps, 16>(nb);
+    case 8: return pick_dot<Taps, 8>(nb);
+    case 4: return pick_dot<Taps, 4>(nb);
+    case 2: return pick_dot<Taps, 2>(nb);
+    default: return pick_dot<Taps, 1>(nb);
+  }
+}
+
+inline DotMicrokernel pick_dot(const PackedConv1d& conv, int chunk, int nb) {
+  switch (conv.kind()) {
+    case Conv1dKind::kUpsample: return pick_dot<UpsampleTaps>(chunk, nb);
+    case Conv1dKind::kDownsample: return pick_dot<ConvTaps<3, 2>>(chunk, nb);
+    case Conv1dKind::kSame: break;
+  }
+  if (conv.kernel() == 5) return pick_dot<ConvTaps<5, 1>>(chunk, nb);
+  if (conv.kernel() == 3) return pick_dot<ConvTaps<3, 1>>(chunk, nb);
+  return pick_dot<ConvTaps<1, 1>>(chunk, nb);
+}
+#endif
+
 // First padded input row a chunk of outputs starting at `first` reads.
 inline int first_input(const PackedConv1d& conv, int first) {
   if (conv.kind() == Conv1dKind::kUpsample) return UpsampleTaps::first_input(first);
@@ -205,11 +250,13 @@ inline int first_input(const PackedConv1d& conv, int first) {
 
 }  // namespace conv1d_detail
 
-// Scratch of a conv1d call: the channel-major, zero-padded copy of its input.
+// Scratch of a conv1d call: the channel-major, zero-padded copy of its input (for kBF16Dot, in
+// bf16 pairs of channels).
 class Conv1dWorkspace {
  public:
   void reserve(const PackedConv1d& conv, int length) {
     padded_.resize(std::max(padded_.size(), std::size_t(conv.in_channels()) * padded_length(conv, length)));
+    if (conv.format() == WeightFormat::kBF16Dot) pairs_.resize(std::max(pairs_.size(), pairs_size(conv, length)));
   }
   static std::size_t padded_length(const PackedConv1d& conv, int length) {
     return std::size_t(length) + 2 * conv.padding();
@@ -219,10 +266,56 @@ class Conv1dWorkspace {
             "Conv1dWorkspace: not reserved for ", conv.in_channels(), " channels x length ", length);
     return padded_.data();
   }
+  std::uint32_t* pairs(const PackedConv1d& conv, int length) {
+    require(pairs_.size() >= pairs_size(conv, length), "Conv1dWorkspace: not reserved for bf16 pairs of ",
+            conv.in_channels(), " channels x length ", length);
+    return pairs_.data();
+  }
 
  private:
+  static std::size_t pairs_size(const PackedConv1d& conv, int length) {
+    return std::size_t(conv.stored_in_channels() / 2) * padded_length(conv, length);
+  }
+
   AlignedBuffer<float> padded_;
+  AlignedBuffer<std::uint32_t> pairs_;
 };
+
+namespace conv1d_detail {
+
+// x [length][in] -> rows [in][pad | length | pad] of float, or of bf16 channel pairs for kBF16Dot.
+inline void pad_input(const float* x, std::size_t in, int length, int pad, std::size_t stride, float* rows) {
+  for (std::size_t i = 0; i < in; ++i) {
+    float* row = rows + i * stride;
+    for (int p = 0; p < pad; ++p) row[p] = row[stride - 1 - p] = 0.0f;
+    for (int l = 0; l < length; ++l) row[pad + l] = x[std::size_t(l) * in + i];
+  }
+}
+inline void pad_input_pairs(const float* x, std::size_t in, int length, int pad, std::size_t stride,
+                            std::uint32_t* rows) {
+  for (std::size_t j = 0; 2 * j < in; ++j) {
+    std::uint32_t* row = rows + j * stride;
+    for (int p = 0; p < pad; ++p) row[p] = row[stride - 1 - p] = 0;
+    for (int l = 0; l < length; ++l) {
+      const float* at = x + std::size_t(l) * in + 2 * j;
+      const std::uint32_t high = 2 * j + 1 < in ? float_to_bf16(at[1]) : 0;
+      row[pad + l] = std::uint32_t{float_to_bf16(at[0])} | high << 16;
+    }
+  }
+}
+
+// One dot microkernel call (the format is only constructed where AVX512-BF16 runs).
+inline void run_dot(const PackedConv1d& conv, int chunk, int count, int block, const std::uint32_t* x,
+                    std::size_t in_pairs, std::size_t stride, float* acc) {
+#if defined(REMAPDP_CONV1D_X86)
+  pick_dot(conv, chunk, count)(conv.block_weights(block), std::size_t(conv.interleave()), x, in_pairs, stride, acc);
+#else
+  (void)conv, (void)chunk, (void)count, (void)block, (void)x, (void)in_pairs, (void)stride, (void)acc;
+  require(false, "conv1d: bf16-dot weights need an x86 CPU with AVX512-BF16");
+#endif
+}
+
+}  // namespace conv1d_detail
 
 // y[l][o] = bias[o] + conv(x)[l][o]; x is [length][in_channels], y [output_length][out_channels].
 // `isa` is for tests; every ISA gives the same bits.
@@ -233,12 +326,12 @@ inline void conv1d(const PackedConv1d& conv, const float* x, int length, float* 
   const std::size_t out = std::size_t(conv.out_channels());
   const std::size_t stride = Conv1dWorkspace::padded_length(conv, length);
   const int pad = conv.padding();
-  float* padded = workspace.padded(conv, length);
-  for (std::size_t i = 0; i < in; ++i) {
-    float* row = padded + i * stride;
-    for (int p = 0; p < pad; ++p) row[p] = row[stride - 1 - p] = 0.0f;
-    for (int l = 0; l < length; ++l) row[pad + l] = x[std::size_t(l) * in + i];
-  }
+  const bool dot = conv.format() == WeightFormat::kBF16Dot;
+  require(!dot || isa == Isa::kAvx512, "conv1d: bf16-dot weights run on the avx512 ISA only, not ", isa_name(isa));
+  float* padded = dot ? nullptr : workspace.padded(conv, length);
+  std::uint32_t* pairs = dot ? workspace.pairs(conv, length) : nullptr;
+  if (dot) pad_input_pairs(x, in, length, pad, stride, pairs); else pad_input(x, in, length, pad, stride, padded);
+  const std::size_t in_pairs = std::size_t(conv.stored_in_channels() / 2);
   const int out_length = conv.output_length(length);
   const bool bf16 = conv.format() == WeightFormat::kBF16;
   const std::size_t group = std::size_t(conv.interleave());
@@ -249,13 +342,17 @@ inline void conv1d(const PackedConv1d& conv, const float* x, int length, float* 
     for (int first = 0; first < out_length;) {
       const int chunk = chunk_at(isa, first, out_length);
       const std::size_t side = std::min<std::size_t>(std::size_t(blocks_per_call(isa, chunk)), group);
-      const float* input = padded + first_input(conv, first);
+      const std::size_t first_row = std::size_t(first_input(conv, first));
       for (std::size_t b = begin * group; b < std::min(blocks, end * group);) {
         const bool side_by_side = b + side <= std::min(blocks, end * group) && b % side == 0;
         const std::size_t count = side_by_side ? side : 1;
-        const Microkernel kernel = bf16 ? pick<std::uint16_t>(conv, isa, chunk, int(count))
-                                        : pick<float>(conv, isa, chunk, int(count));
-        kernel(conv.block_weights(int(b)), group, input, in, stride, acc);
+        if (dot) {
+          run_dot(conv, chunk, int(count), int(b), pairs + first_row, in_pairs, stride, acc);
+        } else {
+          const Microkernel kernel = bf16 ? pick<std::uint16_t>(conv, isa, chunk, int(count))
+                                          : pick<float>(conv, isa, chunk, int(count));
+          kernel(conv.block_weights(int(b)), group, padded + first_row, in, stride, acc);
+        }
         for (std::size_t n = 0; n < count; ++n, ++b) {
           const std::size_t o0 = b * kLanes;
           const std::size_t lanes = std::min<std::size_t>(kLanes, out - o0);
