@@ -1,8 +1,4 @@
 // The `remapdp reproject` and `remapdp render-episode` commands, run as a user would.
-#include <sys/wait.h>
-
-#include <array>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -11,6 +7,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
+#include "../support/test_support.hpp"
 #include "geometry_test_util.hpp"
 #include "remapdp/geometry/rig.hpp"
 #include "remapdp/io/episode.hpp"
@@ -20,27 +17,11 @@
 namespace remapdp::geometry {
 namespace {
 
+using remapdp::test::CliResult;
+using remapdp::test::line_count;
+using remapdp::test::run_cli;
 using ::testing::HasSubstr;
 using ::testing::StartsWith;
-
-struct CliResult {
-  int status;
-  std::string stderr_text;
-};
-
-// Runs the CLI with `arguments`, keeping its stderr.
-CliResult run_cli(const std::string& arguments) {
-  const std::string command = "'" + testing::environment("REMAPDP_CLI") + "' " + arguments + " 2>&1 >/dev/null";
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) throw Error("cannot run " + command);
-  std::string text;
-  std::array<char, 256> buffer;
-  while (std::fgets(buffer.data(), buffer.size(), pipe) != nullptr) text += buffer.data();
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, text};
-}
-
-int line_count(const std::string& text) { return int(std::count(text.begin(), text.end(), '\n')); }
 
 class Cli : public ::testing::Test {
  protected:
@@ -60,7 +41,7 @@ class Cli : public ::testing::Test {
 TEST_F(Cli, ReprojectWritesEveryViewAsTheLibraryRendersIt) {
   const CliResult run = run_cli("reproject --episode '" + sample() + "' --frame 1 --out '" + path("out") + "' --cloud '" +
                           path("cloud.ply") + "'");
-  ASSERT_EQ(run.status, 0) << run.stderr_text;
+  ASSERT_EQ(run.status, 0) << run.output;
   const io::Episode episode = io::load_episode(sample());
   const io::LoadedFrame frame = io::load_frame(episode, 1);
   ObservationBuilder builder(*episode.rig);
@@ -86,7 +67,7 @@ TEST_F(Cli, ReprojectTakesTheRigFromTheRigOption) {
   rig.height = 48;
   io::save_rig(rig, path("rig.json"));
   const CliResult run = run_cli("reproject --episode '" + sample() + "' --out '" + path("out") + "' --rig '" + path("rig.json") + "'");
-  ASSERT_EQ(run.status, 0) << run.stderr_text;
+  ASSERT_EQ(run.status, 0) << run.output;
   EXPECT_EQ(io::read_npy(path("out/xy_rgb.npy")).shape, (std::vector<std::size_t>{48, 64, 3}));
   EXPECT_FALSE(std::filesystem::exists(path("out/xz_rgb.npy")));
 }
@@ -112,16 +93,16 @@ TEST_F(Cli, BadInputExitsNonZeroWithOneLineNamingTheProblem) {
   for (const auto& [arguments, expected] : cases) {
     const CliResult run = run_cli(arguments);
     EXPECT_NE(run.status, 0) << arguments;
-    EXPECT_EQ(line_count(run.stderr_text), 1) << run.stderr_text;
-    EXPECT_THAT(run.stderr_text, StartsWith("remapdp: error: "));
-    EXPECT_THAT(run.stderr_text, HasSubstr(expected));
+    EXPECT_EQ(line_count(run.output), 1) << run.output;
+    EXPECT_THAT(run.output, StartsWith("remapdp: error: "));
+    EXPECT_THAT(run.output, HasSubstr(expected));
   }
 }
 
 TEST_F(Cli, RenderEpisodeReproducesTheSampleEpisode) {
   const CliResult run = run_cli("render-episode --scene '" + testing::source_file("examples/data/scene/tabletop.obj") +
                           "' --out '" + path("episode") + "' --frames 3");
-  ASSERT_EQ(run.status, 0) << run.stderr_text;
+  ASSERT_EQ(run.status, 0) << run.output;
   EXPECT_EQ(io::read_json_file(path("episode/episode.json")), io::read_json_file(sample()));
   const std::string shipped = testing::source_file("examples/data/sample_episode/");
   for (const auto& entry : std::filesystem::directory_iterator(path("episode"))) {

@@ -4,26 +4,21 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
-#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <iterator>
 #include <string>
 #include <vector>
 
+#include "../support/test_support.hpp"
 #include "remapdp/core/error.hpp"
 #include "remapdp/io/weights.hpp"
 
 namespace remapdp::io::test {
 
-inline std::string env(const char* name) {
-  const char* value = std::getenv(name);
-  if (value == nullptr) throw Error(std::string(name) + " is not set (run the tests through ctest)");
-  return value;
-}
-inline std::string fixture(const std::string& relative) { return env("REMAPDP_TEST_DATA") + "/io/" + relative; }
+inline std::string fixture(const std::string& relative) { return remapdp::test::test_data("io/" + relative); }
 // A scratch path of this test binary, unique per test name.
-inline std::string scratch(const std::string& name) { return env("REMAPDP_TEST_DATA") + "/io_scratch_" + name; }
+inline std::string scratch(const std::string& name) { return remapdp::test::test_data("io_scratch_" + name); }
 
 inline std::vector<char> read_bytes(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

@@ -26,12 +26,11 @@ inline std::string test_data(const std::string& relative) { return env("REMAPDP_
 
 struct CliResult {
   int status;
-  std::string output;  // stdout, or stderr with keep_stderr
+  std::string output;  // what the run kept: stderr, stdout, or both
 };
 
-// Runs the built `remapdp` tool with `arguments` (shell syntax), keeping stderr or stdout.
-inline CliResult run_cli(const std::string& arguments, bool keep_stderr = true) {
-  const std::string redirect = keep_stderr ? " 2>&1 >/dev/null" : " 2>/dev/null";
+namespace detail {
+inline CliResult run_cli_redirected(const std::string& arguments, const std::string& redirect) {
   const std::string command = "'" + env("REMAPDP_CLI") + "' " + arguments + redirect;
   FILE* pipe = popen(command.c_str(), "r");
   if (pipe == nullptr) throw Error("cannot run " + command);
@@ -40,6 +39,16 @@ inline CliResult run_cli(const std::string& arguments, bool keep_stderr = true) 
   while (std::fgets(buffer.data(), buffer.size(), pipe) != nullptr) text += buffer.data();
   const int status = pclose(pipe);
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, text};
+}
+}  // namespace detail
+
+// Runs the built `remapdp` tool with `arguments` (shell syntax), keeping stderr or stdout.
+inline CliResult run_cli(const std::string& arguments, bool keep_stderr = true) {
+  return detail::run_cli_redirected(arguments, keep_stderr ? " 2>&1 >/dev/null" : " 2>/dev/null");
+}
+// The same, keeping stdout and stderr interleaved as a terminal shows them.
+inline CliResult run_cli_interleaved(const std::string& arguments) {
+  return detail::run_cli_redirected(arguments, " 2>&1");
 }
 
 inline int line_count(const std::string& text) { return int(std::count(text.begin(), text.end(), '\n')); }
