@@ -13,6 +13,7 @@
 #include "remapdp/core/cpu_features.hpp"
 #include "remapdp/core/error.hpp"
 #include "remapdp/nn/kernels/conv1d_microkernels.hpp"
+#include "remapdp/nn/kernels/vector_math.hpp"
 
 namespace remapdp::nn {
 
@@ -32,21 +33,12 @@ inline float mish_scalar(float x) {
 // All lanes: the maskz forms, since GCC 12 warns about the undefined source of the unmasked ones.
 inline constexpr __mmask16 kAllLanes = 0xffff;
 
-// e^x for x <= 20 (Cephes expf: range reduction by ln 2 in two parts, degree-5 polynomial).
+// e^x for x <= 20, clamped below at -87: vector_math's Cephes parts finished as r^2 p + (1 + r),
+// the rounding exp_avx2 below shares (vector_math's exp_avx512 adds the 1 last, other bits).
 REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE __m512 exp_avx512(__m512 x) {
-  x = _mm512_maskz_max_ps(kAllLanes, x, _mm512_set1_ps(-87.0f));
-  const __m512 n = _mm512_maskz_roundscale_ps(kAllLanes, _mm512_mul_ps(x, _mm512_set1_ps(1.44269504088896341f)),
-                                              _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
-  __m512 r = _mm512_fnmadd_ps(n, _mm512_set1_ps(0.693359375f), x);
-  r = _mm512_fnmadd_ps(n, _mm512_set1_ps(-2.12194440e-4f), r);
-  __m512 p = _mm512_set1_ps(1.9875691500e-4f);
-  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.3981999507e-3f));
-  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(8.3334519073e-3f));
-  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(4.1665795894e-2f));
-  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.6666665459e-1f));
-  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(5.0000001201e-1f));
-  p = _mm512_fmadd_ps(_mm512_mul_ps(p, r), r, _mm512_add_ps(r, _mm512_set1_ps(1.0f)));
-  return _mm512_maskz_scalef_ps(kAllLanes, p, n);
+  const kernels::ExpParts e = kernels::exp_parts_avx512(_mm512_maskz_max_ps(kAllLanes, x, _mm512_set1_ps(-87.0f)));
+  const __m512 y = _mm512_fmadd_ps(_mm512_mul_ps(e.p, e.r), e.r, _mm512_add_ps(e.r, _mm512_set1_ps(1.0f)));
+  return _mm512_maskz_scalef_ps(kAllLanes, y, e.n);
 }
 
 REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE __m512 mish_avx512(__m512 x) {

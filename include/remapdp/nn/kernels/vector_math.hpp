@@ -62,9 +62,12 @@ inline void residual_add_row_scalar(float* x, const float* y, const float* scale
 #endif
 // ---- AVX-512 rows --------------------------------------------------------------------------
 
-// exp(x): x = n ln2 + r, |r| <= ln2 / 2, Cephes' degree-6 polynomial, 2^n by scalef.
-REMAPDP_TARGET_AVX512 inline __m512 exp_avx512(__m512 x) {
-  x = _mm512_min_ps(_mm512_max_ps(x, _mm512_set1_ps(-87.5f)), _mm512_set1_ps(88.5f));
+// Cephes' expf before its last step: x = n ln2 + r (|r| <= ln2 / 2, ln2 in two parts) and
+// e^r = 1 + r + r^2 p with p the degree-5 polynomial in r. Shared with the U-Net's Mish.
+struct ExpParts {
+  __m512 n, r, p;
+};
+REMAPDP_TARGET_AVX512 inline ExpParts exp_parts_avx512(__m512 x) {
   const __m512 n = _mm512_roundscale_ps(_mm512_mul_ps(x, _mm512_set1_ps(1.44269504088896341f)),
                                         _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
   __m512 r = _mm512_fnmadd_ps(n, _mm512_set1_ps(0.693359375f), x);
@@ -75,8 +78,14 @@ REMAPDP_TARGET_AVX512 inline __m512 exp_avx512(__m512 x) {
   p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(4.1665795894e-2f));
   p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.6666665459e-1f));
   p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(5.0000001201e-1f));
-  const __m512 y = _mm512_add_ps(_mm512_fmadd_ps(_mm512_mul_ps(p, r), r, r), _mm512_set1_ps(1.0f));
-  return _mm512_scalef_ps(y, n);
+  return {n, r, p};
+}
+
+// exp(x) for x clamped to [-87.5, 88.5]: (r + r^2 p) + 1, then 2^n by scalef.
+REMAPDP_TARGET_AVX512 inline __m512 exp_avx512(__m512 x) {
+  const ExpParts e = exp_parts_avx512(_mm512_min_ps(_mm512_max_ps(x, _mm512_set1_ps(-87.5f)), _mm512_set1_ps(88.5f)));
+  const __m512 y = _mm512_add_ps(_mm512_fmadd_ps(_mm512_mul_ps(e.p, e.r), e.r, e.r), _mm512_set1_ps(1.0f));
+  return _mm512_scalef_ps(y, e.n);
 }
 
 // erf(x): Eigen's rational approximation on [-4, 4] (beyond, erf is +-1 in float32).
