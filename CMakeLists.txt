@@ -32,8 +32,9 @@ target_link_libraries(remapdp INTERFACE ${REMAPDP_DEPENDENCY_TARGETS})
 add_library(remapdp_build_flags INTERFACE)
 target_compile_options(remapdp_build_flags INTERFACE -Wall -Wextra)
 if(REMAPDP_SANITIZE)
+  # GCC 12's -Wmaybe-uninitialized misfires on std::optional copies once ASan instruments them.
   target_compile_options(remapdp_build_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
-                         -fno-sanitize-recover=undefined)
+                         -fno-sanitize-recover=undefined $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
   target_link_options(remapdp_build_flags INTERFACE -fsanitize=address,undefined)
 endif()
 
