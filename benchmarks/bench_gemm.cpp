@@ -66,11 +66,12 @@ __attribute__((target("avx512f"))) double avx512_fma_peak_once() {
 }
 __attribute__((target("avx2"))) double avx2_fma_peak_once() { return fma_peak_gflops(_mm256_setzero_ps(), 8); }
 
-// The best of three runs, measured once per program.
+// The best of ten runs (40 ms each), measured once per program: on this shared VM single runs
+// vary by 25%.
 double avx512_peak() {
   static const double peak = [] {
     double best = 0.0;
-    for (int r = 0; r < 3; ++r) best = std::max(best, avx512_fma_peak_once());
+    for (int r = 0; r < 10; ++r) best = std::max(best, avx512_fma_peak_once());
     return best;
   }();
   return peak;
