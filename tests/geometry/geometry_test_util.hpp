@@ -1,26 +1,16 @@
-// Shared helpers of the geometry tests: test environment paths and small builders.
+// Shared helpers of the geometry tests: small frame builders (paths: ../support/test_support.hpp).
 #pragma once
 
-#include <cstdlib>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 
-#include "remapdp/core/error.hpp"
+#include "../support/test_support.hpp"
 #include "remapdp/geometry/rgbd_frame.hpp"
 
 namespace remapdp::geometry::testing {
-
-// A test needs its environment; a missing variable fails the test rather than skipping it.
-inline std::string environment(const char* name) {
-  const char* value = std::getenv(name);
-  require(value != nullptr && *value != 0, "test environment variable ", name, " is not set (run under ctest)");
-  return value;
-}
-inline std::string test_data(const std::string& relative) { return environment("REMAPDP_TEST_DATA") + "/" + relative; }
-inline std::string source_file(const std::string& relative) { return environment("REMAPDP_SOURCE_DIR") + "/" + relative; }
 
 // A W x H frame of constant depth (units) and colour, with the given intrinsics and pose; the Mats
 // hold the memory the frame views.

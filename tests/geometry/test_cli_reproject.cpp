@@ -33,7 +33,7 @@ class Cli : public ::testing::Test {
   }
   void TearDown() override { std::filesystem::remove_all(dir_); }
   std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  std::string sample() const { return testing::source_file("examples/data/sample_episode/episode.json"); }
+  std::string sample() const { return test::source_path("examples/data/sample_episode/episode.json"); }
 
   std::filesystem::path dir_;
 };
@@ -100,11 +100,11 @@ TEST_F(Cli, BadInputExitsNonZeroWithOneLineNamingTheProblem) {
 }
 
 TEST_F(Cli, RenderEpisodeReproducesTheSampleEpisode) {
-  const CliResult run = run_cli("render-episode --scene '" + testing::source_file("examples/data/scene/tabletop.obj") +
+  const CliResult run = run_cli("render-episode --scene '" + test::source_path("examples/data/scene/tabletop.obj") +
                           "' --out '" + path("episode") + "' --frames 3");
   ASSERT_EQ(run.status, 0) << run.output;
   EXPECT_EQ(io::read_json_file(path("episode/episode.json")), io::read_json_file(sample()));
-  const std::string shipped = testing::source_file("examples/data/sample_episode/");
+  const std::string shipped = test::source_path("examples/data/sample_episode/");
   for (const auto& entry : std::filesystem::directory_iterator(path("episode"))) {
     if (entry.path().extension() != ".png") continue;
     const cv::Mat made = cv::imread(entry.path().string(), cv::IMREAD_UNCHANGED);

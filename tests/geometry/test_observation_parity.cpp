@@ -33,7 +33,7 @@ void expect_image_equals(const cv::Mat& ours, const std::string& path, int chann
 class ObservationVsPythonReference : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(ObservationVsPythonReference, ViewsMatchThePublishedAlgorithm) {
-  const std::string scene = testing::test_data("geometry/views/" + GetParam());
+  const std::string scene = test::test_data("geometry/views/" + GetParam());
   const io::Episode episode = io::load_episode(scene + "/episode.json");
   ASSERT_TRUE(episode.rig.has_value());
   ObservationBuilder builder(*episode.rig);
@@ -57,7 +57,7 @@ INSTANTIATE_TEST_SUITE_P(Scenes, ObservationVsPythonReference,
                          ::testing::Values("sample_robotwin", "sample_small_splats", "synthetic"));
 
 TEST(ObservationBuilder, RebuildingTheSameFramesGivesTheSameViewsInTheSameBuffers) {
-  const io::Episode episode = io::load_episode(testing::source_file("examples/data/sample_episode/episode.json"));
+  const io::Episode episode = io::load_episode(test::source_path("examples/data/sample_episode/episode.json"));
   const io::LoadedFrame frame = io::load_frame(episode, 0);
   ObservationBuilder builder(Rig::robotwin());
   const auto& first = builder.build(frame.cameras);
@@ -70,7 +70,7 @@ TEST(ObservationBuilder, RebuildingTheSameFramesGivesTheSameViewsInTheSameBuffer
 
 // The AVX-512 kernels are checked against the scalar references on real frames.
 TEST(ObservationKernels, EveryIsaGivesTheSameCloudVoxelsAndViews) {
-  const io::Episode episode = io::load_episode(testing::source_file("examples/data/sample_episode/episode.json"));
+  const io::Episode episode = io::load_episode(test::source_path("examples/data/sample_episode/episode.json"));
   const io::LoadedFrame frame = io::load_frame(episode, 2);
   const Rig rig = Rig::robotwin();
   const Isa best = cpu_features().best_isa();

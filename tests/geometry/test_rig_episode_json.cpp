@@ -27,7 +27,7 @@ std::string error_of(const std::function<void()>& action) {
 }
 
 TEST(RigJson, ShippedRoboTwinRigIsThePublishedOne) {
-  const geometry::Rig shipped = load_rig(geometry::testing::source_file("examples/data/robotwin_rig.json"));
+  const geometry::Rig shipped = load_rig(test::source_path("examples/data/robotwin_rig.json"));
   EXPECT_EQ(rig_to_json(shipped), rig_to_json(geometry::Rig::robotwin()));
   EXPECT_EQ(shipped.channel_order, geometry::ChannelOrder::kBgr);
   EXPECT_EQ(shipped.views.at(2).name, "yz");

@@ -26,7 +26,7 @@ std::string temp_file(const std::string& name, const std::string& text) {
 }
 
 TEST(Scene, LoadsTheTabletopObjWithMaterialColours) {
-  const Scene scene = Scene::load(testing::source_file("examples/data/scene/tabletop.obj"));
+  const Scene scene = Scene::load(test::source_path("examples/data/scene/tabletop.obj"));
   EXPECT_EQ(scene.triangles().size(), 10u * 12u);
   bool found_red = false;
   for (const auto& triangle : scene.triangles()) {

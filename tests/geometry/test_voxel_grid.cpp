@@ -92,7 +92,7 @@ std::vector<Voxel> sorted_voxels(const double* means, const double* colors, std:
 class VoxelGridVsOpen3d : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(VoxelGridVsOpen3d, GivesExactlyOpen3dsVoxelsAsASet) {
-  const std::string dir = testing::test_data("geometry/voxel/" + GetParam() + "/");
+  const std::string dir = test::test_data("geometry/voxel/" + GetParam() + "/");
   const io::NpyArray points = io::read_npy(dir + "points.npy");
   const io::NpyArray colors = io::read_npy(dir + "colors.npy");
   const io::NpyArray means = io::read_npy(dir + "means.npy");
