@@ -24,10 +24,10 @@ import torch
 from omegaconf import OmegaConf
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
-sys.path[:0] = [os.path.join(ROOT, "tools", "reference"), os.path.join(ROOT, "tests", "policy")]
-from make_policy_goldens import load_episode, obs_dict  # noqa: E402
+sys.path.insert(0, os.path.join(ROOT, "tools", "reference"))
 from remapdp_reference import geometry  # noqa: E402
 from remapdp_reference.checkpoint import model_config, published_state_dict, random_policy, workspace_cfg  # noqa: E402
+from remapdp_reference.episode import load_episode, obs_dict  # noqa: E402
 from remapdp_reference.scheduler import DDIMScheduler, make_scheduler, sample  # noqa: E402
 
 EPISODE = os.path.join(ROOT, "examples", "data", "sample_episode", "episode.json")

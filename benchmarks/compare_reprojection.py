@@ -14,25 +14,10 @@ import subprocess
 import sys
 import time
 
-import numpy as np
-
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "tools", "reference"))
 from remapdp_reference import geometry  # noqa: E402
-
-
-def load_frame(episode_path, index):
-    import cv2
-    with open(episode_path) as f:
-        episode = json.load(f)
-    directory = os.path.dirname(episode_path)
-    frames = []
-    for camera in episode["frames"][index]["cameras"]:
-        frames.append({"rgb": cv2.imread(os.path.join(directory, camera["rgb"]), cv2.IMREAD_COLOR)[:, :, ::-1],
-                       "depth": cv2.imread(os.path.join(directory, camera["depth"]), cv2.IMREAD_UNCHANGED),
-                       "depth_scale": camera["depth_scale"], "K": np.array(camera["K"]),
-                       "world_to_camera": np.array(camera["world_to_camera"])})
-    return episode["rig"], frames
+from remapdp_reference.episode import read_episode  # noqa: E402
 
 
 def best_of(runs, function):
@@ -51,7 +36,8 @@ def main():
     parser.add_argument("--runs", type=int, default=5)
     args = parser.parse_args()
 
-    rig, frames = load_frame(args.episode, 0)
+    episode, frames = read_episode(args.episode)
+    rig, frames = episode["rig"], frames[0][0]
     points, colors = geometry.crop(*geometry.fuse(frames), rig["workspace_bounds"])
     width, height = rig["image_size"]
     cameras = [geometry.virtual_camera(v["pos"], v["lookat"], v["up"], rig["fov_deg"], width, height) for v in rig["views"]]

@@ -16,6 +16,7 @@ import numpy as np
 import open3d as o3d
 
 from remapdp_reference import geometry
+from remapdp_reference.episode import load_episode
 
 
 def write_voxel_case(out, name, points, colors, voxel):
@@ -46,26 +47,8 @@ def voxel_cases(out, rng):
     write_voxel_case(out, "single_point", np.array([[0.1, -0.2, 0.3]], np.float32), np.array([[10, 20, 30]], np.uint8), 0.005)
 
 
-def load_episode_frames(episode_path):
-    with open(episode_path) as f:
-        episode = json.load(f)
-    directory = os.path.dirname(episode_path)
-    frames = []
-    for frame in episode["frames"]:
-        cameras = []
-        for camera in frame["cameras"]:
-            cameras.append({
-                "rgb": cv2.imread(os.path.join(directory, camera["rgb"]), cv2.IMREAD_COLOR)[:, :, ::-1],
-                "depth": cv2.imread(os.path.join(directory, camera["depth"]), cv2.IMREAD_UNCHANGED),
-                "depth_scale": camera["depth_scale"], "K": np.array(camera["K"], dtype=np.float64),
-                "world_to_camera": np.array(camera["world_to_camera"], dtype=np.float64)})
-        frames.append(cameras)
-    return episode, frames
-
-
 def write_expected(scene_dir, episode_path, rig):
-    _, frames = load_episode_frames(episode_path)
-    for k, cameras in enumerate(frames):
+    for k, (cameras, _) in enumerate(load_episode(episode_path)):
         directory = os.path.join(scene_dir, "expected", "frame_%d" % k)
         os.makedirs(directory, exist_ok=True)
         for name, view in geometry.observation(cameras, rig).items():

@@ -7,19 +7,21 @@ frames), "three_views" (three small views, keys listed unsorted), and "exact_one
 normaliser whose maximum lands exactly on 1.0 in float32, where a fused multiply-add would exceed it).
 """
 import copy
-import json
 import os
 import sys
 from fractions import Fraction
 
-import cv2
 import numpy as np
 import torch
 
 from remapdp_reference import geometry
 from remapdp_reference.checkpoint import model_config, randomize, range_normalizer
 from remapdp_reference.encoder import ObsEncoder, resize_pos_embed, rgb_chain
+from remapdp_reference.episode import load_episode
 from remapdp_reference.rmap import write_rmap
+
+SAMPLE_EPISODE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "examples", "data",
+                              "sample_episode", "episode.json")
 
 UNUSED = ("backbone.mask_token", "attn_pool.", "proj.", "head.")  # after key_model_map.<key>.
 
@@ -102,28 +104,10 @@ def make_case(out, cfg, frames, seed):
     return encoder, norms
 
 
-def sample_episode_frames(count):
-    """The first `count` frames of examples/data/sample_episode as geometry.observation() takes them."""
-    root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "examples", "data", "sample_episode")
-    with open(os.path.join(root, "episode.json")) as f:
-        episode = json.load(f)
-    frames = []
-    for frame in episode["frames"][:count]:
-        cameras = []
-        for cam in frame["cameras"]:
-            bgr = cv2.imread(os.path.join(root, cam["rgb"]), cv2.IMREAD_COLOR)
-            cameras.append({"rgb": bgr[:, :, ::-1].copy(),
-                            "depth": cv2.imread(os.path.join(root, cam["depth"]), cv2.IMREAD_UNCHANGED),
-                            "depth_scale": cam["depth_scale"], "K": np.asarray(cam["K"], dtype=np.float64),
-                            "world_to_camera": np.asarray(cam["world_to_camera"], dtype=np.float64)})
-        frames.append((cameras, np.asarray(frame["state"], dtype=np.float32)))
-    return frames
-
-
 def add_real_views(out, encoder, cfg, norms):
     """real_<key>.npy inputs from the reprojected sample episode and real_features.npy."""
     views = [(geometry.observation(cameras, geometry.ROBOTWIN_RIG), state)
-             for cameras, state in sample_episode_frames(2)]
+             for cameras, state in load_episode(SAMPLE_EPISODE)[:2]]
     raw = {"agent_pos": torch.from_numpy(np.stack([state for _, state in views]))}
     for rgb_key, pmp_key in zip(encoder.rgb_keys, encoder.pointmap_keys):
         name = rgb_key[:-len("_plane")]

@@ -16,30 +16,13 @@ import os
 import subprocess
 import sys
 
-import cv2
 import numpy as np
 import torch
 
 from remapdp_reference import geometry
 from remapdp_reference.checkpoint import model_config, random_policy, range_normalizer, save_checkpoint
+from remapdp_reference.episode import load_episode, obs_dict
 from remapdp_reference.scheduler import DDIMScheduler, make_scheduler
-
-
-def load_episode(path):
-    with open(path) as f:
-        episode = json.load(f)
-    root = os.path.dirname(path)
-    frames = []
-    for frame in episode["frames"]:
-        cameras = []
-        for cam in frame["cameras"]:
-            bgr = cv2.imread(os.path.join(root, cam["rgb"]), cv2.IMREAD_COLOR)
-            depth = cv2.imread(os.path.join(root, cam["depth"]), cv2.IMREAD_UNCHANGED)
-            cameras.append({"rgb": bgr[:, :, ::-1].copy(), "depth": depth, "depth_scale": cam["depth_scale"],
-                            "K": np.asarray(cam["K"], dtype=np.float64),
-                            "world_to_camera": np.asarray(cam["world_to_camera"], dtype=np.float64)})
-        frames.append((cameras, np.asarray(frame["state"], dtype=np.float32)))
-    return frames
 
 
 def write_episode_with_rig(path, rig, out):
@@ -54,19 +37,6 @@ def write_episode_with_rig(path, rig, out):
     episode["rig"] = rig
     with open(out, "w") as f:
         json.dump(episode, f)
-
-
-def obs_dict(policy, history):
-    """history: list of (views, state) of n_obs_steps frames -> the reference's obs_dict (B = 1)."""
-    obs = {}
-    for rgb_key, pmp_key in zip(policy.rgb_keys, policy.pointmap_keys):
-        name = rgb_key[:-len("_plane")]
-        rgb = np.stack([v[name]["rgb"] for v, _ in history]).astype(np.float32) / np.float32(255)
-        pmp = np.stack([v[name]["pointmap"] for v, _ in history]).astype(np.float32)
-        obs[rgb_key] = rgb.transpose(0, 3, 1, 2)[None]
-        obs[pmp_key] = pmp.transpose(0, 3, 1, 2)[None]
-    obs[policy.lowdim_keys[0]] = np.stack([s for _, s in history])[None]
-    return obs
 
 
 def run_call(policy, history, noise, prefix, out):
