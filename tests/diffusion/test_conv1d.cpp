@@ -3,11 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstdlib>
 #include <random>
 #include <string>
 #include <vector>
 
+#include "../support/test_support.hpp"
 #include "remapdp/io/npy.hpp"
 #include "remapdp/nn/kernels/conv1d.hpp"
 
@@ -15,7 +15,7 @@ namespace remapdp::nn {
 namespace {
 
 std::string golden(const std::string& name) {
-  return std::string(std::getenv("REMAPDP_TEST_DATA")) + "/conv1d/" + name + ".npy";
+  return test::test_data("conv1d/" + name + ".npy");
 }
 
 struct Case {

@@ -1,10 +1,10 @@
 // DDPM / DDIM schedulers and the sampler loop against remapdp_reference.scheduler (torch float32).
 #include <gtest/gtest.h>
 
-#include <cstdlib>
 #include <string>
 #include <vector>
 
+#include "../support/test_support.hpp"
 #include "remapdp/diffusion/sampler.hpp"
 #include "remapdp/io/npy.hpp"
 
@@ -15,7 +15,7 @@ constexpr int kHorizon = 16, kActionDim = 14;
 constexpr std::size_t kSize = kHorizon * kActionDim;
 
 io::NpyArray golden(const std::string& name) {
-  return io::read_npy(std::string(std::getenv("REMAPDP_TEST_DATA")) + "/scheduler/" + name + ".npy");
+  return io::read_npy(test::test_data("scheduler/" + name + ".npy"));
 }
 
 // Runs the sampler with the recorded noise and a "model" that returns the recorded eps of each step.

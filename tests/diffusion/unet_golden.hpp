@@ -5,10 +5,10 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <string>
 #include <vector>
 
+#include "../support/test_support.hpp"
 #include "remapdp/io/npy.hpp"
 #include "remapdp/io/weights.hpp"
 #include "remapdp/nn/unet1d.hpp"
@@ -16,7 +16,7 @@
 namespace remapdp::nn::unet_golden {
 
 inline std::string path(const std::string& name) {
-  return std::string(std::getenv("REMAPDP_TEST_DATA")) + "/unet/" + name;
+  return test::test_data("unet/" + name);
 }
 
 struct Golden {

@@ -5,20 +5,16 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <string>
 #include <vector>
 
+#include "../support/test_support.hpp"
 #include "remapdp/io/npy.hpp"
 #include "remapdp/nn/tensor.hpp"
 
 namespace remapdp::nn::test {
 
-inline std::string test_data(const std::string& relative) {
-  const char* root = std::getenv("REMAPDP_TEST_DATA");
-  if (root == nullptr) throw Error("REMAPDP_TEST_DATA is not set (run the tests through ctest)");
-  return std::string(root) + "/" + relative;
-}
+using remapdp::test::test_data;
 
 // A float32 golden array with its shape.
 struct Golden {
