@@ -112,22 +112,33 @@ void BM_PolicyLoad(benchmark::State& state, nn::WeightFormat format, int threads
   for (auto _ : state) benchmark::DoNotOptimize(cached_policy(format, threads, true)->feature_dim());
 }
 
+void add_observe_counters(benchmark::State& state, const Policy& policy) {
+  add_stage_counter(state, "reproject_ms", policy.timings().reproject_ms);
+  add_stage_counter(state, "encode_ms", policy.timings().encode_ms);
+  add_stage_counter(state, "reencoded", policy.timings().frames_reencoded);
+}
+
+// The cached policy of (format, threads) with a full history and `sampler` warmed up.
+Policy& ready_to_predict(nn::WeightFormat format, int threads, diffusion::NoiseSource& noise,
+                         const SamplerOptions& sampler) {
+  Policy& policy = policy_for(format, threads);
+  fill_history(policy);
+  warm_up(policy, noise, sampler);
+  return policy;
+}
+
 void BM_Observe(benchmark::State& state, nn::WeightFormat format, int threads) {
   Policy& policy = policy_for(format, threads);
   fill_history(policy);
   for (auto _ : state) {
     observe_next(policy);
-    add_stage_counter(state, "reproject_ms", policy.timings().reproject_ms);
-    add_stage_counter(state, "encode_ms", policy.timings().encode_ms);
-    add_stage_counter(state, "reencoded", policy.timings().frames_reencoded);
+    add_observe_counters(state, policy);
   }
 }
 
 void BM_Predict(benchmark::State& state, nn::WeightFormat format, int threads, SamplerOptions sampler) {
-  Policy& policy = policy_for(format, threads);
-  fill_history(policy);
   diffusion::GaussianNoise noise(5);
-  warm_up(policy, noise, sampler);
+  Policy& policy = ready_to_predict(format, threads, noise, sampler);
   for (auto _ : state) {
     benchmark::DoNotOptimize(policy.predict(noise, sampler).executed.data());
     add_stage_counter(state, "sample_ms", policy.timings().sample_ms);
@@ -136,15 +147,12 @@ void BM_Predict(benchmark::State& state, nn::WeightFormat format, int threads, S
 
 // One control step: a new frame observed (older frames come from the cache), then a chunk.
 void BM_Call(benchmark::State& state, nn::WeightFormat format, int threads, SamplerOptions sampler) {
-  Policy& policy = policy_for(format, threads);
-  fill_history(policy);
   diffusion::GaussianNoise noise(5);
-  warm_up(policy, noise, sampler);
+  Policy& policy = ready_to_predict(format, threads, noise, sampler);
   for (auto _ : state) {
     observe_next(policy);
     benchmark::DoNotOptimize(policy.predict(noise, sampler).executed.data());
-    add_stage_counter(state, "reproject_ms", policy.timings().reproject_ms);
-    add_stage_counter(state, "encode_ms", policy.timings().encode_ms);
+    add_observe_counters(state, policy);
     add_stage_counter(state, "sample_ms", policy.timings().sample_ms);
   }
 }
