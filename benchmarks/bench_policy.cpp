@@ -17,8 +17,7 @@
 #include <string>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
+#include "bench_support.hpp"
 #include "remapdp/diffusion/noise.hpp"
 #include "remapdp/io/episode.hpp"
 #include "remapdp/io/seeded_model.hpp"
@@ -27,8 +26,6 @@
 namespace {
 
 using namespace remapdp;
-
-const std::string kSource = std::string(__FILE__).substr(0, std::string(__FILE__).rfind("/benchmarks/"));
 
 std::string env_or(const char* name, const std::string& fallback) {
   const char* value = std::getenv(name);
@@ -40,8 +37,7 @@ std::string model_path() {
   if (!given.empty()) return given;
   const std::string path = "/tmp/remapdp_bench_policy_published.rmap";
   if (!std::ifstream(path)) {
-    std::ifstream in(kSource + "/examples/data/published_model_config.json");
-    io::write_seeded_model(nlohmann::json::parse(in).at("model"), 1, io::DType::kF32, path);
+    io::write_seeded_model(bench::published_model_config(), 1, io::DType::kF32, path);
   }
   return path;
 }
@@ -53,7 +49,7 @@ struct Setup {
 
 const Setup& setup() {
   static const Setup s = [] {
-    Setup r{io::load_episode(env_or("REMAPDP_POLICY_EPISODE", kSource + "/examples/data/sample_episode/episode.json")),
+    Setup r{io::load_episode(env_or("REMAPDP_POLICY_EPISODE", bench::source_data("sample_episode/episode.json"))),
             {}};
     for (std::size_t f = 0; f < r.episode.frames.size(); ++f) r.frames.push_back(io::load_frame(r.episode, f));
     return r;

@@ -1,13 +1,12 @@
 // The observation geometry on the sample episode (four 320x240 RGB-D frames, ~307k pixels) and
 // the RoboTwin rig (three 224x224 views): back-projection, crop, voxel grid, one view, and the
 // whole observation. One thread.
-#include <cstdlib>
-#include <filesystem>
 #include <string>
 #include <vector>
 
 #include <benchmark/benchmark.h>
 
+#include "bench_support.hpp"
 #include "remapdp/geometry/rig.hpp"
 #include "remapdp/io/episode.hpp"
 
@@ -15,16 +14,10 @@ namespace {
 
 using namespace remapdp::geometry;
 
-// REMAPDP_SOURCE_DIR, else the tree this file was compiled from.
-std::string sample_episode() {
-  const char* source = std::getenv("REMAPDP_SOURCE_DIR");
-  const std::string root = source != nullptr ? source : std::filesystem::path(__FILE__).parent_path().parent_path().string();
-  return root + "/examples/data/sample_episode/episode.json";
-}
-
 // The frames stay loaded for the whole run; benchmarks only read them.
 const remapdp::io::LoadedFrame& frames() {
-  static const remapdp::io::LoadedFrame loaded = remapdp::io::load_frame(remapdp::io::load_episode(sample_episode()), 0);
+  static const remapdp::io::LoadedFrame loaded =
+      remapdp::io::load_frame(remapdp::io::load_episode(remapdp::bench::source_data("sample_episode/episode.json")), 0);
   return loaded;
 }
 

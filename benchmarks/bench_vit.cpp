@@ -6,7 +6,6 @@
 #include <time.h>
 
 #include <cstdio>
-#include <fstream>
 #include <memory>
 #include <random>
 #include <string>
@@ -14,6 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "bench_support.hpp"
 #include "remapdp/io/seeded_model.hpp"
 #include "remapdp/io/weights.hpp"
 #include "remapdp/nn/observation_encoder.hpp"
@@ -25,9 +25,7 @@ using namespace remapdp;
 // The published encoder with a tiny U-Net (not benchmarked here), written once per program.
 const io::Weights& published_encoder_weights() {
   static const io::Weights weights = [] {
-    const std::string source = std::string(__FILE__).substr(0, std::string(__FILE__).rfind("/benchmarks/"));
-    std::ifstream in(source + "/examples/data/published_model_config.json");
-    nlohmann::json model = nlohmann::json::parse(in).at("model");
+    nlohmann::json model = bench::published_model_config();
     model["unet"]["down_dims"] = {8, 16, 32};
     model["unet"]["n_groups"] = 4;
     const std::string path = "/tmp/remapdp_bench_vit_" + std::to_string(::getpid()) + ".rmap";
