@@ -1,12 +1,10 @@
-// Helpers of the io tests: fixture paths, whole-file bytes, and small hand-built .rmap files.
+// Helpers of the io tests: fixture paths, fields of a file's bytes, and small hand-built .rmap files.
 #pragma once
 
 #include <gtest/gtest.h>
 
 #include <cstdint>
 #include <cstring>
-#include <fstream>
-#include <iterator>
 #include <string>
 #include <vector>
 
@@ -20,25 +18,14 @@ inline std::string fixture(const std::string& relative) { return remapdp::test::
 // A scratch path of this test binary, unique per test name.
 inline std::string scratch(const std::string& name) { return remapdp::test::test_data("io_scratch_" + name); }
 
-inline std::vector<char> read_bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(path + ": cannot read");
-  return std::vector<char>((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
-inline void write_bytes(const std::string& path, const std::vector<char>& bytes) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  if (!out) throw Error(path + ": cannot write");
-}
-
 template <typename T>
-T read_at(const std::vector<char>& bytes, std::size_t at) {
+T read_at(const std::string& bytes, std::size_t at) {
   T value;
   std::memcpy(&value, bytes.data() + at, sizeof value);
   return value;
 }
 template <typename T>
-void write_at(std::vector<char>& bytes, std::size_t at, T value) {
+void write_at(std::string& bytes, std::size_t at, T value) {
   std::memcpy(bytes.data() + at, &value, sizeof value);
 }
 
@@ -46,7 +33,7 @@ void write_at(std::vector<char>& bytes, std::size_t at, T value) {
 struct EntryFields {
   std::size_t dtype, offset, size, checksum;
 };
-inline EntryFields entry_fields(const std::vector<char>& bytes, std::size_t index) {
+inline EntryFields entry_fields(const std::string& bytes, std::size_t index) {
   std::size_t at = read_at<std::uint64_t>(bytes, 32);  // table_offset
   for (std::size_t i = 0;; ++i) {
     at += 4 + read_at<std::uint32_t>(bytes, at);
@@ -56,7 +43,7 @@ inline EntryFields entry_fields(const std::vector<char>& bytes, std::size_t inde
     at += 24;
   }
 }
-inline std::size_t data_offset(const std::vector<char>& bytes) { return read_at<std::uint64_t>(bytes, 48); }
+inline std::size_t data_offset(const std::string& bytes) { return read_at<std::uint64_t>(bytes, 48); }
 
 // Three tensors: "a.weight" f32 [4, 40] (640 bytes), "b.bias" f32 [5], "c.weight" bf16 [2, 3].
 inline std::string write_small_file(const std::string& path) {

@@ -35,11 +35,11 @@ TEST(Inspect, VerifyChecksEveryChecksum) {
 }
 
 TEST(Inspect, VerifyFailsOnACorruptFileNamingTheTensor) {
-  std::vector<char> bytes = test::read_bytes(fixture("small_f32.rmap"));
+  std::string bytes = remapdp::test::read_bytes(fixture("small_f32.rmap"));
   const auto first = test::entry_fields(bytes, 0);
   bytes[test::data_offset(bytes) + test::read_at<std::uint64_t>(bytes, first.offset)] ^= 0x01;
   const std::string path = test::scratch("corrupt.rmap");
-  test::write_bytes(path, bytes);
+  remapdp::test::write_bytes(path, bytes);
   const CliResult run = run_cli_interleaved("inspect --verify '" + path + "'");
   EXPECT_EQ(run.status, 1) << run.output;
   EXPECT_THAT(run.output, ContainsRegex("remapdp: error: .*corrupt.rmap: tensor '[^']+' fails its checksum"));

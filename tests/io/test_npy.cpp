@@ -12,10 +12,10 @@
 namespace remapdp::io {
 namespace {
 
+using remapdp::test::read_bytes;
+using remapdp::test::write_bytes;
 using test::fixture;
-using test::read_bytes;
 using test::scratch;
-using test::write_bytes;
 using ::testing::HasSubstr;
 
 TEST(Npy, RoundTripKeepsDtypeShapeAndValues) {
@@ -60,8 +60,8 @@ TEST(Npy, RefusesFortranOrder) {
 }
 
 TEST(Npy, RefusesBadMagicAndTruncatedData) {
-  std::vector<char> bytes = read_bytes(fixture("numpy_f32.npy"));
-  std::vector<char> truncated(bytes.begin(), bytes.end() - 4);
+  std::string bytes = read_bytes(fixture("numpy_f32.npy"));
+  std::string truncated(bytes.begin(), bytes.end() - 4);
   write_bytes(scratch("truncated.npy"), truncated);
   EXPECT_THAT([] { read_npy(scratch("truncated.npy")); },
               ::testing::ThrowsMessage<Error>(HasSubstr(".npy data holds 92 bytes, shape needs 96")));

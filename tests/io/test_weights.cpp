@@ -14,16 +14,16 @@
 namespace remapdp::io {
 namespace {
 
+using remapdp::test::read_bytes;
+using remapdp::test::write_bytes;
 using test::read_at;
-using test::read_bytes;
 using test::scratch;
 using test::write_at;
-using test::write_bytes;
 using test::write_small_file;
 using ::testing::HasSubstr;
 
 // Opening `bytes` (written to a scratch file) must throw an Error whose message contains `expected`.
-void expect_open_refused(const std::string& name, const std::vector<char>& bytes, const std::string& expected) {
+void expect_open_refused(const std::string& name, const std::string& bytes, const std::string& expected) {
   const std::string path = scratch(name);
   write_bytes(path, bytes);
   try {
@@ -35,7 +35,7 @@ void expect_open_refused(const std::string& name, const std::vector<char>& bytes
   }
 }
 
-std::vector<char> small_file_bytes(const std::string& name) { return read_bytes(write_small_file(scratch(name))); }
+std::string small_file_bytes(const std::string& name) { return read_bytes(write_small_file(scratch(name))); }
 
 TEST(Crc32, MatchesZlibOnTheStandardCheckString) {
   const std::string text = "123456789";
@@ -134,13 +134,13 @@ TEST(WeightsOpen, RefusesAMissingFile) {
 }
 
 TEST(WeightsOpen, RefusesAFileShorterThanTheHeader) {
-  std::vector<char> bytes = small_file_bytes("tiny_src");
+  std::string bytes = small_file_bytes("tiny_src");
   bytes.resize(40);
   expect_open_refused("tiny", bytes, "truncated .rmap file: 40 bytes, the header alone needs 64");
 }
 
 TEST(WeightsOpen, RefusesATruncatedFile) {
-  std::vector<char> bytes = small_file_bytes("truncated_src");
+  std::string bytes = small_file_bytes("truncated_src");
   const std::size_t full = bytes.size();
   bytes.resize(full - 10);
   expect_open_refused("truncated", bytes,
@@ -149,31 +149,31 @@ TEST(WeightsOpen, RefusesATruncatedFile) {
 }
 
 TEST(WeightsOpen, RefusesTrailingBytes) {
-  std::vector<char> bytes = small_file_bytes("trailing_src");
+  std::string bytes = small_file_bytes("trailing_src");
   bytes.resize(bytes.size() + 3, '\0');
   expect_open_refused("trailing", bytes, "3 bytes of unexpected data after the tensor data");
 }
 
 TEST(WeightsOpen, RefusesAWrongMagic) {
-  std::vector<char> bytes = small_file_bytes("magic_src");
+  std::string bytes = small_file_bytes("magic_src");
   bytes[1] = 'G';
   expect_open_refused("magic", bytes, "not a .rmap file (bad magic)");
 }
 
 TEST(WeightsOpen, RefusesAnotherVersion) {
-  std::vector<char> bytes = small_file_bytes("version_src");
+  std::string bytes = small_file_bytes("version_src");
   write_at<std::uint32_t>(bytes, 8, 2);
   expect_open_refused("version", bytes, "unsupported .rmap version 2 (this reader reads version 1)");
 }
 
 TEST(WeightsOpen, RefusesMetadataThatIsNotJson) {
-  std::vector<char> bytes = small_file_bytes("json_src");
+  std::string bytes = small_file_bytes("json_src");
   bytes[read_at<std::uint64_t>(bytes, 16)] = '[';
   expect_open_refused("json", bytes, "metadata block is not valid JSON");
 }
 
 TEST(WeightsOpen, RefusesATensorPastTheEndOfTheData) {
-  std::vector<char> bytes = small_file_bytes("past_end_src");
+  std::string bytes = small_file_bytes("past_end_src");
   const auto c = test::entry_fields(bytes, 2);
   const std::uint64_t data_size = read_at<std::uint64_t>(bytes, 56);
   write_at<std::uint64_t>(bytes, c.offset, data_size);  // aligned, but its 12 bytes lie beyond the end
@@ -182,7 +182,7 @@ TEST(WeightsOpen, RefusesATensorPastTheEndOfTheData) {
 }
 
 TEST(WeightsOpen, RefusesOverlappingTensors) {
-  std::vector<char> bytes = small_file_bytes("overlap_src");
+  std::string bytes = small_file_bytes("overlap_src");
   const auto b = test::entry_fields(bytes, 1);
   write_at<std::uint64_t>(bytes, b.offset, 64);  // inside a.weight's 640 bytes
   expect_open_refused("overlap", bytes,
@@ -191,27 +191,27 @@ TEST(WeightsOpen, RefusesOverlappingTensors) {
 }
 
 TEST(WeightsOpen, RefusesAMisalignedTensor) {
-  std::vector<char> bytes = small_file_bytes("misaligned_src");
+  std::string bytes = small_file_bytes("misaligned_src");
   const auto b = test::entry_fields(bytes, 1);
   write_at<std::uint64_t>(bytes, b.offset, read_at<std::uint64_t>(bytes, b.offset) + 4);
   expect_open_refused("misaligned", bytes, "tensor 'b.bias' at data offset 644 is not 64-byte aligned");
 }
 
 TEST(WeightsOpen, RefusesALengthThatDisagreesWithDtypeAndShape) {
-  std::vector<char> bytes = small_file_bytes("length_src");
+  std::string bytes = small_file_bytes("length_src");
   const auto c = test::entry_fields(bytes, 2);
   write_at<std::uint32_t>(bytes, c.dtype, static_cast<std::uint32_t>(DType::kF32));
   expect_open_refused("length", bytes, "tensor 'c.weight' holds 12 bytes, but dtype f32 and shape [2, 3] need 24");
 }
 
 TEST(WeightsOpen, RefusesAnUnknownDtype) {
-  std::vector<char> bytes = small_file_bytes("dtype_src");
+  std::string bytes = small_file_bytes("dtype_src");
   write_at<std::uint32_t>(bytes, test::entry_fields(bytes, 0).dtype, 9);
   expect_open_refused("dtype", bytes, "tensor 'a.weight' has unknown dtype code 9");
 }
 
 TEST(WeightsOpen, RefusesATableEntryCutOffByTheTableEnd) {
-  std::vector<char> bytes = small_file_bytes("cutoff_src");
+  std::string bytes = small_file_bytes("cutoff_src");
   write_at<std::uint32_t>(bytes, 12, 4);  // tensor_count one more than the table holds
   expect_open_refused("cutoff", bytes, "tensor table ends inside an entry");
 }
@@ -219,14 +219,14 @@ TEST(WeightsOpen, RefusesATableEntryCutOffByTheTableEnd) {
 // Random byte flips in the header, metadata and table: each file is refused with an Error, or opens
 // into views that all lie inside the file.
 TEST(WeightsOpen, CorruptedHeadersAndTablesAreRefusedOrStayInBounds) {
-  const std::vector<char> original = small_file_bytes("mutate_src");
+  const std::string original = small_file_bytes("mutate_src");
   const std::size_t structure = test::data_offset(original);
   const std::string path = scratch("mutate");
   std::uint64_t state = 12345;
   const auto next = [&] { return state = state * 6364136223846793005ull + 1442695040888963407ull; };
   int refused = 0;
   for (int trial = 0; trial < 300; ++trial) {
-    std::vector<char> bytes = original;
+    std::string bytes = original;
     for (int k = 0, flips = 1 + static_cast<int>(next() >> 62); k < flips; ++k) {
       bytes[(next() >> 33) % structure] ^= static_cast<char>(1 + (next() >> 56) % 255);
     }
@@ -247,7 +247,7 @@ TEST(WeightsOpen, CorruptedHeadersAndTablesAreRefusedOrStayInBounds) {
 }
 
 TEST(WeightsVerify, NamesTheTensorWhoseChecksumFails) {
-  std::vector<char> bytes = small_file_bytes("checksum_src");
+  std::string bytes = small_file_bytes("checksum_src");
   const auto b = test::entry_fields(bytes, 1);
   bytes[test::data_offset(bytes) + read_at<std::uint64_t>(bytes, b.offset) + 2] ^= 0x10;
   const std::string path = scratch("checksum");

@@ -5,8 +5,6 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <string>
 
 #include "../support/test_support.hpp"
@@ -14,15 +12,6 @@
 namespace remapdp::test {
 
 inline std::string small_golden(const std::string& name) { return test_data("policy/small/" + name); }
-
-inline std::string read_bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-inline void write_bytes(const std::string& path, const std::string& bytes) {
-  std::ofstream(path, std::ios::binary) << bytes;
-}
 
 // A fresh, empty folder named for the running test.
 inline std::string scratch_dir() {

@@ -1,4 +1,4 @@
-// Shared by the test suites: paths handed in by CTest, running the CLI, comparing arrays.
+// Shared by the test suites: paths handed in by CTest, whole-file bytes, running the CLI, comparing arrays.
 #pragma once
 
 #include <sys/wait.h>
@@ -8,6 +8,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -23,6 +25,18 @@ inline std::string env(const char* name) {
 }
 inline std::string source_path(const std::string& relative) { return env("REMAPDP_SOURCE_DIR") + "/" + relative; }
 inline std::string test_data(const std::string& relative) { return env("REMAPDP_TEST_DATA") + "/" + relative; }
+
+// A file's whole contents, to edit and write back with write_bytes.
+inline std::string read_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path + ": cannot read");
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+inline void write_bytes(const std::string& path, const std::string& bytes) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  if (!out) throw Error(path + ": cannot write");
+}
 
 struct CliResult {
   int status;
