@@ -35,19 +35,19 @@ inline constexpr __mmask16 kAllLanes = 0xffff;
 
 // e^x for x <= 20, clamped below at -87: vector_math's Cephes parts finished as r^2 p + (1 + r),
 // the rounding exp_avx2 below shares (vector_math's exp_avx512 adds the 1 last, other bits).
-REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE __m512 exp_avx512(__m512 x) {
+REMAPDP_TARGET_AVX512 REMAPDP_CONV1D_INLINE __m512 exp_avx512(__m512 x) {
   const kernels::ExpParts e = kernels::exp_parts_avx512(_mm512_maskz_max_ps(kAllLanes, x, _mm512_set1_ps(-87.0f)));
   const __m512 y = _mm512_fmadd_ps(_mm512_mul_ps(e.p, e.r), e.r, _mm512_add_ps(e.r, _mm512_set1_ps(1.0f)));
   return _mm512_maskz_scalef_ps(kAllLanes, y, e.n);
 }
 
-REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE __m512 mish_avx512(__m512 x) {
+REMAPDP_TARGET_AVX512 REMAPDP_CONV1D_INLINE __m512 mish_avx512(__m512 x) {
   const __m512 e = exp_avx512(_mm512_maskz_min_ps(kAllLanes, x, _mm512_set1_ps(kMishLinearFrom)));
   const __m512 n = _mm512_mul_ps(e, _mm512_add_ps(e, _mm512_set1_ps(2.0f)));
   return _mm512_mul_ps(x, _mm512_div_ps(n, _mm512_add_ps(n, _mm512_set1_ps(2.0f))));
 }
 
-REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE __m256 exp_avx2(__m256 x) {
+REMAPDP_TARGET_AVX2 REMAPDP_CONV1D_INLINE __m256 exp_avx2(__m256 x) {
   x = _mm256_max_ps(x, _mm256_set1_ps(-87.0f));
   const __m256 n = _mm256_round_ps(_mm256_mul_ps(x, _mm256_set1_ps(1.44269504088896341f)),
                                    _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
@@ -65,14 +65,14 @@ REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE __m256 exp_avx2(__m256 x) {
   return _mm256_mul_ps(p, _mm256_castsi256_ps(bits));
 }
 
-REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE __m256 mish_avx2(__m256 x) {
+REMAPDP_TARGET_AVX2 REMAPDP_CONV1D_INLINE __m256 mish_avx2(__m256 x) {
   const __m256 e = exp_avx2(_mm256_min_ps(x, _mm256_set1_ps(kMishLinearFrom)));
   const __m256 n = _mm256_mul_ps(e, _mm256_add_ps(e, _mm256_set1_ps(2.0f)));
   return _mm256_mul_ps(x, _mm256_div_ps(n, _mm256_add_ps(n, _mm256_set1_ps(2.0f))));
 }
 
 // y = Mish(x * scale[c] + shift[c]) over rows of `channels` (a multiple of the vector width).
-REMAPDP_CONV1D_AVX512 inline void scale_shift_mish_avx512(float* x, std::size_t rows, std::size_t channels,
+REMAPDP_TARGET_AVX512 inline void scale_shift_mish_avx512(float* x, std::size_t rows, std::size_t channels,
                                                           const float* scale, const float* shift) {
   for (std::size_t r = 0; r < rows; ++r, x += channels) {
     for (std::size_t c = 0; c < channels; c += 16) {
@@ -82,7 +82,7 @@ REMAPDP_CONV1D_AVX512 inline void scale_shift_mish_avx512(float* x, std::size_t 
     }
   }
 }
-REMAPDP_CONV1D_AVX2 inline void scale_shift_mish_avx2(float* x, std::size_t rows, std::size_t channels,
+REMAPDP_TARGET_AVX2 inline void scale_shift_mish_avx2(float* x, std::size_t rows, std::size_t channels,
                                                      const float* scale, const float* shift) {
   for (std::size_t r = 0; r < rows; ++r, x += channels) {
     for (std::size_t c = 0; c < channels; c += 8) {

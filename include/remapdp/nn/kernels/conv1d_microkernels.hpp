@@ -19,10 +19,9 @@
 #if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>
 #define REMAPDP_CONV1D_X86 1
-#define REMAPDP_CONV1D_AVX512 __attribute__((target("avx512f,avx512bw,avx512dq,avx512vl,fma")))
-#define REMAPDP_CONV1D_AVX2 __attribute__((target("avx2,fma")))
-#define REMAPDP_CONV1D_AVX512_BF16 __attribute__((target("avx512f,avx512bw,avx512dq,avx512vl,avx512bf16,fma")))
 #endif
+
+#include "remapdp/core/target_attributes.hpp"
 
 namespace remapdp::nn::conv1d_detail {
 
@@ -115,15 +114,15 @@ void microkernel_scalar(const void* weights, std::size_t interleave, const float
 
 // The loops over taps, positions and blocks are unrolled at compile time (index sequences), so
 // each accumulator stays in a register and taps that feed no output of the chunk cost nothing.
-REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE __m512 load16(const float* w) { return _mm512_loadu_ps(w); }
-REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE __m512 load16(const std::uint16_t* w) {
+REMAPDP_TARGET_AVX512 REMAPDP_CONV1D_INLINE __m512 load16(const float* w) { return _mm512_loadu_ps(w); }
+REMAPDP_TARGET_AVX512 REMAPDP_CONV1D_INLINE __m512 load16(const std::uint16_t* w) {
   const __m256i half = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(w));
   // The maskz forms: GCC 12 warns about the undefined source operand of the unmasked ones.
   const __m512i wide = _mm512_maskz_cvtepu16_epi32(__mmask16(0xffff), half);
   return _mm512_castsi512_ps(_mm512_maskz_slli_epi32(__mmask16(0xffff), wide, 16));
 }
-REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE __m256 load8(const float* w) { return _mm256_loadu_ps(w); }
-REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE __m256 load8(const std::uint16_t* w) {
+REMAPDP_TARGET_AVX2 REMAPDP_CONV1D_INLINE __m256 load8(const float* w) { return _mm256_loadu_ps(w); }
+REMAPDP_TARGET_AVX2 REMAPDP_CONV1D_INLINE __m256 load8(const std::uint16_t* w) {
   const __m128i half = _mm_loadu_si128(reinterpret_cast<const __m128i*>(w));
   return _mm256_castsi256_ps(_mm256_slli_epi32(_mm256_cvtepu16_epi32(half), 16));
 }
@@ -135,7 +134,7 @@ REMAPDP_CONV1D_INLINE void prefetch_ahead(const W* w) {
 
 // One (tap, chunk output) pair: broadcast its input once, one FMA per block.
 template <int Chunk, int P, int C, int... Bs>
-REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE void position_avx512(__m512* acc, const __m512* wk, const float* x,
+REMAPDP_TARGET_AVX512 REMAPDP_CONV1D_INLINE void position_avx512(__m512* acc, const __m512* wk, const float* x,
                                                                   std::integer_sequence<int, Bs...>) {
   if constexpr (P >= 0) {
     const __m512 xp = _mm512_set1_ps(x[P]);
@@ -143,7 +142,7 @@ REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE void position_avx512(__m512* acc, co
   }
 }
 template <int Chunk, int P, int C, int... Bs>
-REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE void position_avx2(__m256* acc, const __m256* wk, const float* x,
+REMAPDP_TARGET_AVX2 REMAPDP_CONV1D_INLINE void position_avx2(__m256* acc, const __m256* wk, const float* x,
                                                              std::integer_sequence<int, Bs...>) {
   if constexpr (P >= 0) {
     const __m256 xp = _mm256_set1_ps(x[P]);
@@ -152,7 +151,7 @@ REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE void position_avx2(__m256* acc, const 
 }
 
 template <typename Taps, int Chunk, int K, typename W, int... Bs, int... Cs>
-REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE void tap_avx512(__m512* acc, const W* w, std::size_t tap_step,
+REMAPDP_TARGET_AVX512 REMAPDP_CONV1D_INLINE void tap_avx512(__m512* acc, const W* w, std::size_t tap_step,
                                                              const float* x, std::integer_sequence<int, Bs...> blocks,
                                                              std::integer_sequence<int, Cs...>) {
   (prefetch_ahead(w + K * tap_step + Bs * kLanes), ...);
@@ -160,7 +159,7 @@ REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE void tap_avx512(__m512* acc, const W
   (position_avx512<Chunk, input_of<Taps, Chunk>(Cs, K), Cs>(acc, wk, x, blocks), ...);
 }
 template <typename Taps, int Chunk, int K, typename W, int... Bs, int... Cs>
-REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE void tap_avx2(__m256* acc, const W* w, std::size_t tap_step,
+REMAPDP_TARGET_AVX2 REMAPDP_CONV1D_INLINE void tap_avx2(__m256* acc, const W* w, std::size_t tap_step,
                                                         const float* x, std::integer_sequence<int, Bs...> blocks,
                                                         std::integer_sequence<int, Cs...>) {
   (prefetch_ahead(w + K * tap_step + Bs * kLanes), ...);
@@ -169,7 +168,7 @@ REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE void tap_avx2(__m256* acc, const W* w,
 }
 
 template <typename Taps, int Chunk, typename W, int... Ks, typename Blocks>
-REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE void channels_avx512(__m512* acc, const W* w, std::size_t tap_step,
+REMAPDP_TARGET_AVX512 REMAPDP_CONV1D_INLINE void channels_avx512(__m512* acc, const W* w, std::size_t tap_step,
                                                                   const float* x, std::size_t in_channels,
                                                                   std::size_t x_stride,
                                                                   std::integer_sequence<int, Ks...>,
@@ -179,7 +178,7 @@ REMAPDP_CONV1D_AVX512 REMAPDP_CONV1D_INLINE void channels_avx512(__m512* acc, co
   }
 }
 template <typename Taps, int Chunk, typename W, int... Ks, typename Blocks>
-REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE void channels_avx2(__m256* acc, const W* w, std::size_t tap_step,
+REMAPDP_TARGET_AVX2 REMAPDP_CONV1D_INLINE void channels_avx2(__m256* acc, const W* w, std::size_t tap_step,
                                                              const float* x, std::size_t in_channels,
                                                              std::size_t x_stride, std::integer_sequence<int, Ks...>,
                                                              Blocks blocks) {
@@ -190,7 +189,7 @@ REMAPDP_CONV1D_AVX2 REMAPDP_CONV1D_INLINE void channels_avx2(__m256* acc, const 
 
 // NB * Chunk <= 16 accumulators, plus NB weight vectors and a broadcast, in 32 registers.
 template <typename Taps, int Chunk, int NB, typename W>
-REMAPDP_CONV1D_AVX512 void microkernel_avx512(const void* weights, std::size_t interleave, const float* x,
+REMAPDP_TARGET_AVX512 void microkernel_avx512(const void* weights, std::size_t interleave, const float* x,
                                                std::size_t in_channels, std::size_t x_stride, float* out) {
   __m512 acc[NB * Chunk];
   for (int c = 0; c < NB * Chunk; ++c) acc[c] = _mm512_setzero_ps();
@@ -201,7 +200,7 @@ REMAPDP_CONV1D_AVX512 void microkernel_avx512(const void* weights, std::size_t i
 
 // NB * Chunk <= 8 accumulators (16 registers); the two 8-lane halves of a block are two passes.
 template <typename Taps, int Chunk, int NB, typename W>
-REMAPDP_CONV1D_AVX2 void microkernel_avx2(const void* weights, std::size_t interleave, const float* x,
+REMAPDP_TARGET_AVX2 void microkernel_avx2(const void* weights, std::size_t interleave, const float* x,
                                           std::size_t in_channels, std::size_t x_stride, float* out) {
   for (int half = 0; half < 2; ++half) {
     __m256 acc[NB * Chunk];
@@ -216,7 +215,7 @@ REMAPDP_CONV1D_AVX2 void microkernel_avx2(const void* weights, std::size_t inter
 // bf16-dot: one vdpbf16ps adds two input channels' products per lane, so a weight vector holds
 // 16 lanes x 2 channels and each (tap, chunk output) broadcasts one pair of inputs.
 template <int Chunk, int P, int C, int... Bs>
-REMAPDP_CONV1D_AVX512_BF16 REMAPDP_CONV1D_INLINE void position_dot(__m512* acc, const __m512bh* wk,
+REMAPDP_TARGET_AVX512_BF16 REMAPDP_CONV1D_INLINE void position_dot(__m512* acc, const __m512bh* wk,
                                                                     const std::uint32_t* x,
                                                                     std::integer_sequence<int, Bs...>) {
   if constexpr (P >= 0) {
@@ -226,7 +225,7 @@ REMAPDP_CONV1D_AVX512_BF16 REMAPDP_CONV1D_INLINE void position_dot(__m512* acc, 
 }
 
 template <typename Taps, int Chunk, int K, int... Bs, int... Cs>
-REMAPDP_CONV1D_AVX512_BF16 REMAPDP_CONV1D_INLINE void tap_dot(__m512* acc, const std::uint16_t* w,
+REMAPDP_TARGET_AVX512_BF16 REMAPDP_CONV1D_INLINE void tap_dot(__m512* acc, const std::uint16_t* w,
                                                                std::size_t tap_step, const std::uint32_t* x,
                                                                std::integer_sequence<int, Bs...> blocks,
                                                                std::integer_sequence<int, Cs...>) {
@@ -236,7 +235,7 @@ REMAPDP_CONV1D_AVX512_BF16 REMAPDP_CONV1D_INLINE void tap_dot(__m512* acc, const
 }
 
 template <typename Taps, int Chunk, int... Ks, typename Blocks>
-REMAPDP_CONV1D_AVX512_BF16 REMAPDP_CONV1D_INLINE void channels_dot(__m512* acc, const std::uint16_t* w,
+REMAPDP_TARGET_AVX512_BF16 REMAPDP_CONV1D_INLINE void channels_dot(__m512* acc, const std::uint16_t* w,
                                                                     std::size_t tap_step, const std::uint32_t* x,
                                                                     std::size_t in_pairs, std::size_t x_stride,
                                                                     std::integer_sequence<int, Ks...>, Blocks blocks) {
@@ -246,7 +245,7 @@ REMAPDP_CONV1D_AVX512_BF16 REMAPDP_CONV1D_INLINE void channels_dot(__m512* acc, 
 }
 
 template <typename Taps, int Chunk, int NB>
-REMAPDP_CONV1D_AVX512_BF16 void microkernel_avx512_dot(const void* weights, std::size_t interleave,
+REMAPDP_TARGET_AVX512_BF16 void microkernel_avx512_dot(const void* weights, std::size_t interleave,
                                                        const std::uint32_t* x, std::size_t in_pairs,
                                                        std::size_t x_stride, float* out) {
   __m512 acc[NB * Chunk];

@@ -21,6 +21,7 @@
 
 #include "remapdp/core/bf16.hpp"
 #include "remapdp/core/cpu_features.hpp"
+#include "remapdp/core/target_attributes.hpp"
 
 namespace remapdp::nn::kernels {
 
@@ -90,8 +91,6 @@ void microkernel_scalar(const MicroTile& t) {
 }
 
 #ifdef REMAPDP_X86
-#define REMAPDP_TARGET_AVX512 __attribute__((target("avx512f,avx512bw,avx512dq,avx512vl,fma")))
-#define REMAPDP_TARGET_AVX2 __attribute__((target("avx2,fma")))
 // GCC 12's intrinsics headers initialise _mm512_undefined_* from themselves, which -Wall reports.
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic push
@@ -169,8 +168,6 @@ REMAPDP_TARGET_AVX512 void microkernel_avx512(const MicroTile& t) {
   }
   store_tile_avx512<M>(t, acc0, acc1, mask0, mask1);
 }
-
-#define REMAPDP_TARGET_AVX512_BF16 __attribute__((target("avx512f,avx512bw,avx512dq,avx512vl,avx512bf16,fma")))
 
 // AVX512-BF16: M (<= 14) rows x 32 columns; per k-pair one 32-bit broadcast of A's two bf16 values
 // and two vdpbf16ps per row. kc is even (A rows and B panels are zero-padded to even K).
