@@ -166,7 +166,7 @@ namespace conv1d_detail {
 
 template <typename Taps, typename W, int Chunk, int NB>
 Microkernel pick(Isa isa) {
-#if defined(REMAPDP_CONV1D_X86)
+#if defined(REMAPDP_X86)
   if (isa == Isa::kAvx512) return &microkernel_avx512<Taps, Chunk, NB, W>;
   if (isa == Isa::kAvx2) {
     if constexpr (Chunk * NB <= 8) return &microkernel_avx2<Taps, Chunk, NB, W>;
@@ -209,7 +209,7 @@ Microkernel pick(const PackedConv1d& conv, Isa isa, int chunk, int nb) {
   return pick<ConvTaps<1, 1>, W>(isa, chunk, nb);
 }
 
-#if defined(REMAPDP_CONV1D_X86)
+#if defined(REMAPDP_X86)
 template <typename Taps, int Chunk>
 DotMicrokernel pick_dot(int nb) {
   if constexpr (Chunk <= 1) if (nb == 16) return &microkernel_avx512_dot<Taps, Chunk, 16>;
@@ -307,7 +307,7 @@ inline void pad_input_pairs(const float* x, std::size_t in, int length, int pad,
 // One dot microkernel call (the format is only constructed where AVX512-BF16 runs).
 inline void run_dot(const PackedConv1d& conv, int chunk, int count, int block, const std::uint32_t* x,
                     std::size_t in_pairs, std::size_t stride, float* acc) {
-#if defined(REMAPDP_CONV1D_X86)
+#if defined(REMAPDP_X86)
   pick_dot(conv, chunk, count)(conv.block_weights(block), std::size_t(conv.interleave()), x, in_pairs, stride, acc);
 #else
   (void)conv, (void)chunk, (void)count, (void)block, (void)x, (void)in_pairs, (void)stride, (void)acc;

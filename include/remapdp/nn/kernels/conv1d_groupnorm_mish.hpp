@@ -28,7 +28,7 @@ inline float mish_scalar(float x) {
   return x * (n / (n + 2.0f));
 }
 
-#if defined(REMAPDP_CONV1D_X86)
+#if defined(REMAPDP_X86)
 
 // All lanes: the maskz forms, since GCC 12 warns about the undefined source of the unmasked ones.
 inline constexpr __mmask16 kAllLanes = 0xffff;
@@ -93,7 +93,7 @@ REMAPDP_TARGET_AVX2 inline void scale_shift_mish_avx2(float* x, std::size_t rows
   }
 }
 
-#endif  // REMAPDP_CONV1D_X86
+#endif  // REMAPDP_X86
 
 inline void scale_shift_mish_scalar(float* x, std::size_t rows, std::size_t channels, const float* scale,
                                     const float* shift) {
@@ -138,7 +138,7 @@ inline void group_norm_mish(float* x, std::size_t length, std::size_t channels, 
       shift[c] = beta[c] - scale[c] * float(mean);
     }
   }
-#if defined(REMAPDP_CONV1D_X86)
+#if defined(REMAPDP_X86)
   using namespace conv1d_detail;
   if (isa == Isa::kAvx512 && channels % 16 == 0) return scale_shift_mish_avx512(x, length, channels, scale, shift);
   if (isa != Isa::kScalar && channels % 8 == 0) return scale_shift_mish_avx2(x, length, channels, scale, shift);

@@ -16,11 +16,6 @@
 #include <cstring>
 #include <utility>
 
-#if defined(__x86_64__) || defined(__i386__)
-#include <immintrin.h>
-#define REMAPDP_CONV1D_X86 1
-#endif
-
 #include "remapdp/core/target_attributes.hpp"
 
 namespace remapdp::nn::conv1d_detail {
@@ -108,7 +103,7 @@ void microkernel_scalar(const void* weights, std::size_t interleave, const float
   }
 }
 
-#if defined(REMAPDP_CONV1D_X86)
+#if defined(REMAPDP_X86)
 
 #define REMAPDP_CONV1D_INLINE inline __attribute__((always_inline))
 
@@ -256,6 +251,6 @@ REMAPDP_TARGET_AVX512_BF16 void microkernel_avx512_dot(const void* weights, std:
   for (int c = 0; c < NB * Chunk; ++c) _mm512_storeu_ps(out + c * kLanes, acc[c]);
 }
 
-#endif  // REMAPDP_CONV1D_X86
+#endif  // REMAPDP_X86
 
 }  // namespace remapdp::nn::conv1d_detail

@@ -14,11 +14,6 @@
 #include <type_traits>
 #include <utility>
 
-#if defined(__x86_64__) || defined(__i386__)
-#include <immintrin.h>
-#define REMAPDP_X86 1
-#endif
-
 #include "remapdp/core/bf16.hpp"
 #include "remapdp/core/cpu_features.hpp"
 #include "remapdp/core/target_attributes.hpp"
