@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <random>
 #include <string>
 #include <vector>
@@ -37,11 +38,11 @@ Case random_case(Conv1dKind kind, int in, int out, int kernel, int length, unsig
   return c;
 }
 
-PackedConv1d pack(const Case& c, WeightFormat format) {
+PackedConv1d pack(const Case& c, WeightFormat format, ThreadPool* pool = nullptr) {
   if (c.kind == Conv1dKind::kUpsample) {
-    return PackedConv1d::conv_transpose(c.weight.data(), c.bias.data(), c.in, c.out, format, c.length);
+    return PackedConv1d::conv_transpose(c.weight.data(), c.bias.data(), c.in, c.out, format, c.length, pool);
   }
-  return PackedConv1d::conv(c.weight.data(), c.bias.data(), c.out, c.in, c.kernel, c.kind, format, c.length);
+  return PackedConv1d::conv(c.weight.data(), c.bias.data(), c.out, c.in, c.kernel, c.kind, format, c.length, pool);
 }
 
 std::vector<float> run(const PackedConv1d& conv, const Case& c, int threads, Isa isa = cpu_features().best_isa()) {
@@ -192,6 +193,24 @@ TEST(Conv1d, OneTwoAndThreeThreadsGiveTheSameBits) {
   const std::vector<float> one = run(conv, c, 1);
   EXPECT_EQ(run(conv, c, 2), one);
   EXPECT_EQ(run(conv, c, 3), one);
+}
+
+// Packing on a pool splits the groups between threads, each zeroing its own padding first.
+TEST(Conv1d, PackingOnAPoolGivesTheSameWeights) {
+  ThreadPool pool(3);
+  std::vector<WeightFormat> formats = {WeightFormat::kF32, WeightFormat::kBF16};
+  if (weight_format_supported(WeightFormat::kBF16Dot, cpu_features().best_isa())) {
+    formats.push_back(WeightFormat::kBF16Dot);
+  }
+  for (const Case& c : random_cases()) {
+    for (WeightFormat format : formats) {
+      const PackedConv1d serial = pack(c, format);
+      const PackedConv1d parallel = pack(c, format, &pool);
+      ASSERT_EQ(parallel.weight_bytes(), serial.weight_bytes());
+      EXPECT_EQ(std::memcmp(parallel.block_weights(0), serial.block_weights(0), serial.weight_bytes()), 0)
+          << weight_format_name(format) << " in " << c.in << " out " << c.out;
+    }
+  }
 }
 
 TEST(Conv1d, RejectsKernelSizesItHasNoMicrokernelFor) {

@@ -87,7 +87,7 @@ class ConditionalUnet1D {
   ConditionalUnet1D(const io::Weights& weights, WeightFormat format, ThreadPool& pool,
                     const std::string& prefix = "model.")
       : config_(UnetConfig::from_model_config(weights.model_config())), format_(format), pool_(pool) {
-    const Loader load{weights, prefix, format_};
+    const Loader load{weights, prefix, format_, &pool_};
     const std::vector<int>& dims = config_.down_dims;
     const int levels = int(dims.size());
     int length = config_.horizon;
@@ -205,11 +205,12 @@ class ConditionalUnet1D {
     PackedConv1d resample;  // Downsample / Upsample; empty at the last down level
   };
 
-  // Reads a tensor by its published name and packs it.
+  // Reads a tensor by its published name and packs it, on the pool's threads.
   struct Loader {
     const io::Weights& weights;
     std::string prefix;
     WeightFormat format;
+    ThreadPool* pool;
 
     // The tensor as float32: the mapped file's bytes when stored f32, else a widened copy.
     struct Floats {
@@ -230,12 +231,12 @@ class ConditionalUnet1D {
     PackedConv1d conv(const std::string& name, int out, int in, int kernel, Conv1dKind kind, int length) const {
       const Floats w = read(name + ".weight", {out, in, kernel});
       const Floats b = read(name + ".bias", {out});
-      return PackedConv1d::conv(w.data, b.data, out, in, kernel, kind, format, length);
+      return PackedConv1d::conv(w.data, b.data, out, in, kernel, kind, format, length, pool);
     }
     PackedConv1d conv_transpose(const std::string& name, int channels, int length) const {
       const Floats w = read(name + ".weight", {channels, channels, 4});
       const Floats b = read(name + ".bias", {channels});
-      return PackedConv1d::conv_transpose(w.data, b.data, channels, channels, format, length);
+      return PackedConv1d::conv_transpose(w.data, b.data, channels, channels, format, length, pool);
     }
     GroupNorm norm(const std::string& name, int channels) const {
       GroupNorm n;
@@ -269,7 +270,7 @@ class ConditionalUnet1D {
     const Loader::Floats w = load.read(p + ".cond_encoder.1.weight", {film, cond_dim()});
     const Loader::Floats bias = load.read(p + ".cond_encoder.1.bias", {film});
     b.film_global = PackedConv1d::linear(w.data + config_.step_embed_dim, bias.data, film, config_.global_cond_dim,
-                                         load.format, 1, std::size_t(cond_dim()));
+                                         load.format, 1, std::size_t(cond_dim()), load.pool);
     b.film_offset = film_width_;
     film_width_ += std::size_t(film);
     reserve(b.conv0, length);
@@ -342,7 +343,7 @@ class ConditionalUnet1D {
       const int film = film_channels(b.out);
       const Loader::Floats w = load.read(p + ".cond_encoder.1.weight", {film, cond_dim()});
       const PackedConv1d film_step =
-          PackedConv1d::linear(w.data, zero.data(), film, dsed, load.format, T, std::size_t(cond_dim()));
+          PackedConv1d::linear(w.data, zero.data(), film, dsed, load.format, T, std::size_t(cond_dim()), load.pool);
       ws.reserve(film_step, T);
       rows.resize(std::size_t(T) * film);
       conv1d(film_step, step.data(), T, rows.data(), ws, pool_);
@@ -356,7 +357,7 @@ class ConditionalUnet1D {
   static PackedConv1d load_linear(const Loader& load, const std::string& name, int out, int in, int length) {
     const Loader::Floats w = load.read(name + ".weight", {out, in});
     const Loader::Floats b = load.read(name + ".bias", {out});
-    return PackedConv1d::linear(w.data, b.data, out, in, load.format, length);
+    return PackedConv1d::linear(w.data, b.data, out, in, load.format, length, 0, load.pool);
   }
 
   void conv_group_norm_mish(float* h, int length, const GroupNorm& norm, int groups) {

@@ -50,31 +50,33 @@ class PackedConv1d {
   PackedConv1d() = default;
 
   // `length` is the input length the convolution will mostly run on: it sets how many blocks are
-  // interleaved (any length runs, the planned one fastest).
+  // interleaved (any length runs, the planned one fastest). `pool` (optional) packs the groups in
+  // parallel.
 
   // PyTorch Conv1d weight (out, in, K) row-major and bias (out); kind kSame or kDownsample.
   static PackedConv1d conv(const float* weight, const float* bias, int out_channels, int in_channels, int kernel,
-                           Conv1dKind kind, WeightFormat format, int length) {
+                           Conv1dKind kind, WeightFormat format, int length, ThreadPool* pool = nullptr) {
     require(kind != Conv1dKind::kUpsample, "PackedConv1d::conv: use conv_transpose for upsampling");
     require(kind == Conv1dKind::kSame ? (kernel == 1 || kernel == 3 || kernel == 5) : kernel == 3,
             "PackedConv1d: kernel size ", kernel, " is not supported (same: 1, 3 or 5; downsample: 3)");
     PackedConv1d c(kind, out_channels, in_channels, kernel, format, length);
-    c.pack(weight, bias, [&](int o, int i, int k) { return (std::size_t(o) * in_channels + i) * kernel + k; });
+    c.pack(weight, bias, pool, [&](int o, int i, int k) { return (std::size_t(o) * in_channels + i) * kernel + k; });
     return c;
   }
   // PyTorch Linear weight (out, in), rows `row_stride` apart (0: in), and bias: a kernel-1 convolution.
   static PackedConv1d linear(const float* weight, const float* bias, int out_features, int in_features,
-                             WeightFormat format, int length, std::size_t row_stride = 0) {
+                             WeightFormat format, int length, std::size_t row_stride = 0,
+                             ThreadPool* pool = nullptr) {
     PackedConv1d c(Conv1dKind::kSame, out_features, in_features, 1, format, length);
     const std::size_t stride = row_stride ? row_stride : std::size_t(in_features);
-    c.pack(weight, bias, [&](int o, int i, int) { return std::size_t(o) * stride + i; });
+    c.pack(weight, bias, pool, [&](int o, int i, int) { return std::size_t(o) * stride + i; });
     return c;
   }
   // PyTorch ConvTranspose1d(kernel 4, stride 2, padding 1) weight (in, out, 4) and bias (out).
   static PackedConv1d conv_transpose(const float* weight, const float* bias, int in_channels, int out_channels,
-                                     WeightFormat format, int length) {
+                                     WeightFormat format, int length, ThreadPool* pool = nullptr) {
     PackedConv1d c(Conv1dKind::kUpsample, out_channels, in_channels, 4, format, length);
-    c.pack(weight, bias, [&](int o, int i, int k) { return (std::size_t(i) * out_channels + o) * 4 + k; });
+    c.pack(weight, bias, pool, [&](int o, int i, int k) { return (std::size_t(i) * out_channels + o) * 4 + k; });
     return c;
   }
 
@@ -127,29 +129,40 @@ class PackedConv1d {
     return std::size_t(stored_in_channels()) * kernel_ * interleave_ * conv1d_detail::kLanes;
   }
 
-  // Walks the source in (o, i, k) order and scatters into the blocks: a block being filled stays in
-  // cache, while gathering 16 rows at once would touch 16 pages per packed vector.
+  // Per group: zero it (its padding lanes and channels stay zero), then walk the source in
+  // (o, i, k) order and scatter into the blocks: a block being filled stays in cache, while
+  // gathering 16 rows at once would touch 16 pages per packed vector.
   template <typename Index>
-  void pack(const float* weight, const float* bias, Index index) {
+  void pack(const float* weight, const float* bias, ThreadPool* pool, Index index) {
     const std::size_t total = group_elements() * groups();
     const bool bf16 = is_bf16();
-    if (bf16) bf16_ = WeightBuffer<std::uint16_t>(total); else f32_ = WeightBuffer<float>(total);
+    if (bf16) bf16_ = WeightBuffer<std::uint16_t>::uninitialised(total);
+    else f32_ = WeightBuffer<float>::uninitialised(total);
     // Channels per lane (2 for kBF16Dot: channel i at half i % 2 of row i / 2).
     const int per_lane = int(lane_elements()) / conv1d_detail::kLanes;
     const std::size_t tap_step = std::size_t(interleave_) * lane_elements();
-    for (int o = 0; o < out_; ++o) {
-      const int block = o / conv1d_detail::kLanes;
-      const std::size_t base = group_elements() * std::size_t(block / interleave_) +
-                               std::size_t(block % interleave_) * lane_elements() +
-                               std::size_t(o % conv1d_detail::kLanes) * per_lane;
-      for (int i = 0; i < in_; ++i) {
-        for (int k = 0; k < kernel_; ++k) {
-          const std::size_t at = base + (std::size_t(i / per_lane) * kernel_ + k) * tap_step + i % per_lane;
-          const float w = weight[index(o, i, k)];
-          if (bf16) bf16_[at] = float_to_bf16(w); else f32_[at] = w;
+    const int outputs_per_group = interleave_ * conv1d_detail::kLanes;
+    auto fill = [&](std::size_t first_group, std::size_t end_group) {
+      const std::size_t begin = group_elements() * first_group, end = group_elements() * end_group;
+      if (bf16) std::fill(bf16_.data() + begin, bf16_.data() + end, std::uint16_t{0});
+      else std::fill(f32_.data() + begin, f32_.data() + end, 0.0f);
+      const int end_output = std::min(out_, int(end_group) * outputs_per_group);
+      for (int o = int(first_group) * outputs_per_group; o < end_output; ++o) {
+        const int block = o / conv1d_detail::kLanes;
+        const std::size_t base = group_elements() * std::size_t(block / interleave_) +
+                                 std::size_t(block % interleave_) * lane_elements() +
+                                 std::size_t(o % conv1d_detail::kLanes) * per_lane;
+        for (int i = 0; i < in_; ++i) {
+          for (int k = 0; k < kernel_; ++k) {
+            const std::size_t at = base + (std::size_t(i / per_lane) * kernel_ + k) * tap_step + i % per_lane;
+            const float w = weight[index(o, i, k)];
+            if (bf16) bf16_[at] = float_to_bf16(w); else f32_[at] = w;
+          }
         }
       }
-    }
+    };
+    if (pool != nullptr) pool->parallel_for(std::size_t(groups()), fill);
+    else fill(0, std::size_t(groups()));
     bias_.resize(std::size_t(out_));
     std::copy(bias, bias + out_, bias_.begin());
   }

@@ -24,7 +24,12 @@ class WeightBuffer {
 
   WeightBuffer() = default;
   // `count` zero-initialised elements.
-  explicit WeightBuffer(std::size_t count) : size_(count) {
+  explicit WeightBuffer(std::size_t count) : WeightBuffer(uninitialised(count)) {
+    std::memset(static_cast<void*>(data()), 0, count * sizeof(T));
+  }
+  // `count` elements the caller writes before reading: the first write to each page then faults it
+  // in on the writing thread, so packing threads share the kernel's page clearing.
+  static WeightBuffer uninitialised(std::size_t count) {
     const bool huge = count * sizeof(T) >= kHugePage / 2;
     const std::size_t alignment = huge ? kHugePage : 64;
     const std::size_t bytes = (count * sizeof(T) + alignment - 1) / alignment * alignment;
@@ -33,8 +38,10 @@ class WeightBuffer {
 #if defined(__linux__) && defined(MADV_HUGEPAGE)
     if (huge) madvise(memory, bytes, MADV_HUGEPAGE);  // advice only: failure leaves normal pages
 #endif
-    std::memset(memory, 0, bytes);
-    data_.reset(static_cast<T*>(memory));
+    WeightBuffer buffer;
+    buffer.data_.reset(static_cast<T*>(memory));
+    buffer.size_ = count;
+    return buffer;
   }
 
   T* data() { return data_.get(); }
