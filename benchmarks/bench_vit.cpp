@@ -75,7 +75,7 @@ void BM_DinoV2View(benchmark::State& state) {
   if (state.error_occurred()) return;
   const nn::DinoV2 dino = nn::load_dinov2(nn::WeightLoader(published_encoder_weights(), packing), "xy_plane");
   const nn::VitShape& s = dino.shape();
-  nn::VitWorkspace ws(s, cpu_features().best_isa());
+  nn::VitWorkspace ws(s, packing);
   const auto image = random_image(3 * s.image_height * s.image_width, -2.0f, 2.0f);
   nn::Tensor tokens{s.patches(), s.width};
   AlignedBuffer<std::uint16_t> rounded((s.patches() + 1) * (s.hidden + 1));
@@ -91,7 +91,7 @@ BENCHMARK(BM_DinoV2View)->ArgsProduct({{1, 2}, {0, 2}})->ArgNames({"threads", "f
 void BM_PointMapViTView(benchmark::State& state) {
   const nn::PointMapViT vit = nn::load_pointmap_vit(nn::WeightLoader(published_encoder_weights(), {}), "pmp_xy_plane");
   const nn::VitShape& s = vit.shape();
-  nn::VitWorkspace ws(s, cpu_features().best_isa());
+  nn::VitWorkspace ws(s, nn::PackingOptions{});
   const auto image = random_image(3 * s.image_height * s.image_width, -1.0f, 1.0f);
   nn::Tensor tokens{s.patches(), s.width};
   const auto pool = pool_for(state);
@@ -100,6 +100,36 @@ void BM_PointMapViTView(benchmark::State& state) {
   set_rates(state, vit_flops(s));
 }
 BENCHMARK(BM_PointMapViTView)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The fusion stage of one view: both projections, the 2 post-norm layers over 512 tokens, the mean.
+void BM_FusionView(benchmark::State& state) {
+  const nn::PackingOptions packing = packing_for(state, 1);
+  if (state.error_occurred()) return;
+  const io::Weights& weights = published_encoder_weights();
+  const nn::WeightLoader loader(weights, packing);
+  const nn::VitShape rgb = nn::load_dinov2(loader, "xy_plane").shape();
+  const nn::VitShape pmp = nn::load_pointmap_vit(loader, "pmp_xy_plane").shape();
+  const nn::FusionShape s = nn::Fusion::shape_from_config(weights.model_config().at("fusion"), rgb.patches(),
+                                                          rgb.width, pmp.patches(), pmp.width);
+  const nn::Fusion fusion(loader, s);
+  nn::FusionWorkspace ws(s, packing);
+  const auto rgb_tokens = random_image(s.rgb_tokens * s.rgb_width, -2.0f, 2.0f);
+  const auto pmp_tokens = random_image(s.pmp_tokens * s.pmp_width, -2.0f, 2.0f);
+  std::vector<float> feature(fusion.width());
+  AlignedBuffer<std::uint16_t> rounded(s.block.tokens * (s.block.hidden + 1));
+  const auto pool = pool_for(state);
+  const nn::Context ctx{pool.get(), cpu_features().best_isa(), &rounded};
+  for (auto _ : state)
+    fusion.forward(nn::ConstMatrixRef(rgb_tokens.data(), s.rgb_tokens, s.rgb_width),
+                   nn::ConstMatrixRef(pmp_tokens.data(), s.pmp_tokens, s.pmp_width), feature.data(), ws, ctx);
+  const double t = double(s.block.tokens);
+  const double d = double(s.block.width);
+  set_rates(state, 2.0 * d * (s.rgb_tokens * s.rgb_width + s.pmp_tokens * s.pmp_width) +
+                       double(s.depth) * layer_flops(t, d, double(s.block.hidden)));
+  state.SetLabel(nn::weight_format_name(packing.format));
+}
+BENCHMARK(BM_FusionView)->ArgsProduct({{1, 2}, {0, 2}})->ArgNames({"threads", "format"})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // One whole frame: 3 x (RGB chain + DINOv2 + normaliser + PointMap ViT + fusion) + low-dim.
 void BM_EncodeFrame(benchmark::State& state) {

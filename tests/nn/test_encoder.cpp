@@ -52,7 +52,7 @@ struct Case {
 TEST(DinoV2, PublishedSizeMatchesPyTorch) {
   const Case c("published_view");
   const DinoV2 dino = load_dinov2(WeightLoader(c.weights, {}), "xy_plane");
-  VitWorkspace ws(dino.shape(), cpu_features().best_isa());
+  VitWorkspace ws(dino.shape(), PackingOptions{});
   const Golden image = golden(c.name, "view0_rgb_chain");
   const Golden want = golden(c.name, "view0_rgb_tokens");
   Tensor tokens{dino.shape().patches(), dino.shape().width};
@@ -67,7 +67,7 @@ TEST(PointMapViT, MatchesPyTorchPostNormEncoder) {
   const Case c("published_view");
   const WeightLoader loader(c.weights, {});
   const PointMapViT vit = load_pointmap_vit(loader, "pmp_xy_plane");
-  VitWorkspace ws(vit.shape(), cpu_features().best_isa());
+  VitWorkspace ws(vit.shape(), PackingOptions{});
   const Golden raw = golden(c.name, "pmp_xy_plane");
   const Golden want = golden(c.name, "view0_pointmap_tokens");
   const Normalizer norm = Normalizer::from_config(c.weights.model_config(), "pmp_xy_plane", 3);
@@ -87,7 +87,7 @@ TEST(Fusion, MatchesPyTorchOnTheReferenceTokens) {
   const Golden want = golden(c.name, "view0_fused");
   const Fusion fusion(loader, Fusion::shape_from_config(c.weights.model_config().at("fusion"), rgb.shape[1],
                                                          rgb.shape[2], pmp.shape[1], pmp.shape[2]));
-  FusionWorkspace ws(fusion.shape(), cpu_features().best_isa());
+  FusionWorkspace ws(fusion.shape(), PackingOptions{});
   std::vector<float> feature(2 * fusion.width());
   for (std::size_t f = 0; f < 2; ++f)
     fusion.forward(frame_matrix(rgb, f), frame_matrix(pmp, f), feature.data() + f * fusion.width(), ws, Context{});
@@ -211,19 +211,23 @@ TEST(ObservationEncoder, FeaturesAreBitIdenticalForOneTwoAndThreeThreads) {
 
 TEST(ObservationEncoder, EncodingAfterConstructionNeverTouchesTheHeap) {
   const Case c("three_views");
-  ObservationEncoder enc(c.weights);
-  const Inputs in(c.name, enc);
-  const std::vector<FrameObservation> frames = in.all();
-  Tensor features{in.frames(), enc.feature_dim()};
-  ThreadPool pool(2);
-  std::vector<RgbStatistics> stats(enc.views());
-  const std::vector<RgbDecisions> decisions(enc.views());
-  counting = true;
-  enc.encode_batch(frames, features.matrix(), Context{&pool});
-  enc.statistics(frames[0], stats.data());
-  enc.encode_frame(frames[0], decisions.data(), features.matrix().row(0), Context{});
-  counting = false;
-  EXPECT_EQ(allocations.load(), 0);
+  for (WeightFormat format : {WeightFormat::kF32, WeightFormat::kBF16, WeightFormat::kBF16Dot}) {
+    if (!weight_format_supported(format, cpu_features().best_isa())) continue;
+    ObservationEncoder enc(c.weights, PackingOptions{cpu_features().best_isa(), format});
+    const Inputs in(c.name, enc);
+    const std::vector<FrameObservation> frames = in.all();
+    Tensor features{in.frames(), enc.feature_dim()};
+    ThreadPool pool(2);
+    std::vector<RgbStatistics> stats(enc.views());
+    const std::vector<RgbDecisions> decisions(enc.views());
+    allocations = 0;
+    counting = true;
+    enc.encode_batch(frames, features.matrix(), Context{&pool});
+    enc.statistics(frames[0], stats.data());
+    enc.encode_frame(frames[0], decisions.data(), features.matrix().row(0), Context{});
+    counting = false;
+    EXPECT_EQ(allocations.load(), 0) << weight_format_name(format);
+  }
 }
 
 // Fused-view columns of `format` against PyTorch's float32 features, on their own scale.

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "remapdp/nn/kernels/gemm.hpp"
@@ -175,6 +176,36 @@ TEST(Gemm, PackingKByNEqualsPackingTheTransposedWeight) {
     EXPECT_EQ(std::memcmp(from_kn.panel(0, 0), from_nk.panel(0, 0), from_kn.bytes()), 0)
         << isa_name(c.isa) << " " << weight_format_name(c.format);
   }
+}
+
+// Attention packs its K and V from bf16 copies: the same bytes as packing their float values.
+TEST(Gemm, PackingBf16OperandsEqualsPackingTheirFloatValues) {
+  if (!weight_format_supported(WeightFormat::kBF16Dot, Isa::kAvx512)) GTEST_SKIP() << "no AVX512-BF16";
+  auto expect_same = [](const PackedMatrix& got, const PackedMatrix& want, const std::string& what) {
+    ASSERT_EQ(got.bytes(), want.bytes()) << what;
+    EXPECT_EQ(std::memcmp(got.panel(0, 0), want.panel(0, 0), got.bytes()), 0) << what;
+  };
+  for (std::size_t rows : {1u, 2u, 31u, 33u, 257u})
+    for (std::size_t cols : {2u, 17u, 64u}) {
+      const std::size_t ld = cols + 6;
+      const auto values = random_values(rows * ld, 51);
+      std::vector<std::uint16_t> bf16(values.size());
+      std::vector<float> rounded(values.size());
+      for (std::size_t i = 0; i < values.size(); ++i) {
+        bf16[i] = float_to_bf16(values[i]);
+        rounded[i] = bf16_to_float(bf16[i]);
+      }
+      const std::string shape = std::to_string(rows) + "x" + std::to_string(cols);
+      PackedMatrix plain(Isa::kAvx512, WeightFormat::kBF16Dot);
+      PackedMatrix from_bf16(Isa::kAvx512, WeightFormat::kBF16Dot);
+      plain.pack(ConstMatrixRef(rounded.data(), rows, cols, ld));  // B = src: k = rows (odd ones padded)
+      from_bf16.pack_bf16(bf16.data(), ld, rows, cols);
+      expect_same(from_bf16, plain, "pack_bf16 " + shape);
+      if (cols % 2 != 0) continue;  // B = src^T needs whole pairs per row
+      plain.pack_transposed(ConstMatrixRef(rounded.data(), rows, cols, ld));
+      from_bf16.pack_transposed_bf16(bf16.data(), ld, rows, cols);
+      expect_same(from_bf16, plain, "pack_transposed_bf16 " + shape);
+    }
 }
 
 TEST(Gemm, Bf16DotWeightsAreRefusedWithoutAvx512Bf16) {

@@ -67,7 +67,7 @@ Tensor attend(const Golden& x, const Linear& qkv, const Linear& proj, std::size_
   Tensor qkv_out{tokens, 3 * width};
   Tensor mixed{tokens, width};
   Tensor out{tokens, width};
-  AttentionWorkspace ws(tokens, heads, width / heads, qkv.weight().isa());
+  AttentionWorkspace ws(tokens, heads, width / heads, PackingOptions{qkv.weight().isa(), qkv.weight().format()});
   qkv.forward(x.matrix(), qkv_out.matrix(), ctx);
   multi_head_attention(qkv_out.matrix(), heads, 1.0f / std::sqrt(float(width / heads)), mixed.matrix(), ws, ctx);
   proj.forward(mixed.matrix(), out.matrix(), ctx);
@@ -96,6 +96,35 @@ TEST(Layers, AttentionIsBitIdenticalForOneTwoAndThreeThreads) {
     ThreadPool pool(threads);
     const Tensor many = attend(x, qkv, proj, 6, &pool);
     EXPECT_EQ(std::memcmp(one.data(), many.data(), one.numel() * sizeof(float)), 0) << threads << " threads";
+  }
+}
+
+// With bf16-dot weights both products of attention run in bf16 too (on Q, K, V and the softmax
+// probabilities rounded to bf16): near the float32 products, still the same bits for any threads.
+TEST(Layers, Bf16DotAttentionStaysNearFloat32ForAnyThreadCount) {
+  if (!weight_format_supported(WeightFormat::kBF16Dot, cpu_features().best_isa())) GTEST_SKIP() << "no AVX512-BF16";
+  const Golden x = golden("tokens");  // 257 tokens: an odd count pads the probability rows
+  const std::size_t tokens = x.shape[0];
+  const std::size_t width = x.shape[1];
+  const Linear qkv = linear("dino_attn_qkv");
+  Tensor qkv_out{tokens, 3 * width};
+  qkv.forward(x.matrix(), qkv_out.matrix(), Context{});
+  auto attention = [&](WeightFormat format, ThreadPool* pool) {
+    AttentionWorkspace ws(tokens, 6, width / 6, PackingOptions{cpu_features().best_isa(), format});
+    Tensor mixed{tokens, width};
+    multi_head_attention(qkv_out.matrix(), 6, 0.125f, mixed.matrix(), ws, Context{pool});
+    return mixed;
+  };
+  const Tensor f32 = attention(WeightFormat::kF32, nullptr);
+  const Tensor dot = attention(WeightFormat::kBF16Dot, nullptr);
+  const Golden want{std::vector<float>(f32.data(), f32.data() + f32.numel()), {tokens, width}};
+  const double diff = scaled_max_diff(dot.matrix(), want);
+  EXPECT_LE(diff, 1e-2);
+  EXPECT_GT(diff, 1e-6);  // the products really are bf16
+  for (int threads : {2, 3}) {
+    ThreadPool pool(threads);
+    const Tensor many = attention(WeightFormat::kBF16Dot, &pool);
+    EXPECT_EQ(std::memcmp(dot.data(), many.data(), dot.numel() * sizeof(float)), 0) << threads << " threads";
   }
 }
 

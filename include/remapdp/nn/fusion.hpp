@@ -30,8 +30,8 @@ struct FusionShape {
 
 struct FusionWorkspace {
   FusionWorkspace() = default;
-  FusionWorkspace(const FusionShape& s, Isa isa)
-      : x{s.block.tokens, s.block.width}, column_sums(s.block.width), blocks(s.block, isa) {}
+  FusionWorkspace(const FusionShape& s, const PackingOptions& packing)
+      : x{s.block.tokens, s.block.width}, column_sums(s.block.width), blocks(s.block, packing) {}
   Tensor x;
   AlignedBuffer<double> column_sums;
   TransformerWorkspace blocks;

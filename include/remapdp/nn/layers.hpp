@@ -6,6 +6,7 @@
 // pool and GEMMs split output tiles, so every result is bit-identical for any thread count.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -110,26 +111,43 @@ inline void residual_add(MatrixRef x, ConstMatrixRef y, const float* scale, cons
                [&](std::size_t r) { kernels::residual_add_row(ctx.isa, x.row(r), y.row(r), scale, x.cols); });
 }
 
-// Per-head scratch of attention: one head's scores and its packed keys and values.
+// Query rows per attention block, in microkernel tiles: one block's scores stay in L2 however
+// many tokens there are (512 in the fusion stage: a whole head's scores would be 1 MiB).
+inline std::size_t attention_row_block(Isa isa) { return 4 * static_cast<std::size_t>(kernels::tile_shape(isa).mr); }
+
+// Per-head scratch of attention: a block of one head's scores, its packed keys and values, and
+// for bf16-dot weights the bf16 copies the products read (qkv rounded once, the probabilities).
 struct AttentionWorkspace {
   AttentionWorkspace() = default;
-  AttentionWorkspace(std::size_t max_tokens, std::size_t heads, std::size_t head_dim, Isa isa) {
+  AttentionWorkspace(std::size_t max_tokens, std::size_t heads, std::size_t head_dim, const PackingOptions& packing)
+      : row_block(attention_row_block(packing.isa)),
+        // bf16 pairs must not straddle two heads.
+        bf16_products(packing.format == WeightFormat::kBF16Dot && head_dim % 2 == 0) {
+    const WeightFormat format = bf16_products ? WeightFormat::kBF16Dot : WeightFormat::kF32;
+    const std::size_t block = std::min(row_block, max_tokens);
     for (std::size_t h = 0; h < heads; ++h) {
-      scores.emplace_back(std::vector<std::size_t>{max_tokens, max_tokens});
-      keys.emplace_back(isa, WeightFormat::kF32);
+      scores.emplace_back(std::vector<std::size_t>{block, max_tokens});
+      keys.emplace_back(packing.isa, format);
       keys.back().reserve(head_dim, max_tokens);
-      values.emplace_back(isa, WeightFormat::kF32);
+      values.emplace_back(packing.isa, format);
       values.back().reserve(max_tokens, head_dim);
+      if (bf16_products) probabilities.emplace_back(block * (max_tokens + 1));
     }
+    if (bf16_products) qkv_bf16.resize(max_tokens * 3 * heads * head_dim);
   }
+  std::size_t row_block = 0;
+  bool bf16_products = false;  // the two products in bf16-dot (with bf16-dot weights)
   std::vector<Tensor> scores;
   std::vector<PackedMatrix> keys;
   std::vector<PackedMatrix> values;
+  std::vector<AlignedBuffer<std::uint16_t>> probabilities;
+  AlignedBuffer<std::uint16_t> qkv_bf16;
 };
 
 // out[:, head h] = softmax(scale * Q_h K_h^T) V_h, with Q, K, V the three column blocks of qkv
 // (tokens x 3D, heads contiguous in each block, as PyTorch's fused projections lay them out).
-// Heads run in parallel, each on its own scratch, so only one head's scores exist per thread.
+// Heads run in parallel, each on its own scratch, a block of query rows at a time. A block's
+// rows are whole microkernel tiles, so every value is computed exactly as one unblocked product.
 inline void multi_head_attention(ConstMatrixRef qkv, std::size_t heads, float scale, MatrixRef out,
                                  AttentionWorkspace& ws, const Context& ctx) {
   const std::size_t tokens = qkv.rows;
@@ -139,15 +157,46 @@ inline void multi_head_attention(ConstMatrixRef qkv, std::size_t heads, float sc
           " columns, not 3 x ", heads, " heads");
   require(out.rows == tokens && out.cols == width, "attention: output is ", out.rows, "x", out.cols, ", expected ",
           tokens, "x", width);
-  require(ws.scores.size() >= heads && ws.scores[0].dim(0) >= tokens, "attention: workspace holds ",
+  require(ws.scores.size() >= heads && ws.scores[0].dim(1) >= tokens, "attention: workspace holds ",
           ws.scores.size(), " heads, needs ", heads, " for ", tokens, " tokens");
+  const std::uint16_t* qkv_bf16 = ws.qkv_bf16.data();
+  const std::size_t ld = qkv.cols;
+  if (ws.bf16_products) {
+    require(ws.qkv_bf16.size() >= tokens * ld, "attention: workspace holds no bf16 copy of ", tokens, " tokens");
+    for_each_row(ctx, tokens, [&](std::size_t r) {
+      kernels::round_row_to_bf16(qkv.row(r), ld, ws.qkv_bf16.data() + r * ld);
+    });
+  }
   auto run_head = [&](std::size_t h) {
-    ws.keys[h].pack_transposed(qkv.block(0, tokens, width + h * head_dim, head_dim));
-    ws.values[h].pack(qkv.block(0, tokens, 2 * width + h * head_dim, head_dim));
-    MatrixRef scores(ws.scores[h].data(), tokens, tokens);
-    gemm(qkv.block(0, tokens, h * head_dim, head_dim), ws.keys[h], nullptr, scores);
-    for (std::size_t r = 0; r < tokens; ++r) kernels::softmax_row(ctx.isa, scores.row(r), tokens, scale);
-    gemm(scores, ws.values[h], nullptr, out.block(0, tokens, h * head_dim, head_dim));
+    const std::size_t q = h * head_dim;
+    const std::size_t k = width + q;
+    const std::size_t v = 2 * width + q;
+    if (ws.bf16_products) {
+      ws.keys[h].pack_transposed_bf16(qkv_bf16 + k, ld, tokens, head_dim);
+      ws.values[h].pack_bf16(qkv_bf16 + v, ld, tokens, head_dim);
+    } else {
+      ws.keys[h].pack_transposed(qkv.block(0, tokens, k, head_dim));
+      ws.values[h].pack(qkv.block(0, tokens, v, head_dim));
+    }
+    const std::size_t p_stride = tokens + tokens % 2;
+    for (std::size_t first = 0; first < tokens; first += ws.row_block) {
+      const std::size_t rows = std::min(ws.row_block, tokens - first);
+      MatrixRef scores(ws.scores[h].data(), rows, tokens);
+      MatrixRef result = out.block(first, rows, q, head_dim);
+      if (ws.bf16_products) {
+        std::uint16_t* p = ws.probabilities[h].data();
+        gemm_bf16_dot(qkv_bf16 + first * ld + q, ld, rows, ws.keys[h], nullptr, scores);
+        for (std::size_t r = 0; r < rows; ++r) {
+          kernels::softmax_row(ctx.isa, scores.row(r), tokens, scale);
+          kernels::round_row_to_bf16(scores.row(r), tokens, p + r * p_stride);
+        }
+        gemm_bf16_dot(p, p_stride, rows, ws.values[h], nullptr, result);
+      } else {
+        gemm(qkv.block(first, rows, q, head_dim), ws.keys[h], nullptr, scores);
+        for (std::size_t r = 0; r < rows; ++r) kernels::softmax_row(ctx.isa, scores.row(r), tokens, scale);
+        gemm(scores, ws.values[h], nullptr, result);
+      }
+    }
   };
   for_each_row(ctx, heads, run_head);
 }

@@ -72,13 +72,12 @@ class ObservationEncoder {
     fusion_ = Fusion(w, Fusion::shape_from_config(model.at("fusion"), rgb.patches(), rgb.width, pmp.patches(),
                                                   pmp.width));
     pixels_ = rgb.image_height * rgb.image_width;
-    const Isa isa = packing.isa;
     image_.reshape({3 * pixels_});
     rgb_tokens_.reshape({rgb.patches(), rgb.width});
     pointmap_tokens_.reshape({pmp.patches(), pmp.width});
-    dino_ws_ = VitWorkspace(rgb, isa);
-    pointmap_ws_ = VitWorkspace(pmp, isa);
-    fusion_ws_ = FusionWorkspace(fusion_.shape(), isa);
+    dino_ws_ = VitWorkspace(rgb, packing);
+    pointmap_ws_ = VitWorkspace(pmp, packing);
+    fusion_ws_ = FusionWorkspace(fusion_.shape(), packing);
     if (packing.format == WeightFormat::kBF16Dot) {
       const std::size_t tokens = std::max({rgb.patches() + 1, pmp.patches() + 1, fusion_.shape().block.tokens});
       const std::size_t depth = std::max({rgb.width, rgb.hidden, 3 * rgb.patch * rgb.patch, pmp.width, pmp.hidden,

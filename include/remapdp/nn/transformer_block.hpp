@@ -29,9 +29,9 @@ struct BlockShape {
 // Scratch of one block at a time; a model's blocks run in sequence and share it.
 struct TransformerWorkspace {
   TransformerWorkspace() = default;
-  TransformerWorkspace(const BlockShape& s, Isa isa)
+  TransformerWorkspace(const BlockShape& s, const PackingOptions& packing)
       : h{s.tokens, s.width}, qkv{s.tokens, 3 * s.width}, mixed{s.tokens, s.width}, hidden{s.tokens, s.hidden},
-        attention(s.tokens, s.heads, s.width / s.heads, isa) {}
+        attention(s.tokens, s.heads, s.width / s.heads, packing) {}
   Tensor h;
   Tensor qkv;
   Tensor mixed;

@@ -55,8 +55,8 @@ struct VitShape {
 // Scratch of one transformer forward: the residual stream, im2col columns and block scratch.
 struct VitWorkspace {
   VitWorkspace() = default;
-  VitWorkspace(const VitShape& s, Isa isa)
-      : x{s.patches() + 1, s.width}, columns{s.patches(), 3 * s.patch * s.patch}, blocks(s.block(), isa) {}
+  VitWorkspace(const VitShape& s, const PackingOptions& packing)
+      : x{s.patches() + 1, s.width}, columns{s.patches(), 3 * s.patch * s.patch}, blocks(s.block(), packing) {}
   Tensor x;
   Tensor columns;
   TransformerWorkspace blocks;

@@ -27,30 +27,16 @@ namespace remapdp::nn {
 // (192 KiB) stays in L2 across the row tiles. Deeper K is still blocked, so no panel outgrows L2.
 inline constexpr std::size_t kGemmKc = 1536;
 
-// C = A B + bias (accumulate false) or C += A B + bias; A is m x k, B packed k x n, C m x n;
-// bias has n values or is nullptr. pool may be nullptr (run on the calling thread).
-// With B in WeightFormat::kBF16Dot, A is first rounded to bfloat16 into bf16_activations (grown
-// to m x even k if smaller; reserve it at load time to keep the call allocation-free).
-inline void gemm(ConstMatrixRef a, const PackedMatrix& b, const float* bias, MatrixRef c,
-                 ThreadPool* pool = nullptr, bool accumulate = false,
-                 AlignedBuffer<std::uint16_t>* bf16_activations = nullptr) {
-  require(a.cols == b.k(), "gemm: A has ", a.cols, " columns, packed B has ", b.k(), " rows");
-  require(c.rows == a.rows && c.cols == b.n(), "gemm: C is ", c.rows, "x", c.cols, ", expected ", a.rows, "x",
-          b.n());
-  const std::size_t m = a.rows;
-  const std::size_t k = a.cols;
-  if (m == 0 || b.n() == 0) return;
-  if (k == 0) {
-    for (std::size_t i = 0; i < m; ++i)
-      for (std::size_t j = 0; j < c.cols; ++j)
-        c(i, j) = (accumulate ? c(i, j) : 0.0f) + (bias != nullptr ? bias[j] : 0.0f);
-    return;
-  }
+namespace detail {
+// The loop nest over C's tiles for an A operand of element type T (float, or bf16 pairs for
+// kBF16Dot weights) at a with row stride lda; m rows, b.padded_k() columns read.
+template <typename T>
+void gemm_tiles(const T* a, std::size_t lda, std::size_t m, const PackedMatrix& b, const float* bias, MatrixRef c,
+                ThreadPool* pool, bool accumulate) {
   const kernels::TileShape tile = kernels::tile_shape(b.isa());
   const std::size_t mr = static_cast<std::size_t>(tile.mr);
   const std::size_t nr = b.nr();
   const std::size_t row_tiles = (m + mr - 1) / mr;
-  const std::size_t panels = b.panels();
   const int tail_rows = static_cast<int>(m - (row_tiles - 1) * mr);
   auto pick = [&](int rows) {
     switch (b.format()) {
@@ -61,23 +47,7 @@ inline void gemm(ConstMatrixRef a, const PackedMatrix& b, const float* bias, Mat
   };
   const kernels::Microkernel full = pick(tile.mr);
   const kernels::Microkernel tail = pick(tail_rows);
-
-  // The A operand the microkernels read: a itself, or its rows rounded to bfloat16 pairs.
-  const bool dot = b.format() == WeightFormat::kBF16Dot;
   const std::size_t depth = b.padded_k();
-  const std::uint16_t* a_bf16 = nullptr;
-  if (dot) {
-    require(bf16_activations != nullptr, "gemm: bf16-dot weights need a bf16 activation buffer");
-    bf16_activations->resize(m * depth);
-    std::uint16_t* rounded = bf16_activations->data();
-    auto round_rows = [&](std::size_t begin, std::size_t end) {
-      for (std::size_t r = begin; r < end; ++r) kernels::round_row_to_bf16(a.row(r), k, rounded + r * depth);
-    };
-    if (pool != nullptr && pool->size() > 1) pool->parallel_for(m, round_rows);
-    else round_rows(0, m);
-    a_bf16 = rounded;
-  }
-
   auto run = [&](std::size_t begin, std::size_t end) {
     for (std::size_t pc = 0; pc < depth; pc += kGemmKc) {
       const std::size_t kc = std::min(kGemmKc, depth - pc);
@@ -86,13 +56,8 @@ inline void gemm(ConstMatrixRef a, const PackedMatrix& b, const float* bias, Mat
         const std::size_t row_tile = item % row_tiles;
         const bool last_rows = row_tile + 1 == row_tiles;
         kernels::MicroTile t;
-        if (dot) {
-          t.a = a_bf16 + row_tile * mr * depth + pc;
-          t.lda = depth;
-        } else {
-          t.a = a.row(row_tile * mr) + pc;
-          t.lda = a.stride;
-        }
+        t.a = a + row_tile * mr * lda + pc;
+        t.lda = lda;
         t.b = b.panel(panel, pc);
         t.c = c.row(row_tile * mr) + panel * nr;
         t.ldc = c.stride;
@@ -105,9 +70,63 @@ inline void gemm(ConstMatrixRef a, const PackedMatrix& b, const float* bias, Mat
       }
     }
   };
-  const std::size_t items = row_tiles * panels;
+  const std::size_t items = row_tiles * b.panels();
   if (pool != nullptr && pool->size() > 1) pool->parallel_for(items, run);
   else run(0, items);
+}
+
+// A rounded to bf16 pairs into `rounded` (rows split across the pool), then the tiles.
+inline void gemm_rounding_a(ConstMatrixRef a, const PackedMatrix& b, const float* bias, MatrixRef c, ThreadPool* pool,
+                            bool accumulate, AlignedBuffer<std::uint16_t>& rounded) {
+  const std::size_t depth = b.padded_k();
+  rounded.resize(a.rows * depth);
+  auto round_rows = [&](std::size_t begin, std::size_t end) {
+    for (std::size_t r = begin; r < end; ++r) kernels::round_row_to_bf16(a.row(r), a.cols, rounded.data() + r * depth);
+  };
+  if (pool != nullptr && pool->size() > 1) pool->parallel_for(a.rows, round_rows);
+  else round_rows(0, a.rows);
+  gemm_tiles(rounded.data(), depth, a.rows, b, bias, c, pool, accumulate);
+}
+
+inline void check_gemm_output(std::size_t m, const PackedMatrix& b, MatrixRef c) {
+  require(c.rows == m && c.cols == b.n(), "gemm: C is ", c.rows, "x", c.cols, ", expected ", m, "x", b.n());
+}
+}  // namespace detail
+
+// C = A B + bias (accumulate false) or C += A B + bias; A is m x k, B packed k x n, C m x n;
+// bias has n values or is nullptr. pool may be nullptr (run on the calling thread).
+// With B in WeightFormat::kBF16Dot, A is first rounded to bfloat16 into bf16_activations (grown
+// to m x even k if smaller; reserve it at load time to keep the call allocation-free).
+inline void gemm(ConstMatrixRef a, const PackedMatrix& b, const float* bias, MatrixRef c,
+                 ThreadPool* pool = nullptr, bool accumulate = false,
+                 AlignedBuffer<std::uint16_t>* bf16_activations = nullptr) {
+  require(a.cols == b.k(), "gemm: A has ", a.cols, " columns, packed B has ", b.k(), " rows");
+  detail::check_gemm_output(a.rows, b, c);
+  const std::size_t m = a.rows;
+  const std::size_t k = a.cols;
+  if (m == 0 || b.n() == 0) return;
+  if (k == 0) {
+    for (std::size_t i = 0; i < m; ++i)
+      for (std::size_t j = 0; j < c.cols; ++j)
+        c(i, j) = (accumulate ? c(i, j) : 0.0f) + (bias != nullptr ? bias[j] : 0.0f);
+    return;
+  }
+  const bool dot = b.format() == WeightFormat::kBF16Dot;
+  if (dot && bf16_activations != nullptr)
+    return detail::gemm_rounding_a(a, b, bias, c, pool, accumulate, *bf16_activations);
+  require(!dot, "gemm: bf16-dot weights need a bf16 activation buffer");
+  detail::gemm_tiles(a.data, a.stride, m, b, bias, c, pool, accumulate);
+}
+
+// The same with kBF16Dot B and A already rounded: m rows of b.padded_k() bf16 values at a, row
+// stride lda (an odd k's pad column must hold zero or a finite value: B's pad row is zero).
+inline void gemm_bf16_dot(const std::uint16_t* a, std::size_t lda, std::size_t m, const PackedMatrix& b,
+                          const float* bias, MatrixRef c, ThreadPool* pool = nullptr, bool accumulate = false) {
+  require(b.format() == WeightFormat::kBF16Dot, "gemm_bf16_dot: B is packed ", weight_format_name(b.format()),
+          ", not bf16-dot");
+  detail::check_gemm_output(m, b, c);
+  if (m == 0 || b.n() == 0 || b.k() == 0) return;
+  detail::gemm_tiles(a, lda, m, b, bias, c, pool, accumulate);
 }
 
 }  // namespace remapdp::nn

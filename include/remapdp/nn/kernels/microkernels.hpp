@@ -204,6 +204,41 @@ REMAPDP_TARGET_AVX512_BF16 inline void round_row_to_bf16_avx512(const float* src
   if (n % 2 != 0) dst[n] = 0;
 }
 
+// A 32-column bf16-dot panel from bf16 operands (bf16-dot implies AVX-512), zero past `width`
+// columns: out[q][j] is the 32-bit pair q of row j of src (gather_pairs_bf16_avx512), or rows 2q
+// and 2q + 1 of column j interleaved (interleave_rows_bf16_avx512; a missing row 2q + 1 is zero).
+REMAPDP_TARGET_AVX512 inline void gather_pairs_bf16_avx512(const std::uint16_t* src, std::size_t ld,
+                                                           std::size_t width, std::size_t pairs,
+                                                           std::uint16_t* out) {
+  const __m512i rows = _mm512_mullo_epi32(_mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15),
+                                          _mm512_set1_epi32(static_cast<int>(ld * 2)));
+  const __m512i second = _mm512_add_epi32(rows, _mm512_set1_epi32(static_cast<int>(ld * 32)));
+  const __mmask16 mask0 = column_mask_avx512(static_cast<int>(width), 0);
+  const __mmask16 mask1 = column_mask_avx512(static_cast<int>(width), 16);
+  for (std::size_t q = 0; q < pairs; ++q) {
+    const void* base = src + 2 * q;
+    _mm512_storeu_si512(out + q * 64, _mm512_mask_i32gather_epi32(_mm512_setzero_si512(), mask0, rows, base, 1));
+    _mm512_storeu_si512(out + q * 64 + 32,
+                        _mm512_mask_i32gather_epi32(_mm512_setzero_si512(), mask1, second, base, 1));
+  }
+}
+
+REMAPDP_TARGET_AVX512 inline void interleave_rows_bf16_avx512(const std::uint16_t* src, std::size_t ld,
+                                                              std::size_t rows, std::size_t width,
+                                                              std::uint16_t* out) {
+  // Word j of `even` then word j of `odd`: columns 0-15 into the first half, 16-31 the second.
+  const __m512i pick_lo = _mm512_set_epi16(47, 15, 46, 14, 45, 13, 44, 12, 43, 11, 42, 10, 41, 9, 40, 8, 39, 7, 38,
+                                           6, 37, 5, 36, 4, 35, 3, 34, 2, 33, 1, 32, 0);
+  const __m512i pick_hi = _mm512_add_epi16(pick_lo, _mm512_set1_epi16(16));
+  const __mmask32 mask = width >= 32 ? ~__mmask32(0) : __mmask32((1u << width) - 1u);
+  for (std::size_t r = 0; r < rows; r += 2, out += 64) {
+    const __m512i even = _mm512_maskz_loadu_epi16(mask, src + r * ld);
+    const __m512i odd = r + 1 < rows ? _mm512_maskz_loadu_epi16(mask, src + (r + 1) * ld) : _mm512_setzero_si512();
+    _mm512_storeu_si512(out, _mm512_permutex2var_epi16(even, pick_lo, odd));
+    _mm512_storeu_si512(out + 32, _mm512_permutex2var_epi16(even, pick_hi, odd));
+  }
+}
+
 REMAPDP_TARGET_AVX2 inline __m256 load8_avx2(const float* p) { return _mm256_loadu_ps(p); }
 REMAPDP_TARGET_AVX2 inline __m256 load8_avx2(const std::uint16_t* p) {
   const __m128i h = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));

@@ -101,6 +101,31 @@ class PackedMatrix {
     }
   }
 
+  // kBF16Dot from operands already rounded to bfloat16 (attention's K and V), src row stride ld:
+  // B = src^T for src of n x k, k even (pairs of a row stay pairs: a 32-bit gather per column).
+  void pack_transposed_bf16(const std::uint16_t* src, std::size_t ld, std::size_t n, std::size_t k) {
+    require_bf16_dot("pack_transposed_bf16");
+    require(k % 2 == 0 && ld % 2 == 0, "pack_transposed_bf16: k ", k, " and stride ", ld, " must be even");
+    resize(k, n);
+    for (std::size_t p = 0; p < panels(); ++p) {
+      const std::size_t width = std::min(nr_, n_ - p * nr_);
+#ifdef REMAPDP_X86
+      kernels::gather_pairs_bf16_avx512(src + p * nr_ * ld, ld, width, k_ / 2, bf16_.data() + p * padded_k() * nr_);
+#endif
+    }
+  }
+  // B = src for src of k x n (rows 2i and 2i + 1 interleaved per column; an odd k's pad row zero).
+  void pack_bf16(const std::uint16_t* src, std::size_t ld, std::size_t k, std::size_t n) {
+    require_bf16_dot("pack_bf16");
+    resize(k, n);
+    for (std::size_t p = 0; p < panels(); ++p) {
+      const std::size_t width = std::min(nr_, n_ - p * nr_);
+#ifdef REMAPDP_X86
+      kernels::interleave_rows_bf16_avx512(src + p * nr_, ld, k_, width, bf16_.data() + p * padded_k() * nr_);
+#endif
+    }
+  }
+
   std::size_t k() const { return k_; }
   std::size_t n() const { return n_; }
   std::size_t nr() const { return nr_; }
@@ -123,6 +148,11 @@ class PackedMatrix {
     const std::size_t row = p * padded_k() + kk;
     if (format_ == WeightFormat::kBF16Dot) return bf16_.data() + (row / 2 * nr_ + j) * 2 + row % 2;
     return bf16_.data() + row * nr_ + j;
+  }
+
+  void require_bf16_dot(const char* what) const {
+    require(format_ == WeightFormat::kBF16Dot && nr_ == 32, what, ": the matrix is packed ",
+            weight_format_name(format_), " for ", isa_name(isa_), ", not bf16-dot");
   }
 
   void resize(std::size_t k, std::size_t n) {
