@@ -5,8 +5,9 @@
 // of A, one microkernel call. At the transformer's sizes (M = 257 tokens) the hardware prefetchers
 // stream A's rows well, and packing A measured no faster than reading it in place.
 //
-// Threads split the (panel, row tile) grid, never K: every element of C is computed by one thread
-// with the same instruction sequence whatever the thread count, so results are bit-identical.
+// Threads split the row tiles (or, when there are few, the (panel, row tile) grid), never K: every
+// element of C is computed by one thread with the same instruction sequence whatever the thread
+// count, so results are bit-identical.
 #pragma once
 
 #include <algorithm>
@@ -48,31 +49,41 @@ void gemm_tiles(const T* a, std::size_t lda, std::size_t m, const PackedMatrix& 
   const kernels::Microkernel full = pick(tile.mr);
   const kernels::Microkernel tail = pick(tail_rows);
   const std::size_t depth = b.padded_k();
-  auto run = [&](std::size_t begin, std::size_t end) {
-    for (std::size_t pc = 0; pc < depth; pc += kGemmKc) {
-      const std::size_t kc = std::min(kGemmKc, depth - pc);
-      for (std::size_t item = begin; item < end; ++item) {
-        const std::size_t panel = item / row_tiles;
-        const std::size_t row_tile = item % row_tiles;
-        const bool last_rows = row_tile + 1 == row_tiles;
-        kernels::MicroTile t;
-        t.a = a + row_tile * mr * lda + pc;
-        t.lda = lda;
-        t.b = b.panel(panel, pc);
-        t.c = c.row(row_tile * mr) + panel * nr;
-        t.ldc = c.stride;
-        t.kc = kc;
-        t.m = last_rows ? tail_rows : tile.mr;
-        t.n = static_cast<int>(std::min(nr, b.n() - panel * nr));
-        t.bias = pc == 0 && bias != nullptr ? bias + panel * nr : nullptr;
-        t.accumulate = accumulate || pc > 0;
-        (last_rows ? tail : full)(t);
-      }
-    }
+  const std::size_t panels = b.panels();
+  auto run_tile = [&](std::size_t panel, std::size_t row_tile, std::size_t pc) {
+    const bool last_rows = row_tile + 1 == row_tiles;
+    kernels::MicroTile t;
+    t.a = a + row_tile * mr * lda + pc;
+    t.lda = lda;
+    t.b = b.panel(panel, pc);
+    t.c = c.row(row_tile * mr) + panel * nr;
+    t.ldc = c.stride;
+    t.kc = std::min(kGemmKc, depth - pc);
+    t.m = last_rows ? tail_rows : tile.mr;
+    t.n = static_cast<int>(std::min(nr, b.n() - panel * nr));
+    t.bias = pc == 0 && bias != nullptr ? bias + panel * nr : nullptr;
+    t.accumulate = accumulate || pc > 0;
+    (last_rows ? tail : full)(t);
   };
-  const std::size_t items = row_tiles * b.panels();
-  if (pool != nullptr && pool->size() > 1) pool->parallel_for(items, run);
-  else run(0, items);
+  // Row tiles [begin, end) against every panel, panels outer: a panel stays in cache over them.
+  auto run_rows = [&](std::size_t begin, std::size_t end) {
+    for (std::size_t pc = 0; pc < depth; pc += kGemmKc)
+      for (std::size_t panel = 0; panel < panels; ++panel)
+        for (std::size_t row_tile = begin; row_tile < end; ++row_tile) run_tile(panel, row_tile, pc);
+  };
+  // Items [begin, end) of the (panel, row tile) grid.
+  auto run_items = [&](std::size_t begin, std::size_t end) {
+    for (std::size_t pc = 0; pc < depth; pc += kGemmKc)
+      for (std::size_t item = begin; item < end; ++item) run_tile(item / row_tiles, item % row_tiles, pc);
+  };
+  const std::size_t threads = pool != nullptr ? static_cast<std::size_t>(pool->size()) : 1;
+  if (threads == 1) return run_rows(0, row_tiles);
+  // Threads take contiguous rows when there are enough: each then reads the rows of A and writes
+  // the rows of C that the row kernels (LayerNorm, GELU, residual adds) give the same thread, and
+  // no row moves between the cores' caches (DINOv2 view -7%, fusion view -12% against splitting
+  // panels). With few row tiles, the grid is split instead.
+  if (row_tiles >= 4 * threads) pool->parallel_for(row_tiles, run_rows);
+  else pool->parallel_for(row_tiles * panels, run_items);
 }
 
 // A rounded to bf16 pairs into `rounded` (rows split across the pool), then the tiles.
