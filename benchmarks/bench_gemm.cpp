@@ -1,5 +1,5 @@
 // GEMM on the transformer shapes (M = 257 tokens; K, N the layers' widths), one core, against the
-// FMA peak this benchmark measures and against OpenBLAS sgemm in the same run.
+// FMA and vdpbf16ps peaks this benchmark measures and against OpenBLAS sgemm in the same run.
 //
 // OpenBLAS picks its kernels when the library loads, from OPENBLAS_CORETYPE: run this program once
 // as the environment has it and once with it unset to see both (docs/benchmarks-nn.md).
@@ -36,46 +36,52 @@ double thread_seconds() {
   return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
 }
 
-// One core's FMA throughput: 12 independent accumulator chains (more than latency x issue width),
-// the FMAs written in asm so the compiler can neither fold nor spill them.
-#define REMAPDP_FMA12(reg)                                                                              \
-  "vfmadd231ps %[b], %[c], %[a0]\n vfmadd231ps %[b], %[c], %[a1]\n vfmadd231ps %[b], %[c], %[a2]\n"  \
-  "vfmadd231ps %[b], %[c], %[a3]\n vfmadd231ps %[b], %[c], %[a4]\n vfmadd231ps %[b], %[c], %[a5]\n"  \
-  "vfmadd231ps %[b], %[c], %[a6]\n vfmadd231ps %[b], %[c], %[a7]\n vfmadd231ps %[b], %[c], %[a8]\n"  \
-  "vfmadd231ps %[b], %[c], %[a9]\n vfmadd231ps %[b], %[c], %[a10]\n vfmadd231ps %[b], %[c], %[a11]\n"
+// One core's multiply-add throughput: 12 independent accumulator chains (more than latency x issue
+// width) of one instruction, written in asm so the compiler can neither fold nor spill them.
+#define REMAPDP_OP12(op)                                                                            \
+  op " %[b], %[c], %[a0]\n" op " %[b], %[c], %[a1]\n" op " %[b], %[c], %[a2]\n" op " %[b], %[c], %[a3]\n"     \
+  op " %[b], %[c], %[a4]\n" op " %[b], %[c], %[a5]\n" op " %[b], %[c], %[a6]\n" op " %[b], %[c], %[a7]\n"     \
+  op " %[b], %[c], %[a8]\n" op " %[b], %[c], %[a9]\n" op " %[b], %[c], %[a10]\n" op " %[b], %[c], %[a11]\n"
 
-template <typename Vec>
-double fma_peak_gflops(Vec zero, int lanes) {
-  Vec a0 = zero, a1 = zero, a2 = zero, a3 = zero, a4 = zero, a5 = zero, a6 = zero, a7 = zero, a8 = zero, a9 = zero,
-      a10 = zero, a11 = zero;
-  const Vec b = zero, c = zero;
-  const long iterations = 20'000'000;
-  const double start = thread_seconds();
-  for (long i = 0; i < iterations; ++i) {
-    asm volatile(REMAPDP_FMA12()
-                 : [a0] "+v"(a0), [a1] "+v"(a1), [a2] "+v"(a2), [a3] "+v"(a3), [a4] "+v"(a4), [a5] "+v"(a5),
-                   [a6] "+v"(a6), [a7] "+v"(a7), [a8] "+v"(a8), [a9] "+v"(a9), [a10] "+v"(a10), [a11] "+v"(a11)
-                 : [b] "v"(b), [c] "v"(c));
-  }
-  const double seconds = thread_seconds() - start;
-  return 2.0 * lanes * 12 * double(iterations) / seconds * 1e-9;
-}
+// GFLOP/s of `flops_per_op` per instruction, 12 x 20M instructions timed on this thread's CPU clock.
+#define REMAPDP_PEAK_LOOP(Vec, zero, op, flops_per_op)                                                          \
+  Vec a0 = zero, a1 = zero, a2 = zero, a3 = zero, a4 = zero, a5 = zero, a6 = zero, a7 = zero, a8 = zero,       \
+      a9 = zero, a10 = zero, a11 = zero;                                                                        \
+  const Vec b = zero, c = zero;                                                                                 \
+  const long iterations = 20'000'000;                                                                           \
+  const double start = thread_seconds();                                                                        \
+  for (long i = 0; i < iterations; ++i) {                                                                       \
+    asm volatile(REMAPDP_OP12(op)                                                                               \
+                 : [a0] "+v"(a0), [a1] "+v"(a1), [a2] "+v"(a2), [a3] "+v"(a3), [a4] "+v"(a4), [a5] "+v"(a5),   \
+                   [a6] "+v"(a6), [a7] "+v"(a7), [a8] "+v"(a8), [a9] "+v"(a9), [a10] "+v"(a10), [a11] "+v"(a11) \
+                 : [b] "v"(b), [c] "v"(c));                                                                     \
+  }                                                                                                             \
+  return double(flops_per_op) * 12 * double(iterations) / (thread_seconds() - start) * 1e-9;
 
 __attribute__((target("avx512f"))) double avx512_fma_peak_once() {
-  return fma_peak_gflops(_mm512_setzero_ps(), 16);
+  REMAPDP_PEAK_LOOP(__m512, _mm512_setzero_ps(), "vfmadd231ps", 32)
 }
-__attribute__((target("avx2"))) double avx2_fma_peak_once() { return fma_peak_gflops(_mm256_setzero_ps(), 8); }
+__attribute__((target("avx2,fma"))) double avx2_fma_peak_once() {
+  REMAPDP_PEAK_LOOP(__m256, _mm256_setzero_ps(), "vfmadd231ps", 16)
+}
+// vdpbf16ps: 16 lanes x 2 multiply-adds, but on Zen 5 about 1.85x the FMA's FLOP rate, not 2x.
+__attribute__((target("avx512f,avx512bf16"))) double bf16_dot_peak_once() {
+  REMAPDP_PEAK_LOOP(__m512, _mm512_setzero_ps(), "vdpbf16ps", 64)
+}
 
 // The best of ten runs (40 ms each), measured once per program: on this shared VM single runs
 // vary by 25%.
-double avx512_peak() {
+template <double (*once)()>
+double best_of_ten() {
   static const double peak = [] {
     double best = 0.0;
-    for (int r = 0; r < 10; ++r) best = std::max(best, avx512_fma_peak_once());
+    for (int r = 0; r < 10; ++r) best = std::max(best, once());
     return best;
   }();
   return peak;
 }
+double avx512_peak() { return best_of_ten<avx512_fma_peak_once>(); }
+double bf16_dot_peak() { return best_of_ten<bf16_dot_peak_once>(); }
 
 void BM_FmaPeak_Avx512(benchmark::State& state) {
   if (!cpu_features().avx512f) return state.SkipWithError("no AVX-512");
@@ -83,6 +89,13 @@ void BM_FmaPeak_Avx512(benchmark::State& state) {
   state.counters["GFLOP/s"] = avx512_peak();
 }
 BENCHMARK(BM_FmaPeak_Avx512)->Iterations(1)->Unit(benchmark::kMillisecond);
+
+void BM_Bf16DotPeak(benchmark::State& state) {
+  if (!cpu_features().avx512_bf16) return state.SkipWithError("no AVX512-BF16");
+  for (auto _ : state) benchmark::DoNotOptimize(bf16_dot_peak_once());
+  state.counters["GFLOP/s"] = bf16_dot_peak();
+}
+BENCHMARK(BM_Bf16DotPeak)->Iterations(1)->Unit(benchmark::kMillisecond);
 
 void BM_FmaPeak_Avx2(benchmark::State& state) {
   if (!cpu_features().avx2_fma) return state.SkipWithError("no AVX2+FMA");
@@ -130,6 +143,8 @@ void BM_Gemm(benchmark::State& state) {
     benchmark::DoNotOptimize(c.data());
   }
   report(state, k, n, thread_seconds() - start);
+  if (format == nn::WeightFormat::kBF16Dot)
+    state.counters["of_bf16_dot_peak"] = state.counters["GFLOP/s"].value / bf16_dot_peak();
   state.SetLabel(std::string(isa_name(b.isa())) + " " + nn::weight_format_name(format));
 }
 

@@ -6,8 +6,9 @@ noise and thread count, with the physical bound of each stage measured in the sa
 The published-size reference policy (checkpoint.random_policy, seed 7) is saved as a state dict and
 converted with tools/convert_checkpoint.py (cached under --cache), so both sides hold the same
 weights. Frames: the bundled sample episode and its rig. remapdp times come from bench_policy
-(whole Policy calls, Policy::timings()), bench_vit (one DINOv2 / PointMap ViT view, one frame),
-bench_unet (one U-Net step, and the read bandwidth) and bench_gemm (the FMA peak), all run here.
+(whole Policy calls, Policy::timings()), bench_vit (one DINOv2 / PointMap ViT / fusion view, one
+frame), bench_unet (one U-Net step, and the read bandwidth) and bench_gemm (the FMA and vdpbf16ps
+peaks), all run here.
 Bounds: FLOPs / (peak x threads) for the transformers; U-Net weight bytes / read bandwidth for the
 sampling; reprojection: its input and output bytes / one thread's read bandwidth.
 PyTorch times are the best of --repeats (the whole predict_action: best of 2).
@@ -159,10 +160,12 @@ def main():
     np.save(noise_path, noise)
     load_before = os.getloadavg()
 
-    peak = run_json(bench("bench_gemm"), "--benchmark_filter=BM_FmaPeak_Avx512")["BM_FmaPeak_Avx512"]["GFLOP/s"]
+    peaks = run_json(bench("bench_gemm"), "--benchmark_filter=BM_(FmaPeak_Avx512|Bf16DotPeak)")
+    peak = peaks["BM_FmaPeak_Avx512"]["GFLOP/s"]
+    dot_peak = peaks["BM_Bf16DotPeak"]["GFLOP/s"]
     unet = run_json(bench("bench_unet"), f"--benchmark_filter=BM_UnetStep/format:[02]/threads:{n}/")
     vit = run_json(bench("bench_vit"), f"--benchmark_filter=(BM_DinoV2View/threads:{n}/format:0|"
-                                       f"BM_PointMapViTView/threads:{n}|BM_EncodeFrame/threads:{n}/format:[01])/")
+                                       f"BM_PointMapViTView/threads:{n}|BM_FusionView/threads:{n}/format:0)/")
     env = dict(os.environ, REMAPDP_POLICY_MODEL=model_path, REMAPDP_POLICY_EPISODE=EPISODE)
     pol = run_json(bench("bench_policy"), f"--benchmark_filter=/threads:{n}/", env=env)
     torch_t, torch_action = pytorch_times(policy, frames, rig, noise, args.repeats)
@@ -183,7 +186,7 @@ def main():
     fus_f = 3 * fusion_flops(cfg["fusion"], cfg["dino"]["embed_dim"], cfg["pointmap_vit"]["embed_dim"])
     dino = 3 * vit[f"BM_DinoV2View/threads:{n}/format:0"]["real_time"]
     pmp = 3 * vit[f"BM_PointMapViTView/threads:{n}"]["real_time"]
-    frame = vit[f"BM_EncodeFrame/threads:{n}/format:0"]["real_time"]
+    fusion = 3 * vit[f"BM_FusionView/threads:{n}/format:0"]["real_time"]
     rows = []
 
     def row(stage, ours, torch_ms, bound_ms, how):
@@ -198,12 +201,10 @@ def main():
                 (image_bytes + view_bytes) / bandwidth_1 / 1e6, "bytes in+out / 1-thread read BW")
             row("DINOv2, 3 views", dino, torch_t["dino"], dino_f / gflops / 1e6, "FLOPs / FMA peak")
             row("PointMap ViT, 3 views", pmp, torch_t["pointmap"], pmp_f / gflops / 1e6, "FLOPs / FMA peak")
-            row("fusion, 3 views (frame - ViTs)", frame - dino - pmp, torch_t["fusion"], fus_f / gflops / 1e6,
-                "FLOPs / FMA peak")
-        # vdpbf16ps does two multiply-adds per lane where an FMA does one.
-        encode_bound = (dino_f + pmp_f + fus_f) / (gflops if fmt == "f32" else 2 * gflops) / 1e6
+            row("fusion, 3 views", fusion, torch_t["fusion"], fus_f / gflops / 1e6, "FLOPs / FMA peak")
+        encode_bound = (dino_f + pmp_f + fus_f) / (gflops if fmt == "f32" else dot_peak * n) / 1e6
         row(f"encode 1 frame [{fmt}]", obs_b["encode_ms"], torch_t["encode"], encode_bound,
-            "FLOPs / FMA peak" if fmt == "f32" else "FLOPs / (2 x FMA peak)")
+            "FLOPs / FMA peak" if fmt == "f32" else "FLOPs / vdpbf16ps peak")
         row(f"U-Net step [{fmt}]", step_b["best_ms"], torch_t["unet_step"], limit, "weight bytes / read BW")
         row(f"DDPM-100 chunk [{fmt}]", pol[f"BM_Predict/{fmt}/threads:{n}/ddpm100"]["sample_ms"], torch_t["ddpm100"],
             100 * limit, "100 x step bound")
@@ -218,7 +219,7 @@ def main():
             f"remapdp predict's own load: {load_f32 if fmt == 'f32' else load_fast:.0f} ms")
 
     print(f"torch {torch.__version__}, {n} threads, {os.cpu_count()} CPUs; load average "
-          f"{load_before[0]:.1f} before, {load_after[0]:.1f} after; FMA peak {peak:.0f} GFLOP/s per core; "
+          f"{load_before[0]:.1f} before, {load_after[0]:.1f} after; FMA peak {peak:.0f}, vdpbf16ps peak {dot_peak:.0f} GFLOP/s per core; "
           f"read bandwidth {bandwidth:.1f} GB/s ({n} threads)")
     print("| stage | remapdp ms | PyTorch ms | PyTorch / remapdp | bound ms | remapdp / bound | bound |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
