@@ -1,6 +1,7 @@
 // The observation encoder's transformers at the published sizes (seeded untrained weights made by
 // io::write_seeded_model from examples/data/published_model_config.json): one DINOv2 view, one
-// PointMap ViT view, the fusion stage and a whole frame (3 views), with 1 and 2 threads.
+// PointMap ViT view, one layer's attention, the fusion stage of one view and a whole frame (3
+// views), with 1 and 2 threads.
 #include <benchmark/benchmark.h>
 
 #include <time.h>
@@ -59,8 +60,10 @@ void set_rates(benchmark::State& state, double flops_per_iteration) {
       benchmark::Counter(flops_per_iteration * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
 }
 
-std::unique_ptr<ThreadPool> pool_for(const benchmark::State& state) {
-  return state.range(0) > 1 ? std::make_unique<ThreadPool>(static_cast<int>(state.range(0))) : nullptr;
+// A pool of the thread count in argument `arg` (none for 1).
+std::unique_ptr<ThreadPool> pool_for(const benchmark::State& state, int arg = 0) {
+  const auto threads = static_cast<int>(state.range(arg));
+  return threads > 1 ? std::make_unique<ThreadPool>(threads) : nullptr;
 }
 
 // Weight formats by argument: 0 f32, 1 bf16 (widened), 2 bf16-dot (vdpbf16ps, AVX512-BF16 only).
@@ -100,6 +103,27 @@ void BM_PointMapViTView(benchmark::State& state) {
   set_rates(state, vit_flops(s));
 }
 BENCHMARK(BM_PointMapViTView)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// One layer's multi-head attention (both products and the softmax, qkv given), DINOv2's 257
+// tokens x 6 heads and the fusion stage's 512 x 4 (head width 64); f32 or bf16-dot products.
+void BM_Attention(benchmark::State& state) {
+  const auto tokens = static_cast<std::size_t>(state.range(0));
+  const auto heads = static_cast<std::size_t>(state.range(1));
+  const nn::PackingOptions packing = packing_for(state, 2);
+  if (state.error_occurred()) return;
+  const std::size_t width = 64 * heads;
+  const auto qkv = random_image(tokens * 3 * width, -2.0f, 2.0f);
+  nn::Tensor out{tokens, width};
+  nn::AttentionWorkspace ws(tokens, heads, 64, packing);
+  const auto pool = pool_for(state, 3);
+  const nn::Context ctx{pool.get()};
+  for (auto _ : state)
+    nn::multi_head_attention(nn::ConstMatrixRef(qkv.data(), tokens, 3 * width), heads, 0.125f, out.matrix(), ws, ctx);
+  set_rates(state, 4.0 * double(tokens) * double(tokens) * double(width));
+  state.SetLabel(nn::weight_format_name(packing.format));
+}
+BENCHMARK(BM_Attention)->ArgsProduct({{257}, {6}, {0, 2}, {1, 2}})->ArgsProduct({{512}, {4}, {0, 2}, {1, 2}})
+    ->ArgNames({"tokens", "heads", "format", "threads"})->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 // The fusion stage of one view: both projections, the 2 post-norm layers over 512 tokens, the mean.
 void BM_FusionView(benchmark::State& state) {
