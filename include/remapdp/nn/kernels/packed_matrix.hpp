@@ -105,7 +105,7 @@ class PackedMatrix {
   // B = src^T for src of n x k, k even (pairs of a row stay pairs: a 32-bit gather per column).
   void pack_transposed_bf16(const std::uint16_t* src, std::size_t ld, std::size_t n, std::size_t k) {
     require_bf16_dot("pack_transposed_bf16");
-    require(k % 2 == 0 && ld % 2 == 0, "pack_transposed_bf16: k ", k, " and stride ", ld, " must be even");
+    require(k % 2 == 0, "pack_transposed_bf16: k must be even, got ", k);
     resize(k, n);
     for (std::size_t p = 0; p < panels(); ++p) {
       const std::size_t width = std::min(nr_, n_ - p * nr_);
