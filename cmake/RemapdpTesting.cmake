@@ -10,17 +10,55 @@ set(REMAPDP_TEST_ENV
   "PYTHONPATH=${PROJECT_SOURCE_DIR}/tools/reference:${PROJECT_SOURCE_DIR}/tools"
   "PYTHONDONTWRITEBYTECODE=1")
 
-# remapdp_add_test(NAME SOURCES src... [FIXTURES fixture...] [LABELS label...])
-# One GoogleTest executable run as one CTest test; FIXTURES names Python setup steps it needs.
+# remapdp_add_test(NAME SOURCES src... [PROGRAM program GTEST_FILTER pattern...] [DEPENDS target...]
+#                  [FIXTURES fixture...] [LABELS label...])
+# One CTest test running the GoogleTest tests of SOURCES; FIXTURES names Python setup steps it needs.
+# Without PROGRAM, SOURCES make an executable of the test's own. With PROGRAM (see
+# remapdp_add_test_program), they are compiled into that program, and the test runs the program's
+# tests that match the GTEST_FILTER patterns: the suites of SOURCES, as Suite.* or Prefix/Suite.*.
 function(remapdp_add_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;FIXTURES;LABELS" ${ARGN})
-  add_executable(${name} ${ARG_SOURCES})
-  target_link_libraries(${name} PRIVATE remapdp::remapdp remapdp_build_flags GTest::gtest_main GTest::gmock)
-  add_test(NAME ${name} COMMAND ${name})
+  cmake_parse_arguments(ARG "" "PROGRAM" "SOURCES;GTEST_FILTER;DEPENDS;FIXTURES;LABELS" ${ARGN})
+  if(ARG_PROGRAM AND NOT REMAPDP_SANITIZE)
+    target_sources(${ARG_PROGRAM} PRIVATE ${ARG_SOURCES})
+    set_property(TARGET ${ARG_PROGRAM} APPEND PROPERTY REMAPDP_GTEST_FILTERS ${ARG_GTEST_FILTER})
+    list(JOIN ARG_GTEST_FILTER ":" filter)
+    add_test(NAME ${name} COMMAND ${ARG_PROGRAM} --gtest_filter=${filter})
+    set(target ${ARG_PROGRAM})
+  else()
+    add_executable(${name} ${ARG_SOURCES})
+    target_link_libraries(${name} PRIVATE remapdp::remapdp remapdp_build_flags GTest::gtest_main GTest::gmock)
+    add_test(NAME ${name} COMMAND ${name})
+    set(target ${name})
+  endif()
+  if(ARG_DEPENDS)
+    add_dependencies(${target} ${ARG_DEPENDS})
+  endif()
   set_tests_properties(${name} PROPERTIES ENVIRONMENT "${REMAPDP_TEST_ENV}" LABELS "${ARG_LABELS}")
   if(ARG_FIXTURES)
     set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED "${ARG_FIXTURES}")
   endif()
+endfunction()
+
+# remapdp_add_test_program(NAME)
+# One GoogleTest executable for the sources of every remapdp_add_test(... PROGRAM NAME), compiled as
+# ONE translation unit (a unity build): at -O3 most of the build is instantiating the SDK's
+# templates, and this does it once per program rather than once per source. The sources share each
+# namespace's anonymous namespace, so their helpers need distinct names. NAME_runs_every_test fails
+# on, and lists, any test of the program that no test's GTEST_FILTER selects.
+# A sanitised build (REMAPDP_SANITIZE) keeps one executable per test instead: a program that
+# replaces operator new, as three of the tests do, turns off ASan's new/delete mismatch checks for
+# every test in it.
+function(remapdp_add_test_program name)
+  if(REMAPDP_SANITIZE)
+    return()
+  endif()
+  add_executable(${name})
+  target_link_libraries(${name} PRIVATE remapdp::remapdp remapdp_build_flags GTest::gtest_main GTest::gmock)
+  set_target_properties(${name} PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE BATCH UNITY_BUILD_BATCH_SIZE 0)
+  add_test(NAME ${name}_runs_every_test COMMAND ${name} --gtest_list_tests
+           "--gtest_filter=-$<JOIN:$<TARGET_PROPERTY:${name},REMAPDP_GTEST_FILTERS>,:>")
+  # --gtest_list_tests indents each test name by two spaces.
+  set_tests_properties(${name}_runs_every_test PROPERTIES FAIL_REGULAR_EXPRESSION "\n  [^ ]")
 endfunction()
 
 # remapdp_add_python_step(NAME SCRIPT script.py [ARGS ...] [FIXTURE name] [FIXTURES needed...])

@@ -2,12 +2,17 @@
 remapdp_add_python_step(io_fixtures SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/make_io_fixtures.py
   ARGS ${REMAPDP_TEST_DATA}/io FIXTURE io_fixtures)
 
-remapdp_add_test(io_weights SOURCES test_weights.cpp)
-remapdp_add_test(io_npy SOURCES test_npy.cpp FIXTURES io_fixtures)
-remapdp_add_test(io_model_spec SOURCES test_model_spec.cpp FIXTURES io_fixtures)
-remapdp_add_test(io_convert_roundtrip SOURCES test_convert_roundtrip.cpp FIXTURES io_fixtures)
-remapdp_add_test(io_inspect SOURCES test_inspect.cpp FIXTURES io_fixtures)
-add_dependencies(io_inspect remapdp_cli)
+# The area's tests build as one program: see remapdp_add_test_program.
+remapdp_add_test_program(io_tests)
+remapdp_add_test(io_weights SOURCES test_weights.cpp PROGRAM io_tests
+                 GTEST_FILTER Crc32.* Weights.* WeightsOpen.* WeightsVerify.* WeightsWriter.*)
+remapdp_add_test(io_npy SOURCES test_npy.cpp PROGRAM io_tests GTEST_FILTER Npy.* FIXTURES io_fixtures)
+remapdp_add_test(io_model_spec SOURCES test_model_spec.cpp PROGRAM io_tests GTEST_FILTER ModelSpec.*
+                 FIXTURES io_fixtures)
+remapdp_add_test(io_convert_roundtrip SOURCES test_convert_roundtrip.cpp PROGRAM io_tests
+                 GTEST_FILTER ConvertRoundTrip.* FIXTURES io_fixtures)
+remapdp_add_test(io_inspect SOURCES test_inspect.cpp PROGRAM io_tests GTEST_FILTER Inspect.* DEPENDS remapdp_cli
+                 FIXTURES io_fixtures)
 
 remapdp_add_python_step(io_converter_refusals SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_convert.py
   ARGS ${REMAPDP_TEST_DATA}/io FIXTURES io_fixtures)
