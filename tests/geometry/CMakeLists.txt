@@ -2,12 +2,22 @@
 remapdp_add_python_step(geometry_goldens SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/make_geometry_golden.py
   ARGS ${REMAPDP_TEST_DATA}/geometry ${PROJECT_SOURCE_DIR} FIXTURE geometry_goldens)
 
-remapdp_add_test(geometry_camera SOURCES test_camera.cpp)
-remapdp_add_test(geometry_fusion SOURCES test_fusion.cpp)
-remapdp_add_test(geometry_reprojection SOURCES test_reprojection.cpp)
-remapdp_add_test(geometry_scene SOURCES test_scene.cpp)
-remapdp_add_test(geometry_rig_episode_json SOURCES test_rig_episode_json.cpp)
-remapdp_add_test(geometry_voxel_grid SOURCES test_voxel_grid.cpp FIXTURES geometry_goldens)
+# The area's tests build as one program (see remapdp_add_test_program), but for the parity test.
+remapdp_add_test_program(geometry_tests)
+remapdp_add_test(geometry_camera SOURCES test_camera.cpp PROGRAM geometry_tests
+                 GTEST_FILTER LookAtPose.* PinholeIntrinsics.* Pose.* VirtualCamera.*)
+remapdp_add_test(geometry_fusion SOURCES test_fusion.cpp PROGRAM geometry_tests GTEST_FILTER Fusion.* RgbdFrame.*)
+remapdp_add_test(geometry_reprojection SOURCES test_reprojection.cpp PROGRAM geometry_tests
+                 GTEST_FILTER Reprojection.*)
+remapdp_add_test(geometry_scene SOURCES test_scene.cpp PROGRAM geometry_tests GTEST_FILTER RenderRgbd.* Scene.*)
+remapdp_add_test(geometry_rig_episode_json SOURCES test_rig_episode_json.cpp PROGRAM geometry_tests
+                 GTEST_FILTER RigJson.* EpisodeFiles.*)
+remapdp_add_test(geometry_voxel_grid SOURCES test_voxel_grid.cpp PROGRAM geometry_tests
+                 GTEST_FILTER VoxelGrid.* Clouds/VoxelGridVsOpen3d.* FIXTURES geometry_goldens)
+remapdp_add_test(geometry_cli SOURCES test_cli_reproject.cpp PROGRAM geometry_tests GTEST_FILTER Cli.*
+                 DEPENDS remapdp_cli)
+
+# An executable of its own: its compile flags are part of what it tests.
 remapdp_add_test(geometry_observation_parity SOURCES test_observation_parity.cpp FIXTURES geometry_goldens)
 # Bit parity must survive flags that let the compiler fuse multiply-adds.
 target_compile_options(geometry_observation_parity PRIVATE -march=native -ffp-contract=fast)
@@ -15,5 +25,3 @@ target_compile_options(geometry_observation_parity PRIVATE -march=native -ffp-co
 add_test(NAME geometry_observation_parity_scalar COMMAND geometry_observation_parity)
 set_tests_properties(geometry_observation_parity_scalar PROPERTIES
   ENVIRONMENT "${REMAPDP_TEST_ENV};REMAPDP_ISA=scalar" FIXTURES_REQUIRED geometry_goldens)
-remapdp_add_test(geometry_cli SOURCES test_cli_reproject.cpp)
-add_dependencies(geometry_cli remapdp_cli)

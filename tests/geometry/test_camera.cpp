@@ -8,19 +8,19 @@
 namespace remapdp::geometry {
 namespace {
 
-const PinholeIntrinsics kIntrinsics{500, 400, 319.5, 239.5, 640, 480};
+const PinholeIntrinsics kIntrinsics640x480{500, 400, 319.5, 239.5, 640, 480};
 
 TEST(PinholeIntrinsics, BackProjectionInvertsProjection) {
-  const Eigen::Vector3d p = kIntrinsics.back_project(100.25, 37.5, 1.7);
+  const Eigen::Vector3d p = kIntrinsics640x480.back_project(100.25, 37.5, 1.7);
   EXPECT_NEAR(p.x(), (100.25 - 319.5) * 1.7 / 500, 1e-15);
   EXPECT_NEAR(p.y(), (37.5 - 239.5) * 1.7 / 400, 1e-15);
-  const Eigen::Vector2d pixel = kIntrinsics.project(p);
+  const Eigen::Vector2d pixel = kIntrinsics640x480.project(p);
   EXPECT_NEAR(pixel.x(), 100.25, 1e-12);
   EXPECT_NEAR(pixel.y(), 37.5, 1e-12);
 }
 
 TEST(PinholeIntrinsics, RoundTripsThroughTheMatrixK) {
-  const PinholeIntrinsics back = PinholeIntrinsics::from_matrix(kIntrinsics.matrix(), 640, 480);
+  const PinholeIntrinsics back = PinholeIntrinsics::from_matrix(kIntrinsics640x480.matrix(), 640, 480);
   EXPECT_EQ(back.fx, 500);
   EXPECT_EQ(back.fy, 400);
   EXPECT_EQ(back.cx, 319.5);
@@ -28,10 +28,10 @@ TEST(PinholeIntrinsics, RoundTripsThroughTheMatrixK) {
 }
 
 TEST(PinholeIntrinsics, ValidationRejectsNonPositiveFocalLength) {
-  PinholeIntrinsics bad = kIntrinsics;
+  PinholeIntrinsics bad = kIntrinsics640x480;
   bad.fx = 0;
   EXPECT_THROW(bad.validate("cam"), Error);
-  EXPECT_NO_THROW(kIntrinsics.validate("cam"));
+  EXPECT_NO_THROW(kIntrinsics640x480.validate("cam"));
 }
 
 TEST(Pose, OpenGlCameraLooksDownItsNegativeZ) {
@@ -71,11 +71,11 @@ TEST(Pose, RequireRigidRejectsScaleNonFiniteAndBadLastRow) {
 TEST(LookAtPose, TargetProjectsToThePrincipalPointWithWorldUpUpTheImage) {
   const Eigen::Isometry3d pose = look_at_pose({1, -1, 2}, {0, 0, 0.5}, {0, 0, 1});
   const Eigen::Isometry3d camera_from_world = rigid_inverse(pose);
-  const Eigen::Vector2d centre = kIntrinsics.project(camera_from_world * Eigen::Vector3d(0, 0, 0.5));
-  EXPECT_NEAR(centre.x(), kIntrinsics.cx, 1e-9);
-  EXPECT_NEAR(centre.y(), kIntrinsics.cy, 1e-9);
-  const Eigen::Vector2d above = kIntrinsics.project(camera_from_world * Eigen::Vector3d(0, 0, 0.6));
-  EXPECT_LT(above.y(), kIntrinsics.cy);  // higher in the world is higher in the image (smaller row)
+  const Eigen::Vector2d centre = kIntrinsics640x480.project(camera_from_world * Eigen::Vector3d(0, 0, 0.5));
+  EXPECT_NEAR(centre.x(), kIntrinsics640x480.cx, 1e-9);
+  EXPECT_NEAR(centre.y(), kIntrinsics640x480.cy, 1e-9);
+  const Eigen::Vector2d above = kIntrinsics640x480.project(camera_from_world * Eigen::Vector3d(0, 0, 0.6));
+  EXPECT_LT(above.y(), kIntrinsics640x480.cy);  // higher in the world is higher in the image (smaller row)
 }
 
 TEST(VirtualCamera, BuildsAnOrthonormalFrameFromLookAt) {

@@ -13,7 +13,7 @@ namespace {
 
 using testing::constant_frame;
 
-const PinholeIntrinsics kIntrinsics{100, 100, 1.5, 1.0, 4, 3};
+const PinholeIntrinsics kIntrinsics4x3{100, 100, 1.5, 1.0, 4, 3};
 
 Eigen::Isometry3d translation(double x, double y, double z) {
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
@@ -22,7 +22,7 @@ Eigen::Isometry3d translation(double x, double y, double z) {
 }
 
 TEST(Fusion, BackProjectsEveryPixelWithThePublishedFloat32Arithmetic) {
-  const auto owned = constant_frame(4, 3, 1234, {10, 20, 30}, kIntrinsics, translation(0.5, -0.25, 1.0));
+  const auto owned = constant_frame(4, 3, 1234, {10, 20, 30}, kIntrinsics4x3, translation(0.5, -0.25, 1.0));
   PointCloud cloud;
   fuse_frames({owned.frame}, WorkspaceBounds::everywhere(), cloud);
   ASSERT_EQ(cloud.size(), 12u);
@@ -58,7 +58,7 @@ TEST(Fusion, DropsZeroDepthAndNonFiniteMetricDepth) {
   depth.at<float>(0, 1) = std::numeric_limits<float>::quiet_NaN();
   depth.at<float>(0, 2) = std::numeric_limits<float>::infinity();
   depth.at<float>(0, 3) = -1;
-  const RgbdFrame frame = RgbdFrame::from_mats("f", color, ChannelOrder::kRgb, depth, 1.0, kIntrinsics,
+  const RgbdFrame frame = RgbdFrame::from_mats("f", color, ChannelOrder::kRgb, depth, 1.0, kIntrinsics4x3,
                                                Eigen::Isometry3d::Identity());
   PointCloud cloud;
   fuse_frames({frame}, WorkspaceBounds::everywhere(), cloud);
@@ -67,7 +67,7 @@ TEST(Fusion, DropsZeroDepthAndNonFiniteMetricDepth) {
 }
 
 TEST(Fusion, DepthScaleGivesMetresPerUnit) {
-  const auto owned = constant_frame(4, 3, 400, {0, 0, 0}, kIntrinsics, Eigen::Isometry3d::Identity(), 0.0025);
+  const auto owned = constant_frame(4, 3, 400, {0, 0, 0}, kIntrinsics4x3, Eigen::Isometry3d::Identity(), 0.0025);
   PointCloud cloud;
   fuse_frames({owned.frame}, WorkspaceBounds::everywhere(), cloud);
   EXPECT_FLOAT_EQ(cloud.z[0], 1.0f);
@@ -76,7 +76,7 @@ TEST(Fusion, DepthScaleGivesMetresPerUnit) {
 TEST(Fusion, ReadsBgrColourViews) {
   cv::Mat bgr(3, 4, CV_8UC3, cv::Scalar(30, 20, 10));
   cv::Mat depth(3, 4, CV_16UC1, cv::Scalar(1000));
-  const RgbdFrame frame = RgbdFrame::from_mats("f", bgr, ChannelOrder::kBgr, depth, 0.001, kIntrinsics,
+  const RgbdFrame frame = RgbdFrame::from_mats("f", bgr, ChannelOrder::kBgr, depth, 0.001, kIntrinsics4x3,
                                                Eigen::Isometry3d::Identity());
   PointCloud cloud;
   fuse_frames({frame}, WorkspaceBounds::everywhere(), cloud);
@@ -86,8 +86,8 @@ TEST(Fusion, ReadsBgrColourViews) {
 }
 
 TEST(Fusion, ConcatenatesCamerasInOrderAndReusesStorage) {
-  const auto a = constant_frame(4, 3, 1000, {1, 1, 1}, kIntrinsics, Eigen::Isometry3d::Identity());
-  const auto b = constant_frame(4, 3, 1000, {2, 2, 2}, kIntrinsics, translation(5, 0, 0));
+  const auto a = constant_frame(4, 3, 1000, {1, 1, 1}, kIntrinsics4x3, Eigen::Isometry3d::Identity());
+  const auto b = constant_frame(4, 3, 1000, {2, 2, 2}, kIntrinsics4x3, translation(5, 0, 0));
   PointCloud cloud;
   fuse_frames({a.frame, b.frame}, WorkspaceBounds::everywhere(), cloud);
   ASSERT_EQ(cloud.size(), 24u);
@@ -128,13 +128,13 @@ TEST(Fusion, CropDuringFusionEqualsCropAfterwards) {
 
 TEST(RgbdFrame, RejectsMismatchedSizesAndNonRigidPoses) {
   cv::Mat color(3, 4, CV_8UC3), depth(2, 4, CV_16UC1);
-  EXPECT_THROW(RgbdFrame::from_mats("f", color, ChannelOrder::kRgb, depth, 0.001, kIntrinsics,
+  EXPECT_THROW(RgbdFrame::from_mats("f", color, ChannelOrder::kRgb, depth, 0.001, kIntrinsics4x3,
                                     Eigen::Isometry3d::Identity()),
                Error);
   cv::Mat good_depth(3, 4, CV_16UC1);
   Eigen::Isometry3d scaled = Eigen::Isometry3d::Identity();
   scaled.linear() *= 2;
-  EXPECT_THROW(RgbdFrame::from_mats("f", color, ChannelOrder::kRgb, good_depth, 0.001, kIntrinsics, scaled), Error);
+  EXPECT_THROW(RgbdFrame::from_mats("f", color, ChannelOrder::kRgb, good_depth, 0.001, kIntrinsics4x3, scaled), Error);
 }
 
 }  // namespace

@@ -14,7 +14,7 @@
 namespace remapdp::geometry {
 namespace {
 
-const PinholeIntrinsics kIntrinsics{100, 100, 31.5, 23.5, 64, 48};
+const PinholeIntrinsics kIntrinsics64x48{100, 100, 31.5, 23.5, 64, 48};
 
 // A camera at the origin looking down world +z (OpenCV axes = world axes).
 const Eigen::Isometry3d kIdentity = Eigen::Isometry3d::Identity();
@@ -70,7 +70,7 @@ TEST(RenderRgbd, FrontoParallelPlaneHasConstantDepthAndItsColour) {
   Scene scene;
   scene.add_box({-5, -5, 1.2}, {5, 5, 1.3}, {1, 0, 0});
   cv::Mat color, depth;
-  render_rgbd(scene, kIntrinsics, kIdentity, 0.001, color, depth);
+  render_rgbd(scene, kIntrinsics64x48, kIdentity, 0.001, color, depth);
   for (int v = 0; v < 48; ++v) {
     for (int u = 0; u < 64; ++u) ASSERT_EQ(depth.at<std::uint16_t>(v, u), 1200) << u << "," << v;
   }
@@ -85,7 +85,7 @@ TEST(RenderRgbd, NearerSurfacesHideFartherOnesAndEmptyPixelsAreZero) {
   scene.add_box({-0.05, -0.05, 0.5}, {0.05, 0.05, 0.6}, {0, 0, 1});  // small, near, centred
   scene.add_box({-0.2, -0.2, 1.0}, {0.2, 0.2, 1.1}, {0, 1, 0});      // larger, behind it
   cv::Mat color, depth;
-  render_rgbd(scene, kIntrinsics, kIdentity, 0.001, color, depth, ChannelOrder::kBgr);
+  render_rgbd(scene, kIntrinsics64x48, kIdentity, 0.001, color, depth, ChannelOrder::kBgr);
   EXPECT_EQ(depth.at<std::uint16_t>(23, 31), 500);
   EXPECT_GT(color.at<cv::Vec3b>(23, 31)[0], 0);  // blue, first channel in BGR
   EXPECT_EQ(depth.at<std::uint16_t>(23, 31 + 12), 1000);  // beside the near box: the far one
@@ -103,8 +103,9 @@ TEST(RenderRgbd, BackProjectedPixelsLieOnTheRenderedSlantedPlane) {
   scene.add_triangle(b);
   const Eigen::Isometry3d pose = look_at_pose({0.3, -0.2, -0.5}, {0, 0, 1}, {0, -1, 0});
   cv::Mat color, depth;
-  render_rgbd(scene, kIntrinsics, pose, 0.0001, color, depth);
-  const RgbdFrame frame = RgbdFrame::from_mats("slanted", color, ChannelOrder::kRgb, depth, 0.0001, kIntrinsics, pose);
+  render_rgbd(scene, kIntrinsics64x48, pose, 0.0001, color, depth);
+  const RgbdFrame frame =
+      RgbdFrame::from_mats("slanted", color, ChannelOrder::kRgb, depth, 0.0001, kIntrinsics64x48, pose);
   PointCloud cloud;
   fuse_frames({frame}, WorkspaceBounds::everywhere(), cloud);
   ASSERT_EQ(cloud.size(), 64u * 48u);
