@@ -28,13 +28,13 @@ std::vector<Isa> available_isas() {
   return isas;
 }
 
-struct Case {
+struct IsaFormat {
   Isa isa;
   WeightFormat format;
 };
 // Every (ISA, weight format) this machine runs.
-std::vector<Case> all_cases() {
-  std::vector<Case> cases;
+std::vector<IsaFormat> all_cases() {
+  std::vector<IsaFormat> cases;
   for (Isa isa : available_isas())
     for (WeightFormat f : {WeightFormat::kF32, WeightFormat::kBF16, WeightFormat::kBF16Dot})
       if (weight_format_supported(f, isa)) cases.push_back({isa, f});
@@ -47,7 +47,7 @@ float stored(float v, WeightFormat format) { return format == WeightFormat::kF32
 float activation(float v, WeightFormat format) { return format == WeightFormat::kBF16Dot ? bf16_rounded(v) : v; }
 
 TEST(Microkernel, EveryTileShapeMatchesTheScalarReference) {
-  for (const Case& c : all_cases()) {
+  for (const IsaFormat& c : all_cases()) {
     if (c.format == WeightFormat::kBF16Dot) continue;  // its own layout: the next test
     const kernels::TileShape tile = kernels::tile_shape(c.isa);
     for (std::size_t kc : {1u, 7u, 64u}) {
@@ -109,7 +109,7 @@ TEST(Microkernel, Bf16DotTilesMatchTheirScalarReference) {
 }
 
 // C = A W^T + bias by a double-precision triple loop over A (m x k, row stride lda).
-void check_against_naive(std::size_t m, std::size_t k, std::size_t n, const Case& c) {
+void check_against_naive(std::size_t m, std::size_t k, std::size_t n, const IsaFormat& c) {
   const std::size_t lda = k + 1;
   const auto a = random_values(m * lda, 11);
   const auto w = random_values(n * k, 12);
@@ -134,15 +134,15 @@ void check_against_naive(std::size_t m, std::size_t k, std::size_t n, const Case
 }
 
 TEST(Gemm, OneByOneMatchesNaiveProduct) {
-  for (const Case& c : all_cases()) check_against_naive(1, 1, 1, c);
+  for (const IsaFormat& c : all_cases()) check_against_naive(1, 1, 1, c);
 }
 
 TEST(Gemm, TransformerShapeMatchesNaiveProduct) {
-  for (const Case& c : all_cases()) check_against_naive(257, 384, 1152, c);
+  for (const IsaFormat& c : all_cases()) check_against_naive(257, 384, 1152, c);
 }
 
 TEST(Gemm, PrimeShapesAcrossKBlocksMatchNaiveProduct) {
-  for (const Case& c : all_cases()) {
+  for (const IsaFormat& c : all_cases()) {
     check_against_naive(13, 17, 19, c);
     check_against_naive(101, 389, 37, c);
     check_against_naive(7, 2 * kGemmKc + 13, 131, c);  // three K blocks, the last one partial
@@ -168,7 +168,7 @@ TEST(Gemm, PackingKByNEqualsPackingTheTransposedWeight) {
   std::vector<float> wt(k * n);
   for (std::size_t j = 0; j < n; ++j)
     for (std::size_t kk = 0; kk < k; ++kk) wt[kk * n + j] = w[j * k + kk];
-  for (const Case& c : all_cases()) {
+  for (const IsaFormat& c : all_cases()) {
     PackedMatrix from_kn(c.isa, c.format);
     from_kn.pack(ConstMatrixRef(wt.data(), k, n));
     const PackedMatrix from_nk = PackedMatrix::from_weight(ConstMatrixRef(w.data(), n, k), c.isa, c.format);
@@ -217,7 +217,7 @@ TEST(Gemm, ResultsAreBitIdenticalForOneTwoAndThreeThreads) {
   struct Shape {
     std::size_t m, k, n;
   };
-  for (const Case& c : all_cases())
+  for (const IsaFormat& c : all_cases())
     for (Shape s : {Shape{257, 384, 1152}, Shape{257, 1536, 128}, Shape{31, kGemmKc + 200, 64}}) {
       const auto a = random_values(s.m * s.k, 41);
       const auto w = random_values(s.n * s.k, 42);
