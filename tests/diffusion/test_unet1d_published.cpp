@@ -11,7 +11,7 @@ namespace {
 
 using namespace unet_golden;
 
-TEST(ConditionalUnet1D, PublishedSizeMatchesTorchInF32AndBf16Weights) {
+TEST(ConditionalUnet1DPublishedSize, MatchesTorchInF32AndBf16Weights) {
   const Golden g = load("published");
   ThreadPool pool(2);
   ConditionalUnet1D f32(g.weights, WeightFormat::kF32, pool);
