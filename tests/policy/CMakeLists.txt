@@ -5,8 +5,11 @@ foreach(size small published)
 endforeach()
 set_tests_properties(policy_goldens_published PROPERTIES TIMEOUT 1200)
 
-remapdp_add_test(policy_parity SOURCES test_policy.cpp FIXTURES policy_goldens_small)
-remapdp_add_test(policy_cli SOURCES test_cli_predict.cpp FIXTURES policy_goldens_small policy_goldens_published)
-add_dependencies(policy_cli remapdp_cli)
-remapdp_add_test(policy_demo_cli SOURCES test_cli_demo.cpp FIXTURES policy_goldens_small)
-add_dependencies(policy_demo_cli remapdp_cli)
+# The area's tests build as one program: see remapdp_add_test_program.
+remapdp_add_test_program(policy_tests)
+remapdp_add_test(policy_parity SOURCES test_policy.cpp PROGRAM policy_tests GTEST_FILTER PolicyParity.*
+                 FIXTURES policy_goldens_small)
+remapdp_add_test(policy_cli SOURCES test_cli_predict.cpp PROGRAM policy_tests GTEST_FILTER PredictCli.*
+                 DEPENDS remapdp_cli FIXTURES policy_goldens_small policy_goldens_published)
+remapdp_add_test(policy_demo_cli SOURCES test_cli_demo.cpp PROGRAM policy_tests GTEST_FILTER DemoCli.*
+                 DEPENDS remapdp_cli FIXTURES policy_goldens_small)
