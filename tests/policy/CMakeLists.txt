@@ -5,7 +5,7 @@ foreach(size small published)
 endforeach()
 set_tests_properties(policy_goldens_published PROPERTIES TIMEOUT 1200)
 
-# The area's tests build as one program: see remapdp_add_test_program.
+# The area's tests build as one program (see remapdp_add_test_program); tests/reliability's join it.
 remapdp_add_test_program(policy_tests)
 remapdp_add_test(policy_parity SOURCES test_policy.cpp PROGRAM policy_tests GTEST_FILTER PolicyParity.*
                  FIXTURES policy_goldens_small)
