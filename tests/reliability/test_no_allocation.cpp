@@ -1,5 +1,5 @@
 // Real-time hygiene: after warm-up, a control step (observe + predict) does not touch the heap.
-// This binary replaces the global operator new to count allocations.
+// This source replaces the global operator new, for the whole program it is built into, to count allocations.
 #include <gtest/gtest.h>
 
 #include <atomic>
