@@ -44,7 +44,9 @@ TEST(Npy, ReadsWhatNumpyWrites) {
   for (std::size_t k = 0; k < values.size(); ++k) EXPECT_EQ(values[k], 0.5f * static_cast<float>(k) - 3.0f);
   const NpyArray u = read_npy(fixture("numpy_u8.npy"));
   EXPECT_EQ(u.shape, (std::vector<std::size_t>{7, 8}));
-  EXPECT_EQ(u.to_vector<std::uint8_t>().back(), 255);
+  const std::vector<std::uint8_t> bytes = u.to_vector<std::uint8_t>();
+  ASSERT_EQ(bytes.size(), 56u);
+  EXPECT_EQ(bytes[55], 255);
   EXPECT_EQ(read_npy(fixture("numpy_i64.npy")).to_vector<std::int64_t>(),
             (std::vector<std::int64_t>{-(std::int64_t{1} << 40), 0, 7}));
 }
