@@ -80,8 +80,8 @@ void gemm_tiles(const T* a, std::size_t lda, std::size_t m, const PackedMatrix& 
   if (threads == 1) return run_rows(0, row_tiles);
   // Threads take contiguous rows when there are enough: each then reads the rows of A and writes
   // the rows of C that the row kernels (LayerNorm, GELU, residual adds) give the same thread, and
-  // no row moves between the cores' caches (DINOv2 view -7%, fusion view -12% against splitting
-  // panels). With few row tiles, the grid is split instead.
+  // no row moves between the cores' caches (2 threads, bf16-dot: a frame's encode -7%, a fusion
+  // view -10% against splitting panels). With few row tiles, the grid is split instead.
   if (row_tiles >= 4 * threads) pool->parallel_for(row_tiles, run_rows);
   else pool->parallel_for(row_tiles * panels, run_items);
 }
