@@ -8,6 +8,7 @@
 #include <time.h>
 
 #include <algorithm>
+#include <chrono>
 #include <random>
 #include <vector>
 
@@ -43,12 +44,13 @@ double thread_seconds() {
   op " %[b], %[c], %[a4]\n" op " %[b], %[c], %[a5]\n" op " %[b], %[c], %[a6]\n" op " %[b], %[c], %[a7]\n"     \
   op " %[b], %[c], %[a8]\n" op " %[b], %[c], %[a9]\n" op " %[b], %[c], %[a10]\n" op " %[b], %[c], %[a11]\n"
 
-// GFLOP/s of `flops_per_op` per instruction, 12 x 20M instructions timed on this thread's CPU clock.
+// GFLOP/s of `flops_per_op` per instruction, 12 x kPeakIterations instructions timed on this thread's CPU clock.
+constexpr long kPeakIterations = 20'000'000;
 #define REMAPDP_PEAK_LOOP(Vec, zero, op, flops_per_op)                                                          \
   Vec a0 = zero, a1 = zero, a2 = zero, a3 = zero, a4 = zero, a5 = zero, a6 = zero, a7 = zero, a8 = zero,       \
       a9 = zero, a10 = zero, a11 = zero;                                                                        \
   const Vec b = zero, c = zero;                                                                                 \
-  const long iterations = 20'000'000;                                                                           \
+  const long iterations = kPeakIterations;                                                                      \
   const double start = thread_seconds();                                                                        \
   for (long i = 0; i < iterations; ++i) {                                                                       \
     asm volatile(REMAPDP_OP12(op)                                                                               \
@@ -96,6 +98,25 @@ void BM_Bf16DotPeak(benchmark::State& state) {
   state.counters["GFLOP/s"] = bf16_dot_peak();
 }
 BENCHMARK(BM_Bf16DotPeak)->Iterations(1)->Unit(benchmark::kMillisecond);
+
+// The FMA loop on every thread of a pool at once, timed by the wall clock: what the machine gives
+// threads that share nothing. of_one_core is their summed rate over one core's peak (2.0 would be
+// perfect scaling); on this VM it bounds every 2-thread figure of the encoder.
+void BM_FmaPeak_Avx512_Pool(benchmark::State& state) {
+  if (!cpu_features().avx512f) return state.SkipWithError("no AVX-512");
+  ThreadPool pool(static_cast<int>(state.range(0)));
+  double best = 0.0;
+  for (auto _ : state) {
+    const auto start = std::chrono::steady_clock::now();
+    pool.for_each_thread([](int, int) { avx512_fma_peak_once(); });
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    best = std::max(best, 32.0 * 12 * double(kPeakIterations) * pool.size() / seconds * 1e-9);
+  }
+  state.counters["GFLOP/s"] = best;
+  state.counters["of_one_core"] = best / avx512_peak();
+}
+BENCHMARK(BM_FmaPeak_Avx512_Pool)->Arg(2)->ArgName("threads")->Iterations(10)->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 void BM_FmaPeak_Avx2(benchmark::State& state) {
   if (!cpu_features().avx2_fma) return state.SkipWithError("no AVX2+FMA");
