@@ -17,3 +17,4 @@ target_compile_options(core_every_header_compiles_alone PRIVATE -O0)
 add_test(NAME core_every_header_compiles_alone COMMAND core_every_header_compiles_alone)
 
 remapdp_add_test(core_aligned_buffer SOURCES test_aligned_buffer.cpp)
+remapdp_add_test(core_thread_pool SOURCES test_thread_pool.cpp)

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstddef>
 #include <exception>
@@ -15,6 +16,7 @@
 #include <vector>
 
 #include "remapdp/core/error.hpp"
+#include "remapdp/core/target_attributes.hpp"
 
 namespace remapdp {
 
@@ -36,6 +38,12 @@ class ThreadPool {
     wake_.notify_all();
     for (auto& worker : workers_) worker.join();
   }
+
+  // How long an idle worker polls for the next task before it sleeps. Waking a sleeping worker
+  // took 20-50 us on the project's VM, several percent of a U-Net step's 0.3 ms convolutions;
+  // a model's parallel regions follow each other within this window, so its workers never sleep
+  // mid-call (docs/benchmarks.md), and a worker left idle burns at most this long.
+  static constexpr std::chrono::microseconds kSpinBeforeSleep{2000};
 
   static int default_thread_count() {
     return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
@@ -104,13 +112,23 @@ class ThreadPool {
     if (failure) std::rethrow_exception(failure);
   }
 
+  // The generation once it differs from `seen`, or `seen` after kSpinBeforeSleep of polling.
+  unsigned poll_generation(unsigned seen) const {
+    const auto give_up = std::chrono::steady_clock::now() + kSpinBeforeSleep;
+    for (unsigned polls = 1;; ++polls) {
+      const unsigned now = generation_.load(std::memory_order_acquire);
+      if (now != seen) return now;
+      if (polls % 256 == 0 && std::chrono::steady_clock::now() >= give_up) return seen;
+#if defined(REMAPDP_X86)
+      _mm_pause();  // spin politely: leave the core's pipeline and the bus to the other threads
+#endif
+    }
+  }
+
   void worker_loop(int index) {
     unsigned seen = 0;
     for (;;) {
-      unsigned now = generation_.load(std::memory_order_acquire);
-      for (int spin = 0; now == seen && spin < 20000; ++spin) {
-        now = generation_.load(std::memory_order_acquire);
-      }
+      unsigned now = poll_generation(seen);
       if (now == seen) {
         std::unique_lock<std::mutex> lock(mutex_);
         wake_.wait(lock, [&] { return generation_.load(std::memory_order_acquire) != seen; });
