@@ -66,24 +66,39 @@ void gemm_tiles(const T* a, std::size_t lda, std::size_t m, const PackedMatrix& 
     (last_rows ? tail : full)(t);
   };
   // Row tiles [begin, end) against every panel, panels outer: a panel stays in cache over them.
-  auto run_rows = [&](std::size_t begin, std::size_t end) {
-    for (std::size_t pc = 0; pc < depth; pc += kGemmKc)
-      for (std::size_t panel = 0; panel < panels; ++panel)
-        for (std::size_t row_tile = begin; row_tile < end; ++row_tile) run_tile(panel, row_tile, pc);
+  auto run_rows = [&](std::size_t begin, std::size_t end, std::size_t pc) {
+    for (std::size_t panel = 0; panel < panels; ++panel)
+      for (std::size_t row_tile = begin; row_tile < end; ++row_tile) run_tile(panel, row_tile, pc);
   };
-  // Items [begin, end) of the (panel, row tile) grid.
-  auto run_items = [&](std::size_t begin, std::size_t end) {
+  // Items [begin, end) of the grid in row order (item = row tile x panels + panel): whole row
+  // tiles as run_rows does them, and the parts of the two end tiles panel by panel.
+  auto run_row_items = [&](std::size_t begin, std::size_t end) {
+    const std::size_t first_whole = (begin + panels - 1) / panels;
+    const std::size_t end_whole = std::max(first_whole, end / panels);
+    auto run_items = [&](std::size_t from, std::size_t to, std::size_t pc) {
+      for (std::size_t item = from; item < to; ++item) run_tile(item % panels, item / panels, pc);
+    };
+    for (std::size_t pc = 0; pc < depth; pc += kGemmKc) {
+      run_items(begin, std::min(end, first_whole * panels), pc);
+      run_rows(first_whole, end_whole, pc);
+      run_items(std::max(begin, end_whole * panels), end, pc);
+    }
+  };
+  // Items [begin, end) of the grid in panel order (item = panel x row tiles + row tile).
+  auto run_panel_items = [&](std::size_t begin, std::size_t end) {
     for (std::size_t pc = 0; pc < depth; pc += kGemmKc)
       for (std::size_t item = begin; item < end; ++item) run_tile(item / row_tiles, item % row_tiles, pc);
   };
   const std::size_t threads = pool != nullptr ? static_cast<std::size_t>(pool->size()) : 1;
-  if (threads == 1) return run_rows(0, row_tiles);
+  if (threads == 1) return run_row_items(0, row_tiles * panels);
   // Threads take contiguous rows when there are enough: each then reads the rows of A and writes
   // the rows of C that the row kernels (LayerNorm, GELU, residual adds) give the same thread, and
   // no row moves between the cores' caches (2 threads, bf16-dot: a frame's encode -7%, a fusion
-  // view -10% against splitting panels). With few row tiles, the grid is split instead.
-  if (row_tiles >= 4 * threads) pool->parallel_for(row_tiles, run_rows);
-  else pool->parallel_for(row_tiles * panels, run_items);
+  // view -10% against splitting panels). The split is by items in row order, so a tile count that
+  // does not divide (19 tiles of DINOv2's 257 tokens) shares its middle tile by panels instead of
+  // giving one thread a whole tile more. With few row tiles, panels are split instead.
+  if (row_tiles >= 4 * threads) pool->parallel_for(row_tiles * panels, run_row_items);
+  else pool->parallel_for(row_tiles * panels, run_panel_items);
 }
 
 // A rounded to bf16 pairs into `rounded` (rows split across the pool), then the tiles.
