@@ -146,9 +146,9 @@ BENCHMARK(BM_ReadBandwidth)
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 
-// One Conv1d(k 5) at batch 1, length L, 1 thread: `in` x 256 output channels. in 2048 streams 10 MB
-// per call from memory (the U-Net's case); in 128 (655 kB f32) stays in L2 and shows the kernel's
-// arithmetic ceiling. bytes_per_second: packed weight bytes per second.
+// One Conv1d(k 5) at batch 1, length L, on 1 or 2 threads: `in` x 256 output channels. in 2048
+// streams 10 MB per call from memory (the U-Net's case); in 128 (655 kB f32) stays in L2 and shows
+// the kernel's arithmetic ceiling. bytes_per_second: packed weight bytes per second.
 void BM_Conv1d(benchmark::State& state) {
   const int in = int(state.range(0)), length = int(state.range(1)), out = 256;
   const auto format = static_cast<nn::WeightFormat>(state.range(2));
@@ -164,7 +164,7 @@ void BM_Conv1d(benchmark::State& state) {
   for (std::size_t c = 0; c < copies; ++c) {
     convs.push_back(nn::PackedConv1d::conv(w.data(), bias.data(), out, in, 5, nn::Conv1dKind::kSame, format, length));
   }
-  ThreadPool pool(1);
+  ThreadPool pool(int(state.range(3)));
   nn::Conv1dWorkspace workspace;
   workspace.reserve(convs[0], length);
   std::size_t next = 0;
@@ -176,8 +176,9 @@ void BM_Conv1d(benchmark::State& state) {
   state.SetBytesProcessed(std::int64_t(convs[0].weight_bytes()) * state.iterations());
 }
 BENCHMARK(BM_Conv1d)
-    ->ArgNames({"in", "L", "format"})
-    ->ArgsProduct({{128, 2048}, {4, 8, 16}, {0, 1, 2}})
+    ->ArgNames({"in", "L", "format", "threads"})
+    ->ArgsProduct({{128, 2048}, {4, 8, 16}, {0, 1, 2}, {1}})
+    ->ArgsProduct({{2048}, {4}, {0, 2}, {2}})
     ->UseRealTime()
     ->Unit(benchmark::kMicrosecond);
 
