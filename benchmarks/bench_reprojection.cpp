@@ -13,6 +13,7 @@
 namespace {
 
 using namespace remapdp::geometry;
+using remapdp::ThreadPool;
 
 // The frames stay loaded for the whole run; benchmarks only read them.
 const remapdp::io::LoadedFrame& frames() {
@@ -104,14 +105,18 @@ void BM_OneView(benchmark::State& state) {
 }
 BENCHMARK(BM_OneView)->Unit(benchmark::kMicrosecond);
 
+// threads 1: the caller's thread alone; 2: the views rendered on a pool of 2.
 void BM_WholeObservation(benchmark::State& state) {
   ObservationBuilder builder(Rig::robotwin());
-  for (auto _ : state) benchmark::DoNotOptimize(builder.build(frames().cameras).data());
+  const int threads = int(state.range(0));
+  ThreadPool pool(threads);
+  ThreadPool* views_pool = threads > 1 ? &pool : nullptr;
+  for (auto _ : state) benchmark::DoNotOptimize(builder.build(frames().cameras, views_pool).data());
   set_pixel_throughput(state);
   state.counters["points"] = double(builder.cloud().size());
   state.counters["voxels"] = double(builder.voxels().size());
 }
-BENCHMARK(BM_WholeObservation)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_WholeObservation)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 }  // namespace
 

@@ -50,11 +50,11 @@ def main():
     python_whole = best_of(args.runs, lambda: geometry.observation(frames, rig))
     python_project = best_of(args.runs, project_part)
 
-    out = subprocess.run([args.bench, "--benchmark_filter=BM_WholeObservation$", "--benchmark_format=json",
+    out = subprocess.run([args.bench, "--benchmark_filter=BM_WholeObservation/threads:1/", "--benchmark_format=json",
                           "--benchmark_repetitions=5", "--benchmark_report_aggregates_only=true"],
                          check=True, capture_output=True, text=True).stdout
     results = {b["name"]: b for b in json.loads(out)["benchmarks"]}
-    cpp = results["BM_WholeObservation_median"]
+    cpp = results["BM_WholeObservation/threads:1/real_time_median"]
     scale = {"us": 1e-6, "ms": 1e-3, "ns": 1e-9}[cpp["time_unit"]]
     cpp_wall, cpp_cpu = cpp["real_time"] * scale, cpp["cpu_time"] * scale
 

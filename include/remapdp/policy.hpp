@@ -118,11 +118,8 @@ class Policy {
   // One control step: the cameras are fused and reprojected, the frame encoded and kept.
   void observe(const std::vector<geometry::RgbdFrame>& cameras, const float* state, std::size_t state_size) {
     const auto start = Clock::now();
-    const std::vector<geometry::RenderedView>& views = builder_.build(cameras);
-    FrameRecord& record = push_frame(state, state_size);
-    for (std::size_t v = 0; v < views.size(); ++v) {
-      store_view(views[v].rgb, views[v].pointmap, v, record);
-    }
+    const std::vector<geometry::RenderedView>& views = builder_.build(cameras, &pool_);
+    store_views(views, push_frame(state, state_size));
     timings_.reproject_ms = elapsed_ms(start);
     encode_history();
   }
@@ -132,8 +129,7 @@ class Policy {
     require(views.size() == rig().views.size(), "observe_views: got ", views.size(), " views, the rig has ",
             rig().views.size());
     for (std::size_t v = 0; v < views.size(); ++v) check_view(views[v], rig().views[v].name);
-    FrameRecord& record = push_frame(state, state_size);
-    for (std::size_t v = 0; v < views.size(); ++v) store_view(views[v].rgb, views[v].pointmap, v, record);
+    store_views(views, push_frame(state, state_size));
     timings_.reproject_ms = 0;
     encode_history();
   }
@@ -268,6 +264,14 @@ class Policy {
   }
 
   // HxWx3 interleaved images -> the encoder's (3, H, W) planes; rgb as uint8 / 255 in float32.
+  // Every view into the record's planes, views in parallel (each writes its own key's planes).
+  template <typename View>
+  void store_views(const std::vector<View>& views, FrameRecord& record) {
+    pool_.parallel_for(views.size(), [&](std::size_t begin, std::size_t end) {
+      for (std::size_t v = begin; v < end; ++v) store_view(views[v].rgb, views[v].pointmap, v, record);
+    });
+  }
+
   void store_view(const cv::Mat& rgb, const cv::Mat& pointmap, std::size_t view, FrameRecord& record) const {
     const std::size_t key = key_of_view_[view];
     const std::size_t pixels = encoder_.image_pixels();

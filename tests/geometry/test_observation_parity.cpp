@@ -68,6 +68,26 @@ TEST(ObservationBuilder, RebuildingTheSameFramesGivesTheSameViewsInTheSameBuffer
   EXPECT_EQ(cv::norm(second[0].rgb, rgb, cv::NORM_INF), 0);
 }
 
+TEST(ObservationBuilder, ViewsRenderedOnAPoolEqualTheSerialOnes) {
+  const io::Episode episode = io::load_episode(test::source_path("examples/data/sample_episode/episode.json"));
+  const io::LoadedFrame frame = io::load_frame(episode, 1);
+  ObservationBuilder serial(Rig::robotwin());
+  const auto& expected = serial.build(frame.cameras);
+  for (int threads : {2, 3}) {
+    ThreadPool pool(threads);
+    ObservationBuilder builder(Rig::robotwin());
+    const auto& views = builder.build(frame.cameras, &pool);
+    ASSERT_EQ(views.size(), expected.size());
+    for (std::size_t v = 0; v < views.size(); ++v) {
+      SCOPED_TRACE(std::to_string(threads) + " threads, view " + views[v].name);
+      EXPECT_EQ(cv::norm(views[v].rgb, expected[v].rgb, cv::NORM_INF), 0);
+      EXPECT_EQ(cv::norm(views[v].valid, expected[v].valid, cv::NORM_INF), 0);
+      EXPECT_EQ(cv::norm(views[v].pointmap, expected[v].pointmap, cv::NORM_INF), 0);
+      EXPECT_EQ(cv::norm(views[v].depth, expected[v].depth, cv::NORM_INF), 0);
+    }
+  }
+}
+
 // The AVX-512 kernels are checked against the scalar references on real frames.
 TEST(ObservationKernels, EveryIsaGivesTheSameCloudVoxelsAndViews) {
   const io::Episode episode = io::load_episode(test::source_path("examples/data/sample_episode/episode.json"));

@@ -3,6 +3,9 @@
 //
 //   remapdp::geometry::ObservationBuilder builder(remapdp::geometry::Rig::robotwin());
 //   const auto& views = builder.build(frames);   // views[i].rgb CV_8UC3, views[i].pointmap CV_32FC3
+//
+// build() takes an optional ThreadPool: the views are then rendered side by side, each with its
+// own z-buffer, so the result is the same for any thread count.
 #pragma once
 
 #include <cmath>
@@ -15,6 +18,7 @@
 #include <Eigen/Core>
 
 #include "remapdp/core/error.hpp"
+#include "remapdp/core/thread_pool.hpp"
 #include "remapdp/geometry/camera.hpp"
 #include "remapdp/geometry/fusion.hpp"
 #include "remapdp/geometry/point_cloud.hpp"
@@ -84,21 +88,26 @@ class ObservationBuilder {
   explicit ObservationBuilder(Rig rig, OutOfView out_of_view = OutOfView::kClampToBorder)
       : rig_(validated(std::move(rig))),
         options_(rig_.reprojection_options(out_of_view)),
-        voxel_grid_(rig_.voxel_size),
-        reprojector_(rig_.width, rig_.height) {
+        voxel_grid_(rig_.voxel_size) {
     for (const RigView& view : rig_.views) {
       cameras_.push_back(rig_.camera(view));
+      reprojectors_.emplace_back(rig_.width, rig_.height);
       views_.emplace_back();
       views_.back().name = view.name;
       views_.back().allocate(rig_.width, rig_.height);
     }
   }
 
-  // The returned views stay valid (and are overwritten) until the next build().
-  const std::vector<RenderedView>& build(const std::vector<RgbdFrame>& frames) {
+  // The returned views stay valid (and are overwritten) until the next build(). `pool` (optional)
+  // renders the views in parallel.
+  const std::vector<RenderedView>& build(const std::vector<RgbdFrame>& frames, ThreadPool* pool = nullptr) {
     fuse_frames(frames, rig_.workspace, cloud_);
     voxel_grid_.down_sample(cloud_, voxels_);
-    for (std::size_t i = 0; i < views_.size(); ++i) reprojector_.render(voxels_, cameras_[i], options_, views_[i]);
+    auto render = [&](std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i) reprojectors_[i].render(voxels_, cameras_[i], options_, views_[i]);
+    };
+    if (pool != nullptr) pool->parallel_for(views_.size(), render);
+    else render(0, views_.size());
     return views_;
   }
 
@@ -116,7 +125,7 @@ class ObservationBuilder {
   Rig rig_;
   ReprojectionOptions options_;
   VoxelGrid voxel_grid_;
-  Reprojector reprojector_;
+  std::vector<Reprojector> reprojectors_;  // one per view: views render side by side
   std::vector<VirtualCamera> cameras_;
   std::vector<RenderedView> views_;
   PointCloud cloud_;
