@@ -42,23 +42,27 @@ struct TransformerWorkspace {
 namespace detail {
 inline MatrixRef rows_of(Tensor& t, std::size_t rows) { return t.matrix().middle_rows(0, rows); }
 
-// ws.h = proj(attention(qkv(in))) for the first in.rows tokens.
-inline void self_attention(ConstMatrixRef in, const Linear& qkv, const Linear& proj, std::size_t heads,
-                           TransformerWorkspace& ws, const Context& ctx) {
+// ws.h = proj(attention(qkv(in))) for the first in.rows tokens; `rounded_in`: in's bf16 copy
+// (qkv.rounded_input) or nullptr.
+inline void self_attention(ConstMatrixRef in, const std::uint16_t* rounded_in, const Linear& qkv, const Linear& proj,
+                           std::size_t heads, TransformerWorkspace& ws, const Context& ctx) {
   const std::size_t t = in.rows;
   const float scale = 1.0f / std::sqrt(static_cast<float>(in.cols / heads));
-  qkv.forward(in, rows_of(ws.qkv, t), ctx);
+  qkv.forward_rounded(in, rounded_in, rows_of(ws.qkv, t), ctx);
   multi_head_attention(rows_of(ws.qkv, t), heads, scale, rows_of(ws.mixed, t), ws.attention, ctx);
   proj.forward(rows_of(ws.mixed, t), rows_of(ws.h, t), ctx);
 }
 
-// ws.h = fc2(gelu(fc1(in))).
-inline void feed_forward(ConstMatrixRef in, const Linear& fc1, const Linear& fc2, TransformerWorkspace& ws,
-                         const Context& ctx) {
+// ws.h = fc2(gelu(fc1(in))); `rounded_in`: in's bf16 copy (fc1.rounded_input) or nullptr. GELU
+// rounds its output for fc2 in the same pass.
+inline void feed_forward(ConstMatrixRef in, const std::uint16_t* rounded_in, const Linear& fc1, const Linear& fc2,
+                         TransformerWorkspace& ws, const Context& ctx) {
   const std::size_t t = in.rows;
-  fc1.forward(in, rows_of(ws.hidden, t), ctx);
-  gelu(rows_of(ws.hidden, t), ctx);
-  fc2.forward(rows_of(ws.hidden, t), rows_of(ws.h, t), ctx);
+  MatrixRef hidden = rows_of(ws.hidden, t);
+  fc1.forward_rounded(in, rounded_in, hidden, ctx);
+  std::uint16_t* rounded_hidden = fc2.rounded_input(t, ctx);
+  gelu(hidden, ctx, rounded_hidden);
+  fc2.forward_rounded(hidden, rounded_hidden, rows_of(ws.h, t), ctx);
 }
 }  // namespace detail
 
@@ -81,11 +85,13 @@ class PreNormBlock {
   void forward(MatrixRef x, TransformerWorkspace& ws, const Context& ctx) const {
     const std::size_t t = x.rows;
     MatrixRef h = detail::rows_of(ws.h, t);
-    norm1_.forward(x, h, ctx);
-    detail::self_attention(h, qkv_, proj_, heads_, ws, ctx);
+    std::uint16_t* rounded = qkv_.rounded_input(t, ctx);  // each norm rounds for the GEMM after it
+    norm1_.forward(x, h, ctx, rounded);
+    detail::self_attention(h, rounded, qkv_, proj_, heads_, ws, ctx);
     residual_add(x, h, ls1_.data(), ctx);
-    norm2_.forward(x, h, ctx);
-    detail::feed_forward(h, fc1_, fc2_, ws, ctx);
+    rounded = fc1_.rounded_input(t, ctx);
+    norm2_.forward(x, h, ctx, rounded);
+    detail::feed_forward(h, rounded, fc1_, fc2_, ws, ctx);
     residual_add(x, h, ls2_.data(), ctx);
   }
 
@@ -119,10 +125,11 @@ class PostNormBlock {
   void forward(MatrixRef x, TransformerWorkspace& ws, const Context& ctx) const {
     const std::size_t t = x.rows;
     MatrixRef h = detail::rows_of(ws.h, t);
-    detail::self_attention(x, in_proj_, out_proj_, heads_, ws, ctx);
+    detail::self_attention(x, nullptr, in_proj_, out_proj_, heads_, ws, ctx);
     residual_add(h, x, nullptr, ctx);
-    norm1_.forward(h, x, ctx);
-    detail::feed_forward(x, linear1_, linear2_, ws, ctx);
+    std::uint16_t* rounded = linear1_.rounded_input(t, ctx);
+    norm1_.forward(h, x, ctx, rounded);
+    detail::feed_forward(x, rounded, linear1_, linear2_, ws, ctx);
     residual_add(h, x, nullptr, ctx);
     norm2_.forward(h, x, ctx);
   }
