@@ -2,6 +2,7 @@
 // and bit-identical results for 1, 2 and 3 threads.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <random>
@@ -116,7 +117,10 @@ void check_against_naive(std::size_t m, std::size_t k, std::size_t n, const IsaF
   const auto bias = random_values(n, 13);
   const PackedMatrix b = PackedMatrix::from_weight(ConstMatrixRef(w.data(), n, k), c.isa, c.format);
   std::vector<float> out(m * n, NAN);
+  // The bf16 buffer starts full of NaNs: the rounding must write every value an odd k reads, pad included.
   AlignedBuffer<std::uint16_t> rounded;
+  rounded.resize(m * (k + 1));
+  std::fill(rounded.begin(), rounded.end(), std::uint16_t{0xffff});
   gemm(ConstMatrixRef(a.data(), m, k, lda), b, bias.data(), MatrixRef(out.data(), m, n), nullptr, false, &rounded);
   for (std::size_t i = 0; i < m; ++i)
     for (std::size_t j = 0; j < n; ++j) {

@@ -1,7 +1,11 @@
 // Layers against torch.nn on random data (golden .npy files from make_layer_goldens.py).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
+#include <string>
+#include <vector>
 
 #include "nn_test_util.hpp"
 #include "remapdp/nn/layers.hpp"
@@ -126,6 +130,47 @@ TEST(Layers, Bf16DotAttentionStaysNearFloat32ForAnyThreadCount) {
     const Tensor many = attention(WeightFormat::kBF16Dot, &pool);
     EXPECT_EQ(std::memcmp(dot.data(), many.data(), dot.numel() * sizeof(float)), 0) << threads << " threads";
   }
+}
+
+// LayerNorm and GELU writing the bf16 copy for the next bf16-dot Linear give the bits of that
+// Linear rounding its input itself, for an even and an odd width (the odd one's pad column).
+TEST(Layers, ProducerRoundedInputGivesTheBitsOfTheGemmsOwnRounding) {
+  if (!weight_format_supported(WeightFormat::kBF16Dot, cpu_features().best_isa())) GTEST_SKIP() << "no AVX512-BF16";
+  const PackingOptions dot{cpu_features().best_isa(), WeightFormat::kBF16Dot};
+  for (std::size_t width : {384, 77}) {
+    SCOPED_TRACE("width " + std::to_string(width));
+    const std::size_t tokens = 257, out = 96;
+    std::vector<float> x(tokens * width), w(out * width), bias(out), gamma(width), beta(width);
+    for (std::size_t i = 0; i < x.size(); ++i) x[i] = std::sin(0.37f * float(i));
+    for (std::size_t i = 0; i < w.size(); ++i) w[i] = 0.05f * std::cos(0.11f * float(i));
+    for (std::size_t i = 0; i < width; ++i) gamma[i] = 1.0f + 0.01f * float(i % 7), beta[i] = 0.02f * float(i % 5);
+    const Linear linear(ConstMatrixRef(w.data(), out, width), bias, dot);
+    const LayerNorm norm(gamma, beta, 1e-6f);
+    ThreadPool pool(2);
+    AlignedBuffer<std::uint16_t> buffer;
+    buffer.resize(tokens * (width + 1));
+    std::fill(buffer.begin(), buffer.end(), std::uint16_t{0xffff});  // stale NaNs must not be read
+    const Context ctx{&pool, cpu_features().best_isa(), &buffer};
+    Tensor normed{tokens, width}, own{tokens, out}, fused{tokens, out};
+    const ConstMatrixRef input(x.data(), tokens, width);
+    norm.forward(input, normed.matrix(), ctx);
+    linear.forward(normed.matrix(), own.matrix(), ctx);
+    std::uint16_t* rounded = linear.rounded_input(tokens, ctx);
+    ASSERT_NE(rounded, nullptr);
+    norm.forward(input, normed.matrix(), ctx, rounded);
+    linear.forward_rounded(normed.matrix(), rounded, fused.matrix(), ctx);
+    EXPECT_EQ(std::memcmp(own.data(), fused.data(), own.numel() * sizeof(float)), 0) << "after LayerNorm";
+    rounded = linear.rounded_input(tokens, ctx);
+    gelu(normed.matrix(), ctx, rounded);
+    linear.forward_rounded(normed.matrix(), rounded, fused.matrix(), ctx);
+    linear.forward(normed.matrix(), own.matrix(), ctx);
+    EXPECT_EQ(std::memcmp(own.data(), fused.data(), own.numel() * sizeof(float)), 0) << "after GELU";
+  }
+  const std::vector<float> ones(8, 1.0f);
+  const Linear f32(ConstMatrixRef(ones.data(), 2, 4), {});
+  AlignedBuffer<std::uint16_t> buffer;
+  EXPECT_EQ(f32.rounded_input(3, Context{nullptr, cpu_features().best_isa(), &buffer}), nullptr)
+      << "float32 weights read their float input";
 }
 
 TEST(Layers, PatchEmbeddingMatchesTorchConv2d) {
