@@ -174,6 +174,54 @@ struct AttentionWorkspace {
   AlignedBuffer<std::uint16_t> qkv_bf16;
 };
 
+namespace detail {
+// Where head h's queries, keys and values start in a qkv row, and the head's width.
+struct HeadColumns {
+  std::size_t q, k, v, width;
+  HeadColumns(std::size_t h, std::size_t model_width, std::size_t head_dim)
+      : q(h * head_dim), k(model_width + q), v(2 * model_width + q), width(head_dim) {}
+};
+
+// fn(first, rows) for each block of query rows.
+template <typename Fn>
+void for_each_query_block(std::size_t tokens, std::size_t row_block, Fn&& fn) {
+  for (std::size_t first = 0; first < tokens; first += row_block) fn(first, std::min(row_block, tokens - first));
+}
+
+// One head in float32: out[:, head] = softmax(scale * Q K^T) V.
+inline void attention_head(ConstMatrixRef qkv, std::size_t h, const HeadColumns& c, float scale, MatrixRef out,
+                           AttentionWorkspace& ws, Isa isa) {
+  const std::size_t tokens = qkv.rows;
+  ws.keys[h].pack_transposed(qkv.block(0, tokens, c.k, c.width));
+  ws.values[h].pack(qkv.block(0, tokens, c.v, c.width));
+  for_each_query_block(tokens, ws.row_block, [&](std::size_t first, std::size_t rows) {
+    MatrixRef scores(ws.scores[h].data(), rows, tokens);
+    gemm(qkv.block(first, rows, c.q, c.width), ws.keys[h], nullptr, scores);
+    for (std::size_t r = 0; r < rows; ++r) kernels::softmax_row(isa, scores.row(r), tokens, scale);
+    gemm(scores, ws.values[h], nullptr, out.block(first, rows, c.q, c.width));
+  });
+}
+
+// The same in bf16-dot, from qkv rounded once (tokens rows of ld values); each block's
+// probabilities are rounded for the second product.
+inline void attention_head_bf16(const std::uint16_t* qkv, std::size_t ld, std::size_t tokens, std::size_t h,
+                                const HeadColumns& c, float scale, MatrixRef out, AttentionWorkspace& ws, Isa isa) {
+  ws.keys[h].pack_transposed_bf16(qkv + c.k, ld, tokens, c.width);
+  ws.values[h].pack_bf16(qkv + c.v, ld, tokens, c.width);
+  const std::size_t p_stride = tokens + tokens % 2;
+  std::uint16_t* p = ws.probabilities[h].data();
+  for_each_query_block(tokens, ws.row_block, [&](std::size_t first, std::size_t rows) {
+    MatrixRef scores(ws.scores[h].data(), rows, tokens);
+    gemm_bf16_dot(qkv + first * ld + c.q, ld, rows, ws.keys[h], nullptr, scores);
+    for (std::size_t r = 0; r < rows; ++r) {
+      kernels::softmax_row(isa, scores.row(r), tokens, scale);
+      kernels::round_row_to_bf16(scores.row(r), tokens, p + r * p_stride);
+    }
+    gemm_bf16_dot(p, p_stride, rows, ws.values[h], nullptr, out.block(first, rows, c.q, c.width));
+  });
+}
+}  // namespace detail
+
 // out[:, head h] = softmax(scale * Q_h K_h^T) V_h, with Q, K, V the three column blocks of qkv
 // (tokens x 3D, heads contiguous in each block, as PyTorch's fused projections lay them out).
 // Heads run in parallel, each on its own scratch, a block of query rows at a time. A block's
@@ -189,46 +237,19 @@ inline void multi_head_attention(ConstMatrixRef qkv, std::size_t heads, float sc
           tokens, "x", width);
   require(ws.scores.size() >= heads && ws.scores[0].dim(1) >= tokens, "attention: workspace holds ",
           ws.scores.size(), " heads, needs ", heads, " for ", tokens, " tokens");
-  const std::uint16_t* qkv_bf16 = ws.qkv_bf16.data();
-  const std::size_t ld = qkv.cols;
-  if (ws.bf16_products) {
-    require(ws.qkv_bf16.size() >= tokens * ld, "attention: workspace holds no bf16 copy of ", tokens, " tokens");
-    for_each_row(ctx, tokens, [&](std::size_t r) {
-      kernels::round_row_to_bf16(qkv.row(r), ld, ws.qkv_bf16.data() + r * ld);
+  if (!ws.bf16_products) {
+    return for_each_row(ctx, heads, [&](std::size_t h) {
+      detail::attention_head(qkv, h, detail::HeadColumns(h, width, head_dim), scale, out, ws, ctx.isa);
     });
   }
-  auto run_head = [&](std::size_t h) {
-    const std::size_t q = h * head_dim;
-    const std::size_t k = width + q;
-    const std::size_t v = 2 * width + q;
-    if (ws.bf16_products) {
-      ws.keys[h].pack_transposed_bf16(qkv_bf16 + k, ld, tokens, head_dim);
-      ws.values[h].pack_bf16(qkv_bf16 + v, ld, tokens, head_dim);
-    } else {
-      ws.keys[h].pack_transposed(qkv.block(0, tokens, k, head_dim));
-      ws.values[h].pack(qkv.block(0, tokens, v, head_dim));
-    }
-    const std::size_t p_stride = tokens + tokens % 2;
-    for (std::size_t first = 0; first < tokens; first += ws.row_block) {
-      const std::size_t rows = std::min(ws.row_block, tokens - first);
-      MatrixRef scores(ws.scores[h].data(), rows, tokens);
-      MatrixRef result = out.block(first, rows, q, head_dim);
-      if (ws.bf16_products) {
-        std::uint16_t* p = ws.probabilities[h].data();
-        gemm_bf16_dot(qkv_bf16 + first * ld + q, ld, rows, ws.keys[h], nullptr, scores);
-        for (std::size_t r = 0; r < rows; ++r) {
-          kernels::softmax_row(ctx.isa, scores.row(r), tokens, scale);
-          kernels::round_row_to_bf16(scores.row(r), tokens, p + r * p_stride);
-        }
-        gemm_bf16_dot(p, p_stride, rows, ws.values[h], nullptr, result);
-      } else {
-        gemm(qkv.block(first, rows, q, head_dim), ws.keys[h], nullptr, scores);
-        for (std::size_t r = 0; r < rows; ++r) kernels::softmax_row(ctx.isa, scores.row(r), tokens, scale);
-        gemm(scores, ws.values[h], nullptr, result);
-      }
-    }
-  };
-  for_each_row(ctx, heads, run_head);
+  const std::size_t ld = qkv.cols;
+  require(ws.qkv_bf16.size() >= tokens * ld, "attention: workspace holds no bf16 copy of ", tokens, " tokens");
+  std::uint16_t* qkv_bf16 = ws.qkv_bf16.data();
+  for_each_row(ctx, tokens, [&](std::size_t r) { kernels::round_row_to_bf16(qkv.row(r), ld, qkv_bf16 + r * ld); });
+  for_each_row(ctx, heads, [&](std::size_t h) {
+    detail::attention_head_bf16(qkv_bf16, ld, tokens, h, detail::HeadColumns(h, width, head_dim), scale, out, ws,
+                                ctx.isa);
+  });
 }
 
 // Conv2d with kernel = stride = patch (no padding) as im2col + GEMM: (C, H, W) image ->
