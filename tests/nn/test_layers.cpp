@@ -155,8 +155,8 @@ TEST(Layers, ProducerRoundedInputGivesTheBitsOfTheGemmsOwnRounding) {
     const ConstMatrixRef input(x.data(), tokens, width);
     norm.forward(input, normed.matrix(), ctx);
     linear.forward(normed.matrix(), own.matrix(), ctx);
-    std::uint16_t* rounded = linear.rounded_input(tokens, ctx);
-    ASSERT_NE(rounded, nullptr);
+    RoundedRows rounded = linear.rounded_input(tokens, ctx);
+    ASSERT_NE(rounded.data, nullptr);
     norm.forward(input, normed.matrix(), ctx, rounded);
     linear.forward_rounded(normed.matrix(), rounded, fused.matrix(), ctx);
     EXPECT_EQ(std::memcmp(own.data(), fused.data(), own.numel() * sizeof(float)), 0) << "after LayerNorm";
@@ -169,7 +169,7 @@ TEST(Layers, ProducerRoundedInputGivesTheBitsOfTheGemmsOwnRounding) {
   const std::vector<float> ones(8, 1.0f);
   const Linear f32(ConstMatrixRef(ones.data(), 2, 4), {});
   AlignedBuffer<std::uint16_t> buffer;
-  EXPECT_EQ(f32.rounded_input(3, Context{nullptr, cpu_features().best_isa(), &buffer}), nullptr)
+  EXPECT_EQ(f32.rounded_input(3, Context{nullptr, cpu_features().best_isa(), &buffer}).data, nullptr)
       << "float32 weights read their float input";
 }
 

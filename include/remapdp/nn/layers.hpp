@@ -47,14 +47,17 @@ void for_each_row(const Context& ctx, std::size_t rows, Body&& body) {
   else range(0, rows);
 }
 
-// Row stride of the bf16 copy a bf16-dot GEMM reads of a `cols`-wide activation: whole pairs.
-inline std::size_t rounded_row_stride(std::size_t cols) { return (cols + 1) / 2 * 2; }
+// Where an activation's bf16 copy goes, for the bf16-dot GEMM that reads it next (Linear::
+// rounded_input); data nullptr: no copy wanted.
+struct RoundedRows {
+  std::uint16_t* data = nullptr;
+  std::size_t stride = 0;  // the GEMM's padded depth: whole bf16 pairs
+};
 
-// Row r of x, rounded to bf16, into row r of `rounded` (stride rounded_row_stride), if not nullptr:
-// the row kernels below write it while their output row is in L1, so the bf16-dot GEMM that reads
-// it next skips its own rounding pass.
-inline void round_row_into(const float* row, std::size_t cols, std::uint16_t* rounded, std::size_t r) {
-  if (rounded != nullptr) kernels::round_row_to_bf16(row, cols, rounded + r * rounded_row_stride(cols));
+// Row r of an activation, rounded to bf16, into row r of `rounded` if it is wanted: the row kernels
+// below write it while their output row is in L1, so the GEMM skips its own rounding pass.
+inline void round_row_into(const float* row, std::size_t cols, RoundedRows rounded, std::size_t r) {
+  if (rounded.data != nullptr) kernels::round_row_to_bf16(row, cols, rounded.data + r * rounded.stride);
 }
 
 // y = x W^T + b, PyTorch's nn.Linear with W of out x in.
@@ -75,18 +78,18 @@ class Linear {
   }
 
   // Where the producer of x (`rows` rows) should write x rounded to bf16 for forward_rounded():
-  // ctx's bf16 buffer (sized for them, as gemm() would) when these weights are bf16-dot, else
-  // nullptr (forward_rounded() then runs forward()).
-  std::uint16_t* rounded_input(std::size_t rows, const Context& ctx) const {
-    if (weight_.format() != WeightFormat::kBF16Dot || ctx.bf16_activations == nullptr) return nullptr;
+  // ctx's bf16 buffer (sized for them, as gemm() would) when these weights are bf16-dot, else no
+  // copy (forward_rounded() then runs forward()).
+  RoundedRows rounded_input(std::size_t rows, const Context& ctx) const {
+    if (weight_.format() != WeightFormat::kBF16Dot || ctx.bf16_activations == nullptr) return {};
     ctx.bf16_activations->resize(rows * weight_.padded_k());
-    return ctx.bf16_activations->data();
+    return {ctx.bf16_activations->data(), weight_.padded_k()};
   }
-  // forward(x, y) where `rounded` is x rounded as rounded_input() asked (nullptr: x is not rounded).
-  void forward_rounded(ConstMatrixRef x, const std::uint16_t* rounded, MatrixRef y, const Context& ctx) const {
-    if (rounded == nullptr) return forward(x, y, ctx);
+  // forward(x, y) where `rounded` holds x as rounded_input() asked.
+  void forward_rounded(ConstMatrixRef x, RoundedRows rounded, MatrixRef y, const Context& ctx) const {
+    if (rounded.data == nullptr) return forward(x, y, ctx);
     require(x.cols == in_features(), "Linear: input has ", x.cols, " columns, weight has ", in_features());
-    gemm_bf16_dot(rounded, weight_.padded_k(), x.rows, weight_, bias_.empty() ? nullptr : bias_.data(), y, ctx.pool);
+    gemm_bf16_dot(rounded.data, rounded.stride, x.rows, weight_, bias_.empty() ? nullptr : bias_.data(), y, ctx.pool);
   }
 
  private:
@@ -106,7 +109,7 @@ class LayerNorm {
   std::size_t width() const { return gamma_.size(); }
 
   // `rounded` (optional): y's bf16 copy for a bf16-dot GEMM (Linear::rounded_input).
-  void forward(ConstMatrixRef x, MatrixRef y, const Context& ctx, std::uint16_t* rounded = nullptr) const {
+  void forward(ConstMatrixRef x, MatrixRef y, const Context& ctx, RoundedRows rounded = {}) const {
     require(x.cols == width() && y.cols == width() && y.rows == x.rows, "LayerNorm: input is ", x.rows, "x", x.cols,
             ", output ", y.rows, "x", y.cols, ", width ", width());
     for_each_row(ctx, x.rows, [&](std::size_t r) {
@@ -122,7 +125,7 @@ class LayerNorm {
 };
 
 // x = GELU(x), the exact (erf) form; `rounded` (optional): its bf16 copy (Linear::rounded_input).
-inline void gelu(MatrixRef x, const Context& ctx, std::uint16_t* rounded = nullptr) {
+inline void gelu(MatrixRef x, const Context& ctx, RoundedRows rounded = {}) {
   for_each_row(ctx, x.rows, [&](std::size_t r) {
     kernels::gelu_row(ctx.isa, x.row(r), x.cols);
     round_row_into(x.row(r), x.cols, rounded, r);

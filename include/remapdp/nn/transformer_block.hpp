@@ -43,8 +43,8 @@ namespace detail {
 inline MatrixRef rows_of(Tensor& t, std::size_t rows) { return t.matrix().middle_rows(0, rows); }
 
 // ws.h = proj(attention(qkv(in))) for the first in.rows tokens; `rounded_in`: in's bf16 copy
-// (qkv.rounded_input) or nullptr.
-inline void self_attention(ConstMatrixRef in, const std::uint16_t* rounded_in, const Linear& qkv, const Linear& proj,
+// (qkv.rounded_input), or none.
+inline void self_attention(ConstMatrixRef in, RoundedRows rounded_in, const Linear& qkv, const Linear& proj,
                            std::size_t heads, TransformerWorkspace& ws, const Context& ctx) {
   const std::size_t t = in.rows;
   const float scale = 1.0f / std::sqrt(static_cast<float>(in.cols / heads));
@@ -53,14 +53,14 @@ inline void self_attention(ConstMatrixRef in, const std::uint16_t* rounded_in, c
   proj.forward(rows_of(ws.mixed, t), rows_of(ws.h, t), ctx);
 }
 
-// ws.h = fc2(gelu(fc1(in))); `rounded_in`: in's bf16 copy (fc1.rounded_input) or nullptr. GELU
+// ws.h = fc2(gelu(fc1(in))); `rounded_in`: in's bf16 copy (fc1.rounded_input), or none. GELU
 // rounds its output for fc2 in the same pass.
-inline void feed_forward(ConstMatrixRef in, const std::uint16_t* rounded_in, const Linear& fc1, const Linear& fc2,
+inline void feed_forward(ConstMatrixRef in, RoundedRows rounded_in, const Linear& fc1, const Linear& fc2,
                          TransformerWorkspace& ws, const Context& ctx) {
   const std::size_t t = in.rows;
   MatrixRef hidden = rows_of(ws.hidden, t);
   fc1.forward_rounded(in, rounded_in, hidden, ctx);
-  std::uint16_t* rounded_hidden = fc2.rounded_input(t, ctx);
+  const RoundedRows rounded_hidden = fc2.rounded_input(t, ctx);
   gelu(hidden, ctx, rounded_hidden);
   fc2.forward_rounded(hidden, rounded_hidden, rows_of(ws.h, t), ctx);
 }
@@ -85,7 +85,7 @@ class PreNormBlock {
   void forward(MatrixRef x, TransformerWorkspace& ws, const Context& ctx) const {
     const std::size_t t = x.rows;
     MatrixRef h = detail::rows_of(ws.h, t);
-    std::uint16_t* rounded = qkv_.rounded_input(t, ctx);  // each norm rounds for the GEMM after it
+    RoundedRows rounded = qkv_.rounded_input(t, ctx);  // each norm rounds for the GEMM after it
     norm1_.forward(x, h, ctx, rounded);
     detail::self_attention(h, rounded, qkv_, proj_, heads_, ws, ctx);
     residual_add(x, h, ls1_.data(), ctx);
@@ -125,9 +125,9 @@ class PostNormBlock {
   void forward(MatrixRef x, TransformerWorkspace& ws, const Context& ctx) const {
     const std::size_t t = x.rows;
     MatrixRef h = detail::rows_of(ws.h, t);
-    detail::self_attention(x, nullptr, in_proj_, out_proj_, heads_, ws, ctx);
+    detail::self_attention(x, RoundedRows{}, in_proj_, out_proj_, heads_, ws, ctx);
     residual_add(h, x, nullptr, ctx);
-    std::uint16_t* rounded = linear1_.rounded_input(t, ctx);
+    RoundedRows rounded = linear1_.rounded_input(t, ctx);
     norm1_.forward(h, x, ctx, rounded);
     detail::feed_forward(x, rounded, linear1_, linear2_, ws, ctx);
     residual_add(h, x, nullptr, ctx);
