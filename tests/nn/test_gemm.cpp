@@ -222,7 +222,8 @@ TEST(Gemm, ResultsAreBitIdenticalForOneTwoAndThreeThreads) {
     std::size_t m, k, n;
   };
   for (const IsaFormat& c : all_cases())
-    for (Shape s : {Shape{257, 384, 1152}, Shape{257, 1536, 128}, Shape{31, kGemmKc + 200, 64}}) {
+    for (Shape s : {Shape{257, 384, 1152}, Shape{257, 1536, 128}, Shape{31, kGemmKc + 200, 64},
+                    Shape{257, kGemmKc + 200, 64}, Shape{112, 200, 96}}) {
       const auto a = random_values(s.m * s.k, 41);
       const auto w = random_values(s.n * s.k, 42);
       const auto bias = random_values(s.n, 43);

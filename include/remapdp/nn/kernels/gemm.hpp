@@ -96,9 +96,20 @@ void gemm_tiles(const T* a, std::size_t lda, std::size_t m, const PackedMatrix& 
   // no row moves between the cores' caches (2 threads, bf16-dot: a frame's encode -7%, a fusion
   // view -10% against splitting panels). The split is by items in row order, so a tile count that
   // does not divide (19 tiles of DINOv2's 257 tokens) shares its middle tile by panels instead of
-  // giving one thread a whole tile more. With few row tiles, panels are split instead.
-  if (row_tiles >= 4 * threads) pool->parallel_for(row_tiles * panels, run_row_items);
-  else pool->parallel_for(row_tiles * panels, run_panel_items);
+  // giving one thread a whole tile more. The split points are placed by rows, not by tiles, as
+  // the short last tile does less work: 257 rows on 2 threads give 127.75 and 129.25, not 133 and
+  // 124 (the worker used to idle for 5% of a DINOv2 view). With few row tiles, panels are split.
+  if (row_tiles < 4 * threads) return pool->parallel_for(row_tiles * panels, run_panel_items);
+  // The item at which a thread starts once `rows` rows of the tiles before it are done.
+  auto item_at_row = [&](std::size_t rows) {
+    const std::size_t row_tile = std::min(rows / mr, row_tiles - 1);
+    const std::size_t tile_rows = row_tile + 1 == row_tiles ? static_cast<std::size_t>(tail_rows) : mr;
+    const std::size_t into = std::min(rows - row_tile * mr, tile_rows);
+    return row_tile * panels + (into * panels + tile_rows / 2) / tile_rows;
+  };
+  pool->for_each_thread([&](int t, int n) {
+    run_row_items(item_at_row(m * t / n), item_at_row(m * (t + 1) / n));
+  });
 }
 
 // A rounded to bf16 pairs into `rounded` (rows split across the pool), then the tiles.
