@@ -173,6 +173,28 @@ TEST(Layers, ProducerRoundedInputGivesTheBitsOfTheGemmsOwnRounding) {
       << "float32 weights read their float input";
 }
 
+// The fused residual add + LayerNorm row pass gives the bits of the two passes, with and without
+// LayerScale, its output overwriting the added matrix as the transformer blocks use it.
+TEST(Layers, LayerNormAfterResidualAddEqualsTheTwoPasses) {
+  const std::size_t tokens = 257, width = 384;
+  std::vector<float> x(tokens * width), add(tokens * width), gamma(width), beta(width), scale(width);
+  for (std::size_t i = 0; i < x.size(); ++i) x[i] = std::sin(0.37f * float(i)), add[i] = std::cos(0.23f * float(i));
+  for (std::size_t i = 0; i < width; ++i)
+    gamma[i] = 1.0f + 0.01f * float(i % 7), beta[i] = 0.02f * float(i % 5), scale[i] = 0.1f * float(i % 3);
+  const LayerNorm norm(gamma, beta, 1e-6f);
+  ThreadPool pool(2);
+  const Context ctx{&pool, cpu_features().best_isa()};
+  for (const float* layer_scale : {static_cast<const float*>(nullptr), static_cast<const float*>(scale.data())}) {
+    std::vector<float> x_two = x, x_fused = x, out_two(x.size()), out_fused = add;
+    residual_add(MatrixRef(x_two.data(), tokens, width), ConstMatrixRef(add.data(), tokens, width), layer_scale, ctx);
+    norm.forward(ConstMatrixRef(x_two.data(), tokens, width), MatrixRef(out_two.data(), tokens, width), ctx);
+    const MatrixRef in_place(out_fused.data(), tokens, width);
+    norm.forward_after_residual_add(MatrixRef(x_fused.data(), tokens, width), in_place, layer_scale, in_place, ctx);
+    EXPECT_EQ(x_fused, x_two) << "residual stream" << (layer_scale ? " with LayerScale" : "");
+    EXPECT_EQ(out_fused, out_two) << "normalised rows" << (layer_scale ? " with LayerScale" : "");
+  }
+}
+
 TEST(Layers, PatchEmbeddingMatchesTorchConv2d) {
   const Golden image = golden("patch_image");
   const Golden weight = golden("patch_weight");

@@ -97,6 +97,11 @@ class Linear {
   std::vector<float> bias_;
 };
 
+// x += y needs y to be x's shape.
+inline void require_residual_shape(ConstMatrixRef x, ConstMatrixRef y) {
+  require(x.rows == y.rows && x.cols == y.cols, "residual_add: ", x.rows, "x", x.cols, " += ", y.rows, "x", y.cols);
+}
+
 // y = (x - mean) / sqrt(var + eps) * gamma + beta over each row (x and y may alias).
 class LayerNorm {
  public:
@@ -110,15 +115,33 @@ class LayerNorm {
 
   // `rounded` (optional): y's bf16 copy for a bf16-dot GEMM (Linear::rounded_input).
   void forward(ConstMatrixRef x, MatrixRef y, const Context& ctx, RoundedRows rounded = {}) const {
-    require(x.cols == width() && y.cols == width() && y.rows == x.rows, "LayerNorm: input is ", x.rows, "x", x.cols,
-            ", output ", y.rows, "x", y.cols, ", width ", width());
+    check(x, y);
+    for_each_row(ctx, x.rows, [&](std::size_t r) { normalise_row(x.row(r), y.row(r), rounded, r, ctx.isa); });
+  }
+
+  // x += add (times `scale` per column, as residual_add), then y = norm(x), in one pass over the
+  // rows: each row of x is still in L1 when it is normalised. y may alias `add`: a row is added
+  // before it is overwritten.
+  void forward_after_residual_add(MatrixRef x, ConstMatrixRef add, const float* scale, MatrixRef y,
+                                  const Context& ctx, RoundedRows rounded = {}) const {
+    require_residual_shape(x, add);
+    check(x, y);
     for_each_row(ctx, x.rows, [&](std::size_t r) {
-      kernels::layer_norm_row(ctx.isa, x.row(r), y.row(r), width(), gamma_.data(), beta_.data(), eps_);
-      round_row_into(y.row(r), width(), rounded, r);
+      kernels::residual_add_row(ctx.isa, x.row(r), add.row(r), scale, x.cols);
+      normalise_row(x.row(r), y.row(r), rounded, r, ctx.isa);
     });
   }
 
  private:
+  void check(ConstMatrixRef x, ConstMatrixRef y) const {
+    require(x.cols == width() && y.cols == width() && y.rows == x.rows, "LayerNorm: input is ", x.rows, "x", x.cols,
+            ", output ", y.rows, "x", y.cols, ", width ", width());
+  }
+  void normalise_row(const float* in, float* out, RoundedRows rounded, std::size_t r, Isa isa) const {
+    kernels::layer_norm_row(isa, in, out, width(), gamma_.data(), beta_.data(), eps_);
+    round_row_into(out, width(), rounded, r);
+  }
+
   std::vector<float> gamma_;
   std::vector<float> beta_;
   float eps_ = 1e-5f;
@@ -139,7 +162,7 @@ inline void softmax_rows(MatrixRef x, float scale, const Context& ctx) {
 
 // x += y, or x += scale * y with one scale per column (LayerScale) when scale is not nullptr.
 inline void residual_add(MatrixRef x, ConstMatrixRef y, const float* scale, const Context& ctx) {
-  require(x.rows == y.rows && x.cols == y.cols, "residual_add: ", x.rows, "x", x.cols, " += ", y.rows, "x", y.cols);
+  require_residual_shape(x, y);
   for_each_row(ctx, x.rows,
                [&](std::size_t r) { kernels::residual_add_row(ctx.isa, x.row(r), y.row(r), scale, x.cols); });
 }

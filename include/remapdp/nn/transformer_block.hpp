@@ -88,9 +88,8 @@ class PreNormBlock {
     RoundedRows rounded = qkv_.rounded_input(t, ctx);  // each norm rounds for the GEMM after it
     norm1_.forward(x, h, ctx, rounded);
     detail::self_attention(h, rounded, qkv_, proj_, heads_, ws, ctx);
-    residual_add(x, h, ls1_.data(), ctx);
     rounded = fc1_.rounded_input(t, ctx);
-    norm2_.forward(x, h, ctx, rounded);
+    norm2_.forward_after_residual_add(x, h, ls1_.data(), h, ctx, rounded);
     detail::feed_forward(h, rounded, fc1_, fc2_, ws, ctx);
     residual_add(x, h, ls2_.data(), ctx);
   }
@@ -126,12 +125,10 @@ class PostNormBlock {
     const std::size_t t = x.rows;
     MatrixRef h = detail::rows_of(ws.h, t);
     detail::self_attention(x, RoundedRows{}, in_proj_, out_proj_, heads_, ws, ctx);
-    residual_add(h, x, nullptr, ctx);
-    RoundedRows rounded = linear1_.rounded_input(t, ctx);
-    norm1_.forward(h, x, ctx, rounded);
+    const RoundedRows rounded = linear1_.rounded_input(t, ctx);
+    norm1_.forward_after_residual_add(h, x, nullptr, x, ctx, rounded);  // h = x + attn(x); x = norm1(h)
     detail::feed_forward(x, rounded, linear1_, linear2_, ws, ctx);
-    residual_add(h, x, nullptr, ctx);
-    norm2_.forward(h, x, ctx);
+    norm2_.forward_after_residual_add(h, x, nullptr, x, ctx);
   }
 
  private:
