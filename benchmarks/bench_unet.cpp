@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "remapdp/core/aligned_buffer.hpp"
 #include "remapdp/core/thread_pool.hpp"
 #include "remapdp/io/model_spec.hpp"
 #include "remapdp/io/weights.hpp"
@@ -114,9 +115,14 @@ struct Seconds {
 };
 
 // One pass over 256 MiB (8x the L3) split across the pool's threads: its wall and CPU seconds. The
-// buffer is a WeightBuffer, so it sits on the same kind of pages as the packed weights.
+// buffer is an AlignedBuffer, so it sits on the same kind of pages as the packed weights; it is
+// written once, as untouched pages would all read the one zero page.
 Seconds read_pass(ThreadPool& pool) {
-  static nn::WeightBuffer<float> buffer(std::size_t(1) << 26);
+  static AlignedBuffer<float> buffer = [] {
+    AlignedBuffer<float> b(std::size_t(1) << 26);
+    b.zero();
+    return b;
+  }();
   const std::size_t parts = std::size_t(pool.size());
   const std::size_t per_part = buffer.size() / parts;  // 2^26 floats: a multiple of 64 for 1 or 2 parts
   float sums[64] = {};

@@ -1,5 +1,5 @@
-// AlignedBuffer: cache-line alignment always, huge-page alignment for buffers of a huge page or
-// more (packed weights), and no reallocation when a workspace shrinks or regrows within capacity.
+// AlignedBuffer: cache-line alignment always, huge-page alignment for buffers of half a huge page
+// or more (packed weights), and no reallocation when a workspace shrinks or regrows within capacity.
 #include <gtest/gtest.h>
 
 #include <cstdint>
@@ -19,8 +19,8 @@ TEST(AlignedBuffer, SmallBuffersStartOnACacheLine) {
   }
 }
 
-TEST(AlignedBuffer, BuffersOfAHugePageOrMoreStartOnAHugePage) {
-  for (std::size_t bytes : {remapdp::kHugePage, remapdp::kHugePage + 4, 3 * remapdp::kHugePage + 100}) {
+TEST(AlignedBuffer, BuffersOfHalfAHugePageOrMoreStartOnAHugePage) {
+  for (std::size_t bytes : {remapdp::kHugePage / 2, remapdp::kHugePage + 4, 3 * remapdp::kHugePage + 100}) {
     AlignedBuffer<std::uint16_t> b(bytes / sizeof(std::uint16_t));
     EXPECT_EQ(address(b.data()) % remapdp::kHugePage, 0u) << bytes;
     b.zero();

@@ -1,4 +1,5 @@
-// AlignedBuffer<T>: owning, 64-byte aligned, fixed-size storage (one cache line, one AVX-512 register).
+// AlignedBuffer<T>: owning, 64-byte aligned storage (one cache line, one AVX-512 register), not
+// initialised, that grows but never shrinks.
 #pragma once
 
 #include <cstddef>
@@ -28,10 +29,13 @@ class AlignedBuffer {
       size_ = count;
       return;
     }
-    // Buffers of a huge page or more (packed weights) start on a huge page and ask for huge pages:
-    // first-touch faults of 4 KiB pages dominated loading a published model on a VM.
-    const std::size_t bytes = (count * sizeof(T) + kCacheLine - 1) / kCacheLine * kCacheLine;
-    const std::size_t alignment = bytes >= kHugePage ? kHugePage : kCacheLine;
+    // Buffers of half a huge page or more (packed weights) take whole huge pages and ask for them:
+    // first-touch faults of 4 KiB pages dominated loading a published model on a VM, and a
+    // streamed gigabyte then crosses 500 page boundaries instead of 250 000, which lifts the read
+    // rate of one core by several percent (docs/benchmarks-unet.md).
+    const std::size_t wanted = count * sizeof(T);
+    const std::size_t alignment = wanted >= kHugePage / 2 ? kHugePage : kCacheLine;
+    const std::size_t bytes = (wanted + alignment - 1) / alignment * alignment;
     void* memory = nullptr;
     if (::posix_memalign(&memory, alignment, bytes) != 0) throw std::bad_alloc();
 #ifdef MADV_HUGEPAGE

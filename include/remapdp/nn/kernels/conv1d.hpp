@@ -17,7 +17,6 @@
 #include "remapdp/core/error.hpp"
 #include "remapdp/core/thread_pool.hpp"
 #include "remapdp/nn/kernels/conv1d_microkernels.hpp"
-#include "remapdp/nn/kernels/conv1d_weight_buffer.hpp"
 #include "remapdp/nn/kernels/packed_matrix.hpp"
 
 namespace remapdp::nn {
@@ -136,8 +135,10 @@ class PackedConv1d {
   void pack(const float* weight, const float* bias, ThreadPool* pool, Index index) {
     const std::size_t total = group_elements() * groups();
     const bool bf16 = is_bf16();
-    if (bf16) bf16_ = WeightBuffer<std::uint16_t>::uninitialised(total);
-    else f32_ = WeightBuffer<float>::uninitialised(total);
+    // Not zeroed here: each group's thread zeroes it below, so the packing threads share the
+    // kernel's clearing of the freshly faulted pages.
+    if (bf16) bf16_.resize(total);
+    else f32_.resize(total);
     // Channels per lane (2 for kBF16Dot: channel i at half i % 2 of row i / 2).
     const int per_lane = int(lane_elements()) / conv1d_detail::kLanes;
     const std::size_t tap_step = std::size_t(interleave_) * lane_elements();
@@ -170,8 +171,8 @@ class PackedConv1d {
   Conv1dKind kind_ = Conv1dKind::kSame;
   int out_ = 0, in_ = 0, kernel_ = 1, interleave_ = 1;
   WeightFormat format_ = WeightFormat::kF32;
-  WeightBuffer<float> f32_;
-  WeightBuffer<std::uint16_t> bf16_;
+  AlignedBuffer<float> f32_;
+  AlignedBuffer<std::uint16_t> bf16_;
   AlignedBuffer<float> bias_;
 };
 
