@@ -73,20 +73,24 @@ void BM_Crop(benchmark::State& state) {
 }
 BENCHMARK(BM_Crop)->Unit(benchmark::kMicrosecond);
 
+// threads 1: the caller's thread alone; 2: the sort and the reduction shared with a pool of 2.
 void BM_VoxelGrid(benchmark::State& state) {
   PointCloud cloud;
   fuse_frames(frames().cameras, WorkspaceBounds::robotwin(), cloud);
   VoxelGrid grid(0.005);
   VoxelCloud voxels;
+  const int threads = int(state.range(0));
+  ThreadPool pool(threads);
+  ThreadPool* grid_pool = threads > 1 ? &pool : nullptr;
   for (auto _ : state) {
-    grid.down_sample(cloud, voxels);
+    grid.down_sample(cloud, voxels, remapdp::cpu_features().best_isa(), grid_pool);
     benchmark::DoNotOptimize(voxels.x.data());
   }
   state.SetItemsProcessed(std::int64_t(state.iterations()) * std::int64_t(cloud.size()));
   state.SetBytesProcessed(std::int64_t(state.iterations()) * std::int64_t(cloud.size()) * 15);
   state.counters["voxels"] = double(voxels.size());
 }
-BENCHMARK(BM_VoxelGrid)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_VoxelGrid)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 void BM_OneView(benchmark::State& state) {
   const Rig rig = Rig::robotwin();
@@ -105,7 +109,7 @@ void BM_OneView(benchmark::State& state) {
 }
 BENCHMARK(BM_OneView)->Unit(benchmark::kMicrosecond);
 
-// threads 1: the caller's thread alone; 2: the views rendered on a pool of 2.
+// threads 1: the caller's thread alone; 2: the voxel grid and the views shared with a pool of 2.
 void BM_WholeObservation(benchmark::State& state) {
   ObservationBuilder builder(Rig::robotwin());
   const int threads = int(state.range(0));

@@ -72,6 +72,40 @@ TEST(VoxelGrid, ReusesItsBuffersAndGivesTheSameResultTwice) {
   for (std::size_t i = 0; i < first.size(); ++i) EXPECT_EQ(first.x[i], second.x[i]);
 }
 
+// Every double mean and packed form, bit for bit.
+void expect_same_voxels(const VoxelCloud& a, const VoxelCloud& b, const std::string& what) {
+  ASSERT_EQ(a.size(), b.size()) << what;
+  const AlignedBuffer<double>* fields_a[] = {&a.x, &a.y, &a.z, &a.r, &a.g, &a.b};
+  const AlignedBuffer<double>* fields_b[] = {&b.x, &b.y, &b.z, &b.r, &b.g, &b.b};
+  for (int f = 0; f < 6; ++f)
+    EXPECT_TRUE(std::equal(fields_a[f]->begin(), fields_a[f]->end(), fields_b[f]->begin())) << what << ", field " << f;
+  EXPECT_TRUE(std::equal(a.xyz32.begin(), a.xyz32.end(), b.xyz32.begin())) << what;
+  EXPECT_TRUE(std::equal(a.rgb8.begin(), a.rgb8.end(), b.rgb8.begin())) << what;
+}
+
+// The sort and the reduction split into parts on a pool give the serial bits, also when one voxel
+// holds most points, so that the parts' shares start inside the same run.
+TEST(VoxelGrid, APoolGivesTheSerialBits) {
+  PointCloud spread, clumped;
+  for (int i = 0; i < 60000; ++i) {
+    spread.push_back(float(i % 97) * 0.0031f, float(i % 53) * 0.007f, float(i) * 1e-5f, i % 256, i % 7, 3);
+    const float jitter = i % 10 == 0 ? float(i) * 1e-5f : 0.0f;  // 90% in one voxel
+    clumped.push_back(0.1f + jitter, 0.2f, 0.3f - jitter, i % 256, 9, i % 11);
+  }
+  for (const PointCloud* cloud : {&spread, &clumped}) {
+    VoxelGrid grid(0.005);
+    VoxelCloud serial;
+    grid.down_sample(*cloud, serial);
+    for (int threads : {2, 3}) {
+      ThreadPool pool(threads);
+      VoxelCloud parallel;
+      grid.down_sample(*cloud, parallel, cpu_features().best_isa(), &pool);
+      expect_same_voxels(serial, parallel,
+                         std::string(cloud == &spread ? "spread" : "clumped") + ", " + std::to_string(threads) + " threads");
+    }
+  }
+}
+
 TEST(VoxelGrid, RefusesNonPositiveVoxelSize) {
   EXPECT_THROW(VoxelGrid(0), Error);
   EXPECT_THROW(VoxelGrid(-0.1), Error);

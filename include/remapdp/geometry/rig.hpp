@@ -102,7 +102,7 @@ class ObservationBuilder {
   // renders the views in parallel.
   const std::vector<RenderedView>& build(const std::vector<RgbdFrame>& frames, ThreadPool* pool = nullptr) {
     fuse_frames(frames, rig_.workspace, cloud_);
-    voxel_grid_.down_sample(cloud_, voxels_);
+    voxel_grid_.down_sample(cloud_, voxels_, cpu_features().best_isa(), pool);
     auto render = [&](std::size_t begin, std::size_t end) {
       for (std::size_t i = begin; i < end; ++i) reprojectors_[i].render(voxels_, cameras_[i], options_, views_[i]);
     };

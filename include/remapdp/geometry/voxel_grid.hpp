@@ -5,7 +5,8 @@
 // (colour = float32(c) / 255), summed in double in input order and divided by the count.
 // Output order (Open3D's is that of a hash map): ascending voxel index (ix, iy, iz),
 // lexicographically. The work is a stable radix sort of packed (voxel key, point index) integers,
-// then one reduction pass; buffers are kept between calls.
+// then one reduction pass; buffers are kept between calls. With a pool, each sort pass and the
+// reduction split the points into contiguous parts in order, so the bits do not depend on it.
 #pragma once
 
 #include <algorithm>
@@ -23,6 +24,7 @@
 #include "remapdp/core/aligned_buffer.hpp"
 #include "remapdp/core/cpu_features.hpp"
 #include "remapdp/core/error.hpp"
+#include "remapdp/core/thread_pool.hpp"
 #include "remapdp/geometry/exact_float.hpp"
 #include "remapdp/geometry/point_cloud.hpp"
 
@@ -71,8 +73,10 @@ class VoxelGrid {
   double voxel_size() const { return voxel_size_; }
 
   // Replaces `out` with the down-sampled `cloud` (empty in, empty out). `isa` picks the kernel (all
-  // give the same bits); the default is the best this CPU runs.
-  void down_sample(const PointCloud& cloud, VoxelCloud& out, Isa isa = cpu_features().best_isa()) {
+  // give the same bits); the default is the best this CPU runs. `pool` (optional) shares the sort
+  // and the reduction.
+  void down_sample(const PointCloud& cloud, VoxelCloud& out, Isa isa = cpu_features().best_isa(),
+                   ThreadPool* pool = nullptr) {
     const std::size_t n = cloud.size();
     if (n == 0) {
       out.resize(0);
@@ -101,8 +105,10 @@ class VoxelGrid {
     {
       make_keys(cloud, layout, 0, n, keys_.data());
     }
-    radix_sort(index_bits, key_bits);
-    reduce(cloud, index_bits, out);
+    const std::size_t parts = pool != nullptr && n >= kPointsPerPart ? std::size_t(pool->size()) : 1;
+    if (parts == 1) radix_sort(index_bits, key_bits);
+    else radix_sort_in_parts(index_bits, key_bits, *pool);
+    reduce(cloud, index_bits, out, parts == 1 ? nullptr : pool);
   }
 
  private:
@@ -193,13 +199,24 @@ REMAPDP_AVX512_KERNELS_END
     return bits;
   }
 
+  // The digits of a sort on `count` bits: as few passes of at most kDigitBits as will do, of equal
+  // width.
+  struct Digits {
+    int passes, bits;
+    std::uint64_t mask;
+    explicit Digits(int count)
+        : passes((count + kDigitBits - 1) / kDigitBits),
+          bits(passes == 0 ? 0 : (count + passes - 1) / passes),
+          mask((std::uint64_t{1} << bits) - 1) {}
+  };
+
   // Stable LSD radix sort of keys_ on bits [low, low + count), digits of at most kDigitBits; the
   // histograms of all passes come from one read.
   void radix_sort(int low, int count) {
-    const int passes = (count + kDigitBits - 1) / kDigitBits;
+    const Digits digits(count);
+    const int passes = digits.passes, digit = digits.bits;
     if (passes == 0) return;
-    const int digit = (count + passes - 1) / passes;
-    const std::uint64_t mask = (std::uint64_t{1} << digit) - 1;
+    const std::uint64_t mask = digits.mask;
     const std::size_t n = keys_.size();
     std::uint64_t* from = keys_.data();
     std::uint64_t* to = scratch_.data();
@@ -224,49 +241,122 @@ REMAPDP_AVX512_KERNELS_END
     if (from != keys_.data()) std::copy(from, from + n, keys_.data());
   }
 
-  // One output point per run of equal keys, summing its points in input (= index) order.
-  void reduce(const PointCloud& cloud, int index_bits, VoxelCloud& out) const {
+  // The same sort with the keys in one contiguous part per pool thread: per pass, each part counts
+  // its digits, then scatters its keys after those of the parts before it, so the order is stable.
+  void radix_sort_in_parts(int low, int count, ThreadPool& pool) {
+    const Digits digits(count);
+    const std::size_t n = keys_.size(), parts = std::size_t(pool.size()), buckets = std::size_t(1) << digits.bits;
+    std::uint64_t* from = keys_.data();
+    std::uint64_t* to = scratch_.data();
+    histograms_.resize(parts * buckets);
+    for (int pass = 0; pass < digits.passes; ++pass) {
+      const int shift = low + pass * digits.bits;
+      auto digit_of = [&](std::uint64_t key) { return std::size_t((key >> shift) & digits.mask); };
+      pool.for_each_thread([&](int t, int) {
+        std::uint32_t* counts = histograms_.data() + std::size_t(t) * buckets;
+        std::fill(counts, counts + buckets, 0u);
+        for (std::size_t i = part_begin(t, parts, n); i < part_begin(t + 1, parts, n); ++i) ++counts[digit_of(from[i])];
+      });
+      std::uint32_t offset = 0;
+      for (std::size_t d = 0; d < buckets; ++d)
+        for (std::size_t t = 0; t < parts; ++t) {
+          std::uint32_t& slot = histograms_[t * buckets + d];
+          const std::uint32_t c = slot;
+          slot = offset;
+          offset += c;
+        }
+      pool.for_each_thread([&](int t, int) {
+        std::uint32_t* offsets = histograms_.data() + std::size_t(t) * buckets;
+        for (std::size_t i = part_begin(t, parts, n); i < part_begin(t + 1, parts, n); ++i)
+          to[offsets[digit_of(from[i])]++] = from[i];
+      });
+      std::swap(from, to);
+    }
+    if (from != keys_.data()) std::copy(from, from + n, keys_.data());
+  }
+
+  static std::size_t part_begin(std::size_t part, std::size_t parts, std::size_t n) { return n * part / parts; }
+
+  // One output point per run of equal keys, summing its points in input (= index) order. With a
+  // pool, part t takes the runs that start in its share of the sorted keys.
+  void reduce(const PointCloud& cloud, int index_bits, VoxelCloud& out, ThreadPool* pool) {
     const std::size_t n = keys_.size();
+    const std::size_t parts = pool != nullptr ? std::size_t(pool->size()) : 1;
+    run_starts_.resize(parts + 1);
+    first_voxels_.resize(parts + 1);
+    for (std::size_t t = 0; t <= parts; ++t) run_starts_[t] = first_run_at(part_begin(t, parts, n), index_bits);
+    auto count_part = [&](std::size_t t) { first_voxels_[t + 1] = count_runs(run_starts_[t], run_starts_[t + 1], index_bits); };
+    auto reduce_part = [&](std::size_t t) {
+      reduce_runs(cloud, index_bits, run_starts_[t], run_starts_[t + 1], first_voxels_[t], out);
+    };
+    if (pool != nullptr) pool->for_each_thread([&](int t, int) { count_part(std::size_t(t)); });
+    else count_part(0);
+    first_voxels_[0] = 0;
+    for (std::size_t t = 0; t < parts; ++t) first_voxels_[t + 1] += first_voxels_[t];
+    out.resize(first_voxels_[parts]);
+    if (pool != nullptr) pool->for_each_thread([&](int t, int) { reduce_part(std::size_t(t)); });
+    else reduce_part(0);
+    out.pack();
+  }
+
+  // The first sorted position at or after i where a run of equal voxel keys starts (n if none).
+  std::size_t first_run_at(std::size_t i, int index_bits) const {
+    const std::uint64_t* keys = keys_.data();
+    while (i > 0 && i < keys_.size() && (keys[i] >> index_bits) == (keys[i - 1] >> index_bits)) ++i;
+    return i;
+  }
+
+  // Runs that start in [begin, end), both run starts.
+  std::size_t count_runs(std::size_t begin, std::size_t end, int index_bits) const {
+    const std::uint64_t* keys = keys_.data();
+    std::size_t runs = begin < end ? 1 : 0;
+    for (std::size_t i = begin + 1; i < end; ++i) runs += (keys[i] >> index_bits) != (keys[i - 1] >> index_bits);
+    return runs;
+  }
+
+  // The means of the runs in [begin, end) into out's voxels from `first_voxel` on.
+  void reduce_runs(const PointCloud& cloud, int index_bits, std::size_t begin, std::size_t end, std::size_t first_voxel,
+                   VoxelCloud& out) const {
     const std::uint64_t* keys = keys_.data();
     const std::uint64_t index_mask = index_bits == 0 ? 0 : (~std::uint64_t{0} >> (64 - index_bits));
-    std::size_t voxels = 1;
-    for (std::size_t i = 1; i < n; ++i) voxels += (keys[i] >> index_bits) != (keys[i - 1] >> index_bits);
-    out.resize(voxels);
+    const std::size_t last = keys_.size() - 1;
     const float *X = cloud.x.data(), *Y = cloud.y.data(), *Z = cloud.z.data();
     const std::uint32_t* rgb = cloud.rgb.data();
     const double* color = color_of_byte_.data();
     double *OX = out.x.data(), *OY = out.y.data(), *OZ = out.z.data();
     double *OR = out.r.data(), *OG = out.g.data(), *OB = out.b.data();
-    std::size_t v = 0;
-    for (std::size_t begin = 0; begin < n; ++v) {
+    std::size_t v = first_voxel;
+    while (begin < end) {
       const std::uint64_t key = keys[begin] >> index_bits;
       double sx = 0, sy = 0, sz = 0, sr = 0, sg = 0, sb = 0;
-      std::size_t end = begin;
-      for (; end < n && (keys[end] >> index_bits) == key; ++end) {
+      std::size_t run_end = begin;
+      for (; run_end < end && (keys[run_end] >> index_bits) == key; ++run_end) {
         // The points are visited in key order, i.e. scattered in memory: fetch ahead.
-        const std::size_t ahead = keys[std::min(end + kPrefetchDistance, n - 1)] & index_mask;
+        const std::size_t ahead = keys[std::min(run_end + kPrefetchDistance, last)] & index_mask;
         __builtin_prefetch(X + ahead), __builtin_prefetch(Y + ahead), __builtin_prefetch(Z + ahead);
         __builtin_prefetch(rgb + ahead);
-        const std::size_t p = keys[end] & index_mask;
+        const std::size_t p = keys[run_end] & index_mask;
         const std::uint32_t c = rgb[p];
         sx += X[p], sy += Y[p], sz += Z[p];
         sr += color[c & 0xff], sg += color[(c >> 8) & 0xff], sb += color[c >> 16];
       }
-      const double count = double(end - begin);
+      const double count = double(run_end - begin);
       OX[v] = sx / count, OY[v] = sy / count, OZ[v] = sz / count;
       OR[v] = sr / count, OG[v] = sg / count, OB[v] = sb / count;
-      begin = end;
+      ++v;
+      begin = run_end;
     }
-    out.pack();
   }
 
   static constexpr std::size_t kPrefetchDistance = 16;
   static constexpr int kDigitBits = 12;  // 2 passes for the RoboTwin workspace (24-bit keys); 11 or 8 bits was slower
+  static constexpr std::size_t kPointsPerPart = 16384;  // smaller clouds are not worth a pool's hand-off
 
   double voxel_size_;
   std::array<double, 256> color_of_byte_{};
   AlignedBuffer<std::uint64_t> keys_, scratch_;
   AlignedBuffer<std::uint32_t> histograms_;
+  AlignedBuffer<std::size_t> run_starts_, first_voxels_;  // per part of the reduction, and its end
 };
 
 }  // namespace remapdp::geometry
