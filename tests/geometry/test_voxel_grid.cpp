@@ -100,8 +100,8 @@ TEST(VoxelGrid, APoolGivesTheSerialBits) {
       ThreadPool pool(threads);
       VoxelCloud parallel;
       grid.down_sample(*cloud, parallel, cpu_features().best_isa(), &pool);
-      expect_same_voxels(serial, parallel,
-                         std::string(cloud == &spread ? "spread" : "clumped") + ", " + std::to_string(threads) + " threads");
+      const std::string name = cloud == &spread ? "spread" : "clumped";
+      expect_same_voxels(serial, parallel, name + ", " + std::to_string(threads) + " threads");
     }
   }
 }

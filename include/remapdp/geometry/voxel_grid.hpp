@@ -285,7 +285,9 @@ REMAPDP_AVX512_KERNELS_END
     run_starts_.resize(parts + 1);
     first_voxels_.resize(parts + 1);
     for (std::size_t t = 0; t <= parts; ++t) run_starts_[t] = first_run_at(part_begin(t, parts, n), index_bits);
-    auto count_part = [&](std::size_t t) { first_voxels_[t + 1] = count_runs(run_starts_[t], run_starts_[t + 1], index_bits); };
+    auto count_part = [&](std::size_t t) {
+      first_voxels_[t + 1] = count_runs(run_starts_[t], run_starts_[t + 1], index_bits);
+    };
     auto reduce_part = [&](std::size_t t) {
       reduce_runs(cloud, index_bits, run_starts_[t], run_starts_[t + 1], first_voxels_[t], out);
     };

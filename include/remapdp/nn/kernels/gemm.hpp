@@ -98,7 +98,7 @@ void gemm_tiles(const T* a, std::size_t lda, std::size_t m, const PackedMatrix& 
   // does not divide (19 tiles of DINOv2's 257 tokens) shares its middle tile by panels instead of
   // giving one thread a whole tile more. The split points are placed by rows, not by tiles, as
   // the short last tile does less work: 257 rows on 2 threads give 127.75 and 129.25, not 133 and
-  // 124 (the worker used to idle for 5% of a DINOv2 view). With few row tiles, panels are split.
+  // 124. With few row tiles, panels are split.
   if (row_tiles < 4 * threads) return pool->parallel_for(row_tiles * panels, run_panel_items);
   // The item at which a thread starts once `rows` rows of the tiles before it are done.
   auto item_at_row = [&](std::size_t rows) {
