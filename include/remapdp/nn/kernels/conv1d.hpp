@@ -17,6 +17,7 @@
 #include "remapdp/core/error.hpp"
 #include "remapdp/core/thread_pool.hpp"
 #include "remapdp/nn/kernels/conv1d_microkernels.hpp"
+#include "remapdp/nn/kernels/microkernels.hpp"
 #include "remapdp/nn/kernels/packed_matrix.hpp"
 
 namespace remapdp::nn {
@@ -265,12 +266,15 @@ inline int first_input(const PackedConv1d& conv, int first) {
 }  // namespace conv1d_detail
 
 // Scratch of a conv1d call: the channel-major, zero-padded copy of its input (for kBF16Dot, in
-// bf16 pairs of channels).
+// bf16 pairs of channels, and the position-major rounded rows they are transposed from).
 class Conv1dWorkspace {
  public:
   void reserve(const PackedConv1d& conv, int length) {
     padded_.resize(std::max(padded_.size(), std::size_t(conv.in_channels()) * padded_length(conv, length)));
-    if (conv.format() == WeightFormat::kBF16Dot) pairs_.resize(std::max(pairs_.size(), pairs_size(conv, length)));
+    if (conv.format() == WeightFormat::kBF16Dot) {
+      pairs_.resize(std::max(pairs_.size(), pairs_size(conv, length)));
+      staging_.resize(std::max(staging_.size(), staging_size(conv, length)));
+    }
   }
   static std::size_t padded_length(const PackedConv1d& conv, int length) {
     return std::size_t(length) + 2 * conv.padding();
@@ -285,14 +289,23 @@ class Conv1dWorkspace {
             conv.in_channels(), " channels x length ", length);
     return pairs_.data();
   }
+  std::uint16_t* staging(const PackedConv1d& conv, int length) {
+    require(staging_.size() >= staging_size(conv, length), "Conv1dWorkspace: not reserved for bf16 rows of ",
+            conv.in_channels(), " channels x length ", length);
+    return staging_.data();
+  }
 
  private:
   static std::size_t pairs_size(const PackedConv1d& conv, int length) {
     return std::size_t(conv.stored_in_channels() / 2) * padded_length(conv, length);
   }
+  static std::size_t staging_size(const PackedConv1d& conv, int length) {
+    return std::size_t(conv.stored_in_channels()) * std::size_t(length);
+  }
 
   AlignedBuffer<float> padded_;
   AlignedBuffer<std::uint32_t> pairs_;
+  AlignedBuffer<std::uint16_t> staging_;  // the rounded input, [length][stored_in_channels]
 };
 
 namespace conv1d_detail {
@@ -305,15 +318,21 @@ inline void pad_input(const float* x, std::size_t in, int length, int pad, std::
     for (int l = 0; l < length; ++l) row[pad + l] = x[std::size_t(l) * in + i];
   }
 }
+// Each position's channels are rounded in one vector pass into `staging` ([length][pairs], as
+// the GEMMs round their activations; a zero completes an odd last pair), then transposed: rounding
+// channel by channel down the strided columns of x took 15 us of a 2048-channel call.
 inline void pad_input_pairs(const float* x, std::size_t in, int length, int pad, std::size_t stride,
-                            std::uint32_t* rows) {
-  for (std::size_t j = 0; 2 * j < in; ++j) {
+                            std::uint16_t* staging, std::uint32_t* rows) {
+  const std::size_t pairs = (in + 1) / 2;
+  for (int l = 0; l < length; ++l) {
+    kernels::round_row_to_bf16(x + std::size_t(l) * in, in, staging + std::size_t(l) * 2 * pairs);
+  }
+  for (std::size_t j = 0; j < pairs; ++j) {
     std::uint32_t* row = rows + j * stride;
     for (int p = 0; p < pad; ++p) row[p] = row[stride - 1 - p] = 0;
     for (int l = 0; l < length; ++l) {
-      const float* at = x + std::size_t(l) * in + 2 * j;
-      const std::uint32_t high = 2 * j + 1 < in ? float_to_bf16(at[1]) : 0;
-      row[pad + l] = std::uint32_t{float_to_bf16(at[0])} | high << 16;
+      const std::uint16_t* pair = staging + (std::size_t(l) * pairs + j) * 2;
+      row[pad + l] = std::uint32_t{pair[0]} | std::uint32_t{pair[1]} << 16;
     }
   }
 }
@@ -344,7 +363,11 @@ inline void conv1d(const PackedConv1d& conv, const float* x, int length, float* 
   require(!dot || isa == Isa::kAvx512, "conv1d: bf16-dot weights run on the avx512 ISA only, not ", isa_name(isa));
   float* padded = dot ? nullptr : workspace.padded(conv, length);
   std::uint32_t* pairs = dot ? workspace.pairs(conv, length) : nullptr;
-  if (dot) pad_input_pairs(x, in, length, pad, stride, pairs); else pad_input(x, in, length, pad, stride, padded);
+  if (dot) {
+    pad_input_pairs(x, in, length, pad, stride, workspace.staging(conv, length), pairs);
+  } else {
+    pad_input(x, in, length, pad, stride, padded);
+  }
   const std::size_t in_pairs = std::size_t(conv.stored_in_channels() / 2);
   const int out_length = conv.output_length(length);
   const bool bf16 = conv.format() == WeightFormat::kBF16;

@@ -22,6 +22,30 @@ namespace conv1d_detail {
 // Above 20, tanh(softplus(x)) is 1 in float32; clamping also keeps n finite.
 inline constexpr float kMishLinearFrom = 20.0f;
 
+// sum over the group of term(value), the group being `width` channels of each of `length` rows
+// (`channels` apart) from `first`. Value c of a row adds into partial sum c % kSumLanes, and the
+// partial sums are added pairwise at the end: sixteen short chains of dependent double additions
+// instead of one (whose latency was 200 of the 700 us a bf16-dot U-Net step spent outside its
+// convolutions), with the same bits whether or not the compiler vectorises the lanes.
+inline constexpr std::size_t kSumLanes = 16;
+
+template <typename Term>
+double group_sum(const float* first, std::size_t length, std::size_t channels, std::size_t width, Term term) {
+  double sums[kSumLanes] = {};
+  for (std::size_t l = 0; l < length; ++l) {
+    const float* row = first + l * channels;
+    std::size_t c = 0;
+    for (; c + kSumLanes <= width; c += kSumLanes) {
+      for (std::size_t lane = 0; lane < kSumLanes; ++lane) sums[lane] += term(double(row[c + lane]));
+    }
+    for (; c < width; ++c) sums[c % kSumLanes] += term(double(row[c]));
+  }
+  for (std::size_t half = kSumLanes / 2; half > 0; half /= 2) {
+    for (std::size_t lane = 0; lane < half; ++lane) sums[lane] += sums[lane + half];
+  }
+  return sums[0];
+}
+
 inline float mish_scalar(float x) {
   const float e = std::exp(std::min(x, kMishLinearFrom));
   const float n = e * (e + 2.0f);
@@ -121,17 +145,12 @@ inline void group_norm_mish(float* x, std::size_t length, std::size_t channels, 
   const std::size_t width = channels / groups;
   const double count = double(length * width);
   for (std::size_t g = 0; g < groups; ++g) {
-    double sum = 0.0;
-    for (std::size_t l = 0; l < length; ++l) {
-      for (const float* v = x + l * channels + g * width; v != x + l * channels + (g + 1) * width; ++v) sum += *v;
-    }
-    const double mean = sum / count;
-    double squares = 0.0;
-    for (std::size_t l = 0; l < length; ++l) {
-      for (const float* v = x + l * channels + g * width; v != x + l * channels + (g + 1) * width; ++v) {
-        squares += (*v - mean) * (*v - mean);
-      }
-    }
+    const float* first = x + g * width;
+    const double mean = conv1d_detail::group_sum(first, length, channels, width, [](double v) { return v; }) / count;
+    const double squares = conv1d_detail::group_sum(first, length, channels, width, [mean](double v) {
+      const double d = v - mean;
+      return d * d;
+    });
     const float rstd = float(1.0 / std::sqrt(squares / count + double(eps)));
     for (std::size_t c = g * width; c < (g + 1) * width; ++c) {
       scale[c] = rstd * gamma[c];
