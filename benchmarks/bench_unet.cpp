@@ -188,6 +188,64 @@ BENCHMARK(BM_Conv1d)
     ->UseRealTime()
     ->Unit(benchmark::kMicrosecond);
 
+// The serial work a U-Net step does around each convolution, on the caller's thread, at the
+// published levels' shapes (2048 channels x L 4, 1024 x 8, 512 x 16): the GroupNorm(8) + Mish
+// epilogue, and the transposition of a convolution's input into padded channel rows (f32) or
+// rounded bf16 channel pairs (bf16-dot).
+std::vector<float> activation(std::size_t channels, int length) {
+  Uniform uniform{11};
+  std::vector<float> x(channels * std::size_t(length));
+  for (float& v : x) v = 2.0f * uniform();
+  return x;
+}
+
+void BM_GroupNormMish(benchmark::State& state) {
+  const std::size_t channels = std::size_t(state.range(0));
+  const int length = int(state.range(1));
+  const std::vector<float> x = activation(channels, length);
+  std::vector<float> h(x.size()), gamma(channels, 1.0f), beta(channels, 0.0f), scale(channels), shift(channels);
+  for (auto _ : state) {
+    std::copy(x.begin(), x.end(), h.begin());
+    nn::group_norm_mish(h.data(), std::size_t(length), channels, 8, 1e-5f, gamma.data(), beta.data(), scale.data(),
+                        shift.data());
+    benchmark::DoNotOptimize(h.data());
+  }
+}
+BENCHMARK(BM_GroupNormMish)
+    ->ArgNames({"channels", "L"})
+    ->Args({2048, 4})
+    ->Args({1024, 8})
+    ->Args({512, 16})
+    ->Unit(benchmark::kMicrosecond);
+
+void BM_ConvInputRows(benchmark::State& state) {
+  const std::size_t channels = std::size_t(state.range(0));
+  const int length = int(state.range(1)), pad = 2;
+  const bool pairs = state.range(2) == 2;
+  if (pairs && !nn::weight_format_supported(nn::WeightFormat::kBF16Dot, cpu_features().best_isa())) {
+    return state.SkipWithError("no AVX512-BF16");
+  }
+  const std::vector<float> x = activation(channels, length);
+  const std::size_t stride = std::size_t(length + 2 * pad);
+  AlignedBuffer<float> rows(channels * stride);
+  AlignedBuffer<std::uint32_t> pair_rows(channels / 2 * stride);
+  AlignedBuffer<std::uint16_t> staging(channels * std::size_t(length));
+  for (auto _ : state) {
+    if (pairs) {
+      nn::conv1d_detail::pad_input_pairs(x.data(), channels, length, pad, stride, staging.data(), pair_rows.data());
+    } else {
+      nn::conv1d_detail::pad_input(x.data(), channels, length, pad, stride, rows.data());
+    }
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_ConvInputRows)
+    ->ArgNames({"channels", "L", "format"})
+    ->ArgsProduct({{2048}, {4}, {0, 2}})
+    ->ArgsProduct({{1024}, {8}, {0, 2}})
+    ->ArgsProduct({{512}, {16}, {0, 2}})
+    ->Unit(benchmark::kMicrosecond);
+
 // Counters: weight_MB streamed per step; read_GB_per_s, the best read pass of these threads,
 // interleaved with the steps (untimed) so both see the same machine; limit_ms = weight bytes / that
 // bandwidth; best_ms, the fastest step (the machine is shared); best_over_limit, their ratio. With
