@@ -213,6 +213,27 @@ TEST(Conv1d, PackingOnAPoolGivesTheSameWeights) {
   }
 }
 
+// Benchmarks time a workspace's calls; the timing is off by default and changes no result.
+TEST(Conv1d, AWorkspaceTimesItsCallsOnlyWhenAsked) {
+  const Case c = random_case(Conv1dKind::kSame, 64, 96, 5, 16, 5);
+  const PackedConv1d conv = pack(c, WeightFormat::kF32);
+  ThreadPool pool(2);
+  Conv1dWorkspace workspace;
+  workspace.reserve(conv, c.length);
+  std::vector<float> y(std::size_t(c.length) * c.out);
+  EXPECT_EQ(workspace.phase_times(), nullptr);
+  Conv1dPhaseTimes times;
+  workspace.time_phases(&times);
+  for (int call = 0; call < 3; ++call) conv1d(conv, c.x.data(), c.length, y.data(), workspace, pool);
+  EXPECT_EQ(times.calls, 3u);
+  EXPECT_GT(times.convolve_seconds, 0.0);
+  EXPECT_GE(times.transpose_seconds, 0.0);
+  EXPECT_EQ(y, run(conv, c, 2));
+  workspace.time_phases(nullptr);
+  conv1d(conv, c.x.data(), c.length, y.data(), workspace, pool);
+  EXPECT_EQ(times.calls, 3u);
+}
+
 TEST(Conv1d, RejectsKernelSizesItHasNoMicrokernelFor) {
   const std::vector<float> w(4 * 4 * 7), b(4);
   EXPECT_THROW(PackedConv1d::conv(w.data(), b.data(), 4, 4, 7, Conv1dKind::kSame, WeightFormat::kF32, 16), Error);

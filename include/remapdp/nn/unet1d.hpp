@@ -146,6 +146,10 @@ class ConditionalUnet1D {
     has_condition_ = true;
   }
 
+  // The convolutions of the following calls add their phases to `times` (nullptr: not timed);
+  // for benchmarks.
+  void time_convolutions(Conv1dPhaseTimes* times) { conv_ws_.time_phases(times); }
+
   // eps = U-Net(x, timestep); x and eps are [horizon][input_dim] row-major. Does not allocate.
   void predict_noise(const float* x, int timestep, float* eps) {
     require(has_condition_, "ConditionalUnet1D: set_global_condition() must come before predict_noise()");

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <algorithm>
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -265,10 +266,23 @@ inline int first_input(const PackedConv1d& conv, int first) {
 
 }  // namespace conv1d_detail
 
+// What the conv1d calls on a workspace spent, when it is asked to time them (benchmarks): the
+// caller's transposition of each input, alone, and each convolution proper, from its dispatch to
+// its join. Two clock reads per call more, on the caller's thread.
+struct Conv1dPhaseTimes {
+  double transpose_seconds = 0;
+  double convolve_seconds = 0;
+  std::size_t calls = 0;
+};
+
 // Scratch of a conv1d call: the channel-major, zero-padded copy of its input (for kBF16Dot, in
 // bf16 pairs of channels, and the position-major rounded rows they are transposed from).
 class Conv1dWorkspace {
  public:
+  // The following calls add their phases to `times` (nullptr, the default: not timed).
+  void time_phases(Conv1dPhaseTimes* times) { phase_times_ = times; }
+  Conv1dPhaseTimes* phase_times() const { return phase_times_; }
+
   void reserve(const PackedConv1d& conv, int length) {
     padded_.resize(std::max(padded_.size(), std::size_t(conv.in_channels()) * padded_length(conv, length)));
     if (conv.format() == WeightFormat::kBF16Dot) {
@@ -306,6 +320,7 @@ class Conv1dWorkspace {
   AlignedBuffer<float> padded_;
   AlignedBuffer<std::uint32_t> pairs_;
   AlignedBuffer<std::uint16_t> staging_;  // the rounded input, [length][stored_in_channels]
+  Conv1dPhaseTimes* phase_times_ = nullptr;
 };
 
 namespace conv1d_detail {
@@ -363,6 +378,9 @@ inline void conv1d(const PackedConv1d& conv, const float* x, int length, float* 
   require(!dot || isa == Isa::kAvx512, "conv1d: bf16-dot weights run on the avx512 ISA only, not ", isa_name(isa));
   float* padded = dot ? nullptr : workspace.padded(conv, length);
   std::uint32_t* pairs = dot ? workspace.pairs(conv, length) : nullptr;
+  using Clock = std::chrono::steady_clock;
+  Conv1dPhaseTimes* times = workspace.phase_times();
+  const Clock::time_point start = times != nullptr ? Clock::now() : Clock::time_point{};
   if (dot) {
     pad_input_pairs(x, in, length, pad, stride, workspace.staging(conv, length), pairs);
   } else {
@@ -373,6 +391,7 @@ inline void conv1d(const PackedConv1d& conv, const float* x, int length, float* 
   const bool bf16 = conv.format() == WeightFormat::kBF16;
   const std::size_t group = std::size_t(conv.interleave());
   const std::size_t blocks = std::size_t(conv.blocks());
+  const Clock::time_point dispatch = times != nullptr ? Clock::now() : Clock::time_point{};
   // Threads get whole groups; a call runs up to `group` blocks of one group side by side.
   pool.parallel_for(std::size_t(conv.groups()), [&](std::size_t begin, std::size_t end) {
     alignas(64) float acc[16 * kLanes];
@@ -403,6 +422,12 @@ inline void conv1d(const PackedConv1d& conv, const float* x, int length, float* 
       first += chunk;
     }
   });
+  if (times != nullptr) {
+    const Clock::time_point joined = Clock::now();
+    times->transpose_seconds += std::chrono::duration<double>(dispatch - start).count();
+    times->convolve_seconds += std::chrono::duration<double>(joined - dispatch).count();
+    ++times->calls;
+  }
 }
 
 }  // namespace remapdp::nn
