@@ -250,6 +250,9 @@ BENCHMARK(BM_ConvInputRows)
 // interleaved with the steps (untimed) so both see the same machine; limit_ms = weight bytes / that
 // bandwidth; best_ms, the fastest step (the machine is shared); best_over_limit, their ratio. With
 // one thread, the cpu_ counters repeat this in thread CPU time (both sides as they ran when scheduled).
+// Per step, on average: convolve_ms, the convolutions from dispatch to join (convolve_GB_per_s, the
+// weights they stream); transpose_ms, the caller's transpositions of their inputs; between_ms, the
+// rest (GroupNorm, Mish, FiLM, residual adds, copies), all serial on the caller's thread.
 void BM_UnetStep(benchmark::State& state) {
   const auto format = static_cast<nn::WeightFormat>(state.range(0));
   if (!nn::weight_format_supported(format, cpu_features().best_isa())) return state.SkipWithError("no AVX512-BF16");
@@ -265,12 +268,17 @@ void BM_UnetStep(benchmark::State& state) {
   unet->set_global_condition(cond.data());
   unet->predict_noise(x.data(), 99, eps.data());  // warm-up: first touch of the workspaces
   Seconds read = read_pass(pool), step{1e30, 1e30};
+  nn::Conv1dPhaseTimes phases;
+  double steps_seconds = 0;
+  unet->time_convolutions(&phases);
   int timestep = 99;
   for (auto _ : state) {
     const auto start = std::chrono::steady_clock::now();
     const double cpu_start = thread_seconds();
     unet->predict_noise(x.data(), timestep, eps.data());
-    step = {std::min(step.wall, seconds_since(start)), std::min(step.cpu, thread_seconds() - cpu_start)};
+    const double wall = seconds_since(start);
+    steps_seconds += wall;
+    step = {std::min(step.wall, wall), std::min(step.cpu, thread_seconds() - cpu_start)};
     timestep = timestep == 0 ? 99 : timestep - 1;
     state.PauseTiming();
     const Seconds pass = read_pass(pool);
@@ -286,6 +294,13 @@ void BM_UnetStep(benchmark::State& state) {
   state.counters["limit_ms"] = 1e3 * limit;
   state.counters["best_ms"] = 1e3 * step.wall;
   state.counters["best_over_limit"] = step.wall / limit;
+  unet->time_convolutions(nullptr);
+  const double steps = double(state.iterations());
+  const double alone = phases.transpose_seconds + phases.convolve_seconds;
+  state.counters["convolve_ms"] = 1e3 * phases.convolve_seconds / steps;
+  state.counters["convolve_GB_per_s"] = bytes * steps / phases.convolve_seconds / 1e9;
+  state.counters["transpose_ms"] = 1e3 * phases.transpose_seconds / steps;
+  state.counters["between_ms"] = 1e3 * (steps_seconds - alone) / steps;
   if (pool.size() == 1) {
     const double cpu_limit = bytes / (kReadPassBytes / read.cpu);
     state.counters["cpu_read_GB_per_s"] = kReadPassBytes / read.cpu / 1e9;

@@ -51,9 +51,9 @@ def cpp_times(bench):
                          capture_output=True, text=True).stdout
     results = {}
     for b in json.loads(out)["benchmarks"]:
-        bf16 = int(b["name"].split("bf16:")[1].split("/")[0])
+        fmt = int(b["name"].split("format:")[1].split("/")[0])
         threads = int(b["name"].split("threads:")[1].split("/")[0])
-        results[(bf16, threads)] = (b["best_ms"], b["limit_ms"], b["read_GB_per_s"])
+        results[(fmt, threads)] = (b["best_ms"], b["limit_ms"], b["read_GB_per_s"])
     return results
 
 
