@@ -15,6 +15,12 @@
 //
 // Weights are packed at construction and every workspace is allocated there: encode calls do not
 // touch the heap. One encoder runs one call at a time (its workspaces are its own).
+//
+// With a pool of T threads, encode_frame() runs the views in rounds of T, one whole view per
+// thread (one workspace lane each), and splits each operation of the views left over across the
+// pool. A whole view per thread has no dispatch or join inside it and reads nothing another core
+// wrote; the features are the same bits either way, since every kernel's results are
+// independent of the thread count.
 #pragma once
 
 #include <algorithm>
@@ -72,18 +78,9 @@ class ObservationEncoder {
     fusion_ = Fusion(w, Fusion::shape_from_config(model.at("fusion"), rgb.patches(), rgb.width, pmp.patches(),
                                                   pmp.width));
     pixels_ = rgb.image_height * rgb.image_width;
-    image_.reshape({3 * pixels_});
-    rgb_tokens_.reshape({rgb.patches(), rgb.width});
-    pointmap_tokens_.reshape({pmp.patches(), pmp.width});
-    dino_ws_ = VitWorkspace(rgb, packing);
-    pointmap_ws_ = VitWorkspace(pmp, packing);
-    fusion_ws_ = FusionWorkspace(fusion_.shape(), packing);
-    if (packing.format == WeightFormat::kBF16Dot) {
-      const std::size_t tokens = std::max({rgb.patches() + 1, pmp.patches() + 1, fusion_.shape().block.tokens});
-      const std::size_t depth = std::max({rgb.width, rgb.hidden, 3 * rgb.patch * rgb.patch, pmp.width, pmp.hidden,
-                                          3 * pmp.patch * pmp.patch, fusion_.width(), fusion_.shape().block.hidden});
-      bf16_activations_.resize(tokens * (depth + 1));
-    }
+    // One lane per view: a pool of any size finds a lane for each thread of a round.
+    lanes_.resize(views());
+    for (ViewLane& lane : lanes_) lane.allocate(rgb, pmp, fusion_.shape(), packing);
     frame_statistics_.resize(views());
     batch_statistics_.resize(views());
     batch_decisions_.resize(views());
@@ -108,17 +105,19 @@ class ObservationEncoder {
 
   // feature (feature_dim() values) of one frame, with the RGB chain's decisions given per rgb key.
   void encode_frame(const FrameObservation& frame, const RgbDecisions* decisions, float* feature,
-                    const Context& caller) {
+                    const Context& ctx) {
     check(frame);
-    Context ctx = caller;
-    ctx.bf16_activations = &bf16_activations_;
-    for (std::size_t i = 0; i < views(); ++i) {
-      chains_[i].apply(frame.rgb[i], pixels_, decisions[i], image_.data());
-      dino_[i].forward(image_.data(), rgb_tokens_.matrix(), dino_ws_, ctx);
-      pointmap_normalizers_[i].apply_planes(frame.pointmaps[i], pixels_, image_.data());
-      pointmap_vit_[i].forward(image_.data(), pointmap_tokens_.matrix(), pointmap_ws_, ctx);
-      fusion_.forward(rgb_tokens_.matrix(), pointmap_tokens_.matrix(), feature + i * fusion_.width(), fusion_ws_, ctx);
+    const std::size_t threads = ctx.pool != nullptr ? std::size_t(ctx.pool->size()) : 1;
+    std::size_t view = 0;
+    if (threads > 1) {
+      for (; view + threads <= views(); view += threads) {
+        ctx.pool->for_each_thread([&](int t, int) {
+          const std::size_t lane = std::size_t(t);
+          encode_view(frame, decisions, view + lane, feature, lanes_[lane], Context{nullptr, ctx.isa});
+        });
+      }
     }
+    for (; view < views(); ++view) encode_view(frame, decisions, view, feature, lanes_[0], ctx);
     float* lowdim = feature + views() * fusion_.width();
     for (std::size_t k = 0; k < lowdim_keys_.size(); ++k) {
       lowdim_normalizers_[k].apply(frame.lowdim[k], lowdim);
@@ -143,6 +142,44 @@ class ObservationEncoder {
   }
 
  private:
+  // The scratch one view's encoding writes.
+  struct ViewLane {
+    void allocate(const VitShape& rgb, const VitShape& pmp, const FusionShape& fusion, const PackingOptions& packing) {
+      image.reshape({3 * rgb.image_height * rgb.image_width});
+      rgb_tokens.reshape({rgb.patches(), rgb.width});
+      pointmap_tokens.reshape({pmp.patches(), pmp.width});
+      dino = VitWorkspace(rgb, packing);
+      pointmap = VitWorkspace(pmp, packing);
+      fusion_ws = FusionWorkspace(fusion, packing);
+      if (packing.format == WeightFormat::kBF16Dot) {
+        const std::size_t tokens = std::max({rgb.patches() + 1, pmp.patches() + 1, fusion.block.tokens});
+        const std::size_t depth = std::max({rgb.width, rgb.hidden, 3 * rgb.patch * rgb.patch, pmp.width, pmp.hidden,
+                                            3 * pmp.patch * pmp.patch, fusion.block.width, fusion.block.hidden});
+        bf16_activations.resize(tokens * (depth + 1));
+      }
+    }
+    Tensor image;
+    Tensor rgb_tokens;
+    Tensor pointmap_tokens;
+    VitWorkspace dino;
+    VitWorkspace pointmap;
+    FusionWorkspace fusion_ws;
+    AlignedBuffer<std::uint16_t> bf16_activations;
+  };
+
+  // View i's fused feature into its columns of `feature`, on `lane` and the caller's context.
+  void encode_view(const FrameObservation& frame, const RgbDecisions* decisions, std::size_t i, float* feature,
+                   ViewLane& lane, const Context& caller) const {
+    Context ctx = caller;
+    ctx.bf16_activations = &lane.bf16_activations;
+    chains_[i].apply(frame.rgb[i], pixels_, decisions[i], lane.image.data());
+    dino_[i].forward(lane.image.data(), lane.rgb_tokens.matrix(), lane.dino, ctx);
+    pointmap_normalizers_[i].apply_planes(frame.pointmaps[i], pixels_, lane.image.data());
+    pointmap_vit_[i].forward(lane.image.data(), lane.pointmap_tokens.matrix(), lane.pointmap, ctx);
+    fusion_.forward(lane.rgb_tokens.matrix(), lane.pointmap_tokens.matrix(), feature + i * fusion_.width(),
+                    lane.fusion_ws, ctx);
+  }
+
   static std::vector<std::string> sorted(std::vector<std::string> keys) {
     std::sort(keys.begin(), keys.end());
     return keys;
@@ -169,16 +206,10 @@ class ObservationEncoder {
   std::vector<Normalizer> lowdim_normalizers_;
   Fusion fusion_;
   std::size_t pixels_ = 0;
-  Tensor image_;
-  Tensor rgb_tokens_;
-  Tensor pointmap_tokens_;
-  VitWorkspace dino_ws_;
-  VitWorkspace pointmap_ws_;
-  FusionWorkspace fusion_ws_;
+  std::vector<ViewLane> lanes_;
   std::vector<RgbStatistics> frame_statistics_;
   std::vector<RgbStatistics> batch_statistics_;
   std::vector<RgbDecisions> batch_decisions_;
-  AlignedBuffer<std::uint16_t> bf16_activations_;
 };
 
 }  // namespace remapdp::nn
