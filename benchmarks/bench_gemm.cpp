@@ -9,9 +9,9 @@
 
 #include <algorithm>
 #include <chrono>
-#include <random>
 #include <vector>
 
+#include "bench_support.hpp"
 #include "remapdp/nn/kernels/gemm.hpp"
 
 #ifdef REMAPDP_HAVE_OPENBLAS
@@ -126,14 +126,6 @@ void BM_FmaPeak_Avx2(benchmark::State& state) {
 }
 BENCHMARK(BM_FmaPeak_Avx2)->Iterations(3)->Unit(benchmark::kMillisecond);
 
-std::vector<float> random_values(std::size_t count) {
-  std::mt19937 rng(7);
-  std::uniform_real_distribution<float> dist(-1.0f, 1.0f);
-  std::vector<float> v(count);
-  for (float& x : v) x = dist(rng);
-  return v;
-}
-
 // GFLOP/s per second of this thread's CPU time, and that as a fraction of the measured peak.
 void report(benchmark::State& state, std::size_t k, std::size_t n, double cpu_seconds) {
   const double flops = 2.0 * kTokens * k * n;
@@ -150,9 +142,9 @@ void BM_Gemm(benchmark::State& state) {
   const std::size_t n = static_cast<std::size_t>(state.range(1));
   const nn::WeightFormat format = static_cast<nn::WeightFormat>(state.range(2));
   if (!nn::weight_format_supported(format, cpu_features().best_isa())) return state.SkipWithError("no AVX512-BF16");
-  const auto a = random_values(kTokens * k);
-  const auto w = random_values(n * k);
-  const auto bias = random_values(n);
+  const auto a = bench::uniform_values(kTokens * k, -1.0f, 1.0f, 7);
+  const auto w = bench::uniform_values(n * k, -1.0f, 1.0f, 7);
+  const auto bias = bench::uniform_values(n, -1.0f, 1.0f, 7);
   std::vector<float> c(kTokens * n);
   const nn::PackedMatrix b = nn::PackedMatrix::from_weight(nn::ConstMatrixRef(w.data(), n, k),
                                                            cpu_features().best_isa(), format);
@@ -173,8 +165,8 @@ void BM_Gemm(benchmark::State& state) {
 void BM_OpenBlasSgemm(benchmark::State& state) {
   const std::size_t k = static_cast<std::size_t>(state.range(0));
   const std::size_t n = static_cast<std::size_t>(state.range(1));
-  const auto a = random_values(kTokens * k);
-  const auto w = random_values(n * k);
+  const auto a = bench::uniform_values(kTokens * k, -1.0f, 1.0f, 7);
+  const auto w = bench::uniform_values(n * k, -1.0f, 1.0f, 7);
   std::vector<float> c(kTokens * n);
   openblas_set_num_threads(1);
   const double start = thread_seconds();

@@ -31,23 +31,12 @@ namespace {
 using namespace remapdp;
 
 
-// splitmix64: a fast seeded stream of uniform floats in [-1, 1).
-struct Uniform {
-  std::uint64_t state;
-  float operator()() {
-    std::uint64_t z = (state += 0x9e3779b97f4a7c15ull);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-    return float((z ^ (z >> 31)) >> 40) * 0x1.0p-23f - 1.0f;
-  }
-};
-
 // U-Net tensors with PyTorch-like spreads: matrices U(+-1/sqrt(fan_in)), norms near 1, small biases.
 void write_published_weights(const std::string& path) {
   const nlohmann::json model = bench::published_model_config();
   io::WeightsWriter writer;
   writer.set_metadata({{"model", model}});
-  Uniform uniform{20251214};
+  bench::Uniform uniform{20251214};
   for (const io::TensorSpec& spec : io::model_tensor_specs(model)) {
     if (spec.name.rfind("model.", 0) != 0) continue;
     std::size_t numel = 1;
@@ -159,11 +148,9 @@ void BM_Conv1d(benchmark::State& state) {
   const int in = int(state.range(0)), length = int(state.range(1)), out = 256;
   const auto format = static_cast<nn::WeightFormat>(state.range(2));
   if (!nn::weight_format_supported(format, cpu_features().best_isa())) return state.SkipWithError("no AVX512-BF16");
-  Uniform uniform{7};
-  std::vector<float> w(std::size_t(in) * out * 5), bias(static_cast<std::size_t>(out));
-  std::vector<float> x(std::size_t(in) * length), y(std::size_t(out) * length);
-  for (float& v : w) v = 0.01f * uniform();
-  for (float& v : x) v = uniform();
+  const std::vector<float> w = bench::uniform_values(std::size_t(in) * out * 5, -0.01f, 0.01f, 7);
+  const std::vector<float> x = bench::uniform_values(std::size_t(in) * length, -1.0f, 1.0f, 8);
+  std::vector<float> bias(static_cast<std::size_t>(out)), y(std::size_t(out) * length);
   // Enough copies that a pass over them leaves the last-level cache, unless one fits in L2.
   const std::size_t copies = in >= 1024 ? 16 : 1;
   std::vector<nn::PackedConv1d> convs;
@@ -193,10 +180,7 @@ BENCHMARK(BM_Conv1d)
 // epilogue, and the transposition of a convolution's input into padded channel rows (f32) or
 // rounded bf16 channel pairs (bf16-dot).
 std::vector<float> activation(std::size_t channels, int length) {
-  Uniform uniform{11};
-  std::vector<float> x(channels * std::size_t(length));
-  for (float& v : x) v = 2.0f * uniform();
-  return x;
+  return bench::uniform_values(channels * std::size_t(length), -2.0f, 2.0f, 11);
 }
 
 void BM_GroupNormMish(benchmark::State& state) {

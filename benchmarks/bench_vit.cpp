@@ -8,7 +8,6 @@
 
 #include <cstdio>
 #include <memory>
-#include <random>
 #include <string>
 #include <vector>
 
@@ -36,14 +35,6 @@ const io::Weights& published_encoder_weights() {
     return w;
   }();
   return weights;
-}
-
-std::vector<float> random_image(std::size_t count, float lo, float hi) {
-  std::mt19937 rng(3);
-  std::uniform_real_distribution<float> dist(lo, hi);
-  std::vector<float> v(count);
-  for (float& x : v) x = dist(rng);
-  return v;
 }
 
 // Multiply-adds of one pre/post-norm transformer layer over t tokens, d wide, ff hidden, in FLOPs.
@@ -79,7 +70,7 @@ void BM_DinoV2View(benchmark::State& state) {
   const nn::DinoV2 dino = nn::load_dinov2(nn::WeightLoader(published_encoder_weights(), packing), "xy_plane");
   const nn::VitShape& s = dino.shape();
   nn::VitWorkspace ws(s, packing);
-  const auto image = random_image(3 * s.image_height * s.image_width, -2.0f, 2.0f);
+  const auto image = bench::uniform_values(3 * s.image_height * s.image_width, -2.0f, 2.0f, 3);
   nn::Tensor tokens{s.patches(), s.width};
   AlignedBuffer<std::uint16_t> rounded((s.patches() + 1) * (s.hidden + 1));
   const auto pool = pool_for(state);
@@ -95,7 +86,7 @@ void BM_PointMapViTView(benchmark::State& state) {
   const nn::PointMapViT vit = nn::load_pointmap_vit(nn::WeightLoader(published_encoder_weights(), {}), "pmp_xy_plane");
   const nn::VitShape& s = vit.shape();
   nn::VitWorkspace ws(s, nn::PackingOptions{});
-  const auto image = random_image(3 * s.image_height * s.image_width, -1.0f, 1.0f);
+  const auto image = bench::uniform_values(3 * s.image_height * s.image_width, -1.0f, 1.0f, 3);
   nn::Tensor tokens{s.patches(), s.width};
   const auto pool = pool_for(state);
   const nn::Context ctx{pool.get()};
@@ -112,7 +103,7 @@ void BM_Attention(benchmark::State& state) {
   const nn::PackingOptions packing = packing_for(state, 2);
   if (state.error_occurred()) return;
   const std::size_t width = 64 * heads;
-  const auto qkv = random_image(tokens * 3 * width, -2.0f, 2.0f);
+  const auto qkv = bench::uniform_values(tokens * 3 * width, -2.0f, 2.0f, 3);
   nn::Tensor out{tokens, width};
   nn::AttentionWorkspace ws(tokens, heads, 64, packing);
   const auto pool = pool_for(state, 3);
@@ -137,8 +128,8 @@ void BM_FusionView(benchmark::State& state) {
                                                           rgb.width, pmp.patches(), pmp.width);
   const nn::Fusion fusion(loader, s);
   nn::FusionWorkspace ws(s, packing);
-  const auto rgb_tokens = random_image(s.rgb_tokens * s.rgb_width, -2.0f, 2.0f);
-  const auto pmp_tokens = random_image(s.pmp_tokens * s.pmp_width, -2.0f, 2.0f);
+  const auto rgb_tokens = bench::uniform_values(s.rgb_tokens * s.rgb_width, -2.0f, 2.0f, 3);
+  const auto pmp_tokens = bench::uniform_values(s.pmp_tokens * s.pmp_width, -2.0f, 2.0f, 3);
   std::vector<float> feature(fusion.width());
   AlignedBuffer<std::uint16_t> rounded(s.block.tokens * (s.block.hidden + 1));
   const auto pool = pool_for(state);
@@ -161,9 +152,9 @@ void BM_EncodeFrame(benchmark::State& state) {
   if (state.error_occurred()) return;
   nn::ObservationEncoder encoder(published_encoder_weights(), packing);
   const std::size_t pixels = encoder.image_pixels();
-  const auto rgb = random_image(3 * pixels, 0.0f, 1.0f);
-  const auto pointmap = random_image(3 * pixels, -0.6f, 1.5f);
-  const auto lowdim = random_image(28, -1.0f, 1.0f);
+  const auto rgb = bench::uniform_values(3 * pixels, 0.0f, 1.0f, 3);
+  const auto pointmap = bench::uniform_values(3 * pixels, -0.6f, 1.5f, 3);
+  const auto lowdim = bench::uniform_values(28, -1.0f, 1.0f, 3);
   nn::FrameObservation frame;
   for (std::size_t v = 0; v < encoder.views(); ++v) {
     frame.rgb.push_back(rgb.data());
