@@ -32,7 +32,8 @@ int main(int argc, char** argv) try {
   const remapdp::ActionChunk& chunk = policy.predict(noise);
   for (int t = 0; t < chunk.n_action_steps; ++t) {
     std::printf("action %d:", t);
-    for (int d = 0; d < chunk.action_dim; ++d) std::printf(" %+.3f", chunk.executed[std::size_t(t * chunk.action_dim + d)]);
+    for (int d = 0; d < chunk.action_dim; ++d)
+      std::printf(" %+.3f", chunk.executed[std::size_t(t * chunk.action_dim + d)]);
     std::printf("\n");
   }
   return 0;

@@ -41,7 +41,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     weights.verify_checksums();
     volatile std::size_t sink = weights.stored_bytes();
     for (const remapdp::io::TensorView& t : weights.tensors()) {
-      if (t.bytes > 0) sink = sink + static_cast<std::size_t>(t.data[0]) + static_cast<std::size_t>(t.data[t.bytes - 1]);
+      if (t.bytes > 0)
+        sink = sink + static_cast<std::size_t>(t.data[0]) + static_cast<std::size_t>(t.data[t.bytes - 1]);
     }
     remapdp::io::check_model_tensors(weights);
   } catch (const remapdp::Error&) {

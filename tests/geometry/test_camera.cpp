@@ -79,7 +79,8 @@ TEST(LookAtPose, TargetProjectsToThePrincipalPointWithWorldUpUpTheImage) {
 }
 
 TEST(VirtualCamera, BuildsAnOrthonormalFrameFromLookAt) {
-  const VirtualCamera c = VirtualCamera::look_at({-0.032, -0.6, 1.55}, {-0.032, 0.15, 0.55}, {0, 0.8, 0.6}, 37, 224, 224);
+  const VirtualCamera c =
+      VirtualCamera::look_at({-0.032, -0.6, 1.55}, {-0.032, 0.15, 0.55}, {0, 0.8, 0.6}, 37, 224, 224);
   EXPECT_NEAR(c.forward.dot(c.right), 0, 1e-15);
   EXPECT_NEAR(c.forward.dot(c.up), 0, 1e-15);
   EXPECT_NEAR(c.right.norm(), 1, 1e-15);

@@ -39,8 +39,8 @@ class Cli : public ::testing::Test {
 };
 
 TEST_F(Cli, ReprojectWritesEveryViewAsTheLibraryRendersIt) {
-  const CliResult run = run_cli("reproject --episode '" + sample() + "' --frame 1 --out '" + path("out") + "' --cloud '" +
-                          path("cloud.ply") + "'");
+  const CliResult run = run_cli("reproject --episode '" + sample() + "' --frame 1 --out '" + path("out") +
+                                "' --cloud '" + path("cloud.ply") + "'");
   ASSERT_EQ(run.status, 0) << run.output;
   const io::Episode episode = io::load_episode(sample());
   const io::LoadedFrame frame = io::load_frame(episode, 1);
@@ -66,7 +66,8 @@ TEST_F(Cli, ReprojectTakesTheRigFromTheRigOption) {
   rig.width = 64;
   rig.height = 48;
   io::save_rig(rig, path("rig.json"));
-  const CliResult run = run_cli("reproject --episode '" + sample() + "' --out '" + path("out") + "' --rig '" + path("rig.json") + "'");
+  const CliResult run = run_cli("reproject --episode '" + sample() + "' --out '" + path("out") + "' --rig '" +
+                                path("rig.json") + "'");
   ASSERT_EQ(run.status, 0) << run.output;
   EXPECT_EQ(io::read_npy(path("out/xy_rgb.npy")).shape, (std::vector<std::size_t>{48, 64, 3}));
   EXPECT_FALSE(std::filesystem::exists(path("out/xz_rgb.npy")));
@@ -86,7 +87,8 @@ TEST_F(Cli, BadInputExitsNonZeroWithOneLineNamingTheProblem) {
       {"reproject --episode '" + path("nothing.json") + "'" + out, "nothing.json: cannot open file"},
       {"reproject --episode '" + path("malformed.json") + "'" + out, "malformed.json: malformed JSON"},
       {"reproject --episode '" + path("scaled_pose.json") + "'" + out, "frames[0].cameras[1].world_to_camera"},
-      {"reproject --episode '" + path("missing_png.json") + "'" + out, "camera 'head': colour image /nonexistent/head.png does not exist"},
+      {"reproject --episode '" + path("missing_png.json") + "'" + out,
+       "camera 'head': colour image /nonexistent/head.png does not exist"},
       {"reproject --episode '" + sample() + "' --frame 99" + out, "frame 99 does not exist"},
       {"reproject --episode '" + sample() + "' --rig '" + path("nothing.json") + "'" + out, "nothing.json"},
   };

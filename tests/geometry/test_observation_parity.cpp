@@ -118,7 +118,8 @@ TEST(ObservationKernels, EveryIsaGivesTheSameCloudVoxelsAndViews) {
   for (const OutOfView mode : {OutOfView::kClampToBorder, OutOfView::kDiscard}) {
     for (const RigView& rig_view : rig.views) {
       RenderedView scalar_view, best_view;
-      reprojector.render(scalar_voxels, rig.camera(rig_view), rig.reprojection_options(mode), scalar_view, Isa::kScalar);
+      reprojector.render(scalar_voxels, rig.camera(rig_view), rig.reprojection_options(mode), scalar_view,
+                         Isa::kScalar);
       reprojector.render(scalar_voxels, rig.camera(rig_view), rig.reprojection_options(mode), best_view, best);
       EXPECT_EQ(cv::norm(scalar_view.rgb, best_view.rgb, cv::NORM_INF), 0) << rig_view.name;
       EXPECT_EQ(cv::norm(scalar_view.pointmap, best_view.pointmap, cv::NORM_INF), 0) << rig_view.name;

@@ -63,7 +63,8 @@ TEST(VoxelGrid, OutputsVoxelsInAscendingIndexOrder) {
 
 TEST(VoxelGrid, ReusesItsBuffersAndGivesTheSameResultTwice) {
   PointCloud cloud;
-  for (int i = 0; i < 1000; ++i) cloud.push_back(float(i % 17) * 0.003f, float(i % 5) * 0.01f, float(i) * 1e-4f, i % 256, 0, 0);
+  for (int i = 0; i < 1000; ++i)
+    cloud.push_back(float(i % 17) * 0.003f, float(i % 5) * 0.01f, float(i) * 1e-4f, i % 256, 0, 0);
   VoxelGrid grid(0.005);
   VoxelCloud first, second;
   grid.down_sample(cloud, first);
@@ -116,7 +117,8 @@ using Voxel = std::tuple<double, double, double, double, double, double>;
 std::vector<Voxel> sorted_voxels(const double* means, const double* colors, std::size_t n) {
   std::vector<Voxel> out;
   for (std::size_t i = 0; i < n; ++i) {
-    out.emplace_back(means[3 * i], means[3 * i + 1], means[3 * i + 2], colors[3 * i], colors[3 * i + 1], colors[3 * i + 2]);
+    out.emplace_back(means[3 * i], means[3 * i + 1], means[3 * i + 2],
+                     colors[3 * i], colors[3 * i + 1], colors[3 * i + 2]);
   }
   std::sort(out.begin(), out.end());
   return out;
@@ -139,7 +141,8 @@ TEST_P(VoxelGridVsOpen3d, GivesExactlyOpen3dsVoxelsAsASet) {
   const float* p = points.data<float>("points");
   const std::uint8_t* c = colors.data<std::uint8_t>("colors");
   PointCloud cloud;
-  for (std::size_t i = 0; i < n; ++i) cloud.push_back(p[3 * i], p[3 * i + 1], p[3 * i + 2], c[3 * i], c[3 * i + 1], c[3 * i + 2]);
+  for (std::size_t i = 0; i < n; ++i)
+    cloud.push_back(p[3 * i], p[3 * i + 1], p[3 * i + 2], c[3 * i], c[3 * i + 1], c[3 * i + 2]);
   VoxelCloud voxels;
   VoxelGrid(voxel_size).down_sample(cloud, voxels);
 

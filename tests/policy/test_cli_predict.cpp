@@ -40,7 +40,8 @@ void expect_matches_golden(const std::string& size, const std::string& dir, cons
 class PredictCli : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = test::test_data(std::string("policy_cli_") + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ = test::test_data(std::string("policy_cli_") +
+                           ::testing::UnitTest::GetInstance()->current_test_info()->name());
     std::filesystem::remove_all(dir_);
     std::filesystem::create_directories(dir_);
   }
@@ -79,14 +80,16 @@ TEST_F(PredictCli, PublishedSizeModelMatchesReferenceRun) {
 }
 
 TEST_F(PredictCli, MissingCameraFileIsNamed) {
-  const std::string episode = edited_episode([](nlohmann::json& e) { e["frames"][2]["cameras"][1]["rgb"] = "/nonexistent/cam.png"; });
+  const std::string episode =
+      edited_episode([](nlohmann::json& e) { e["frames"][2]["cameras"][1]["rgb"] = "/nonexistent/cam.png"; });
   expect_one_line_error(predict_episode(episode), "/nonexistent/cam.png");
 }
 
 TEST_F(PredictCli, DepthOfTheWrongSizeIsNamed) {
   const std::string small_depth = dir_ + "/depth.png";
   cv::imwrite(small_depth, cv::Mat(10, 12, CV_16UC1, cv::Scalar(800)));
-  const std::string episode = edited_episode([&](nlohmann::json& e) { e["frames"][2]["cameras"][0]["depth"] = small_depth; });
+  const std::string episode =
+      edited_episode([&](nlohmann::json& e) { e["frames"][2]["cameras"][0]["depth"] = small_depth; });
   expect_one_line_error(predict_episode(episode), "12x10");
 }
 

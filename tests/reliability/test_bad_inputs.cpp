@@ -173,7 +173,8 @@ TEST_F(BadModelFile, ThreadCountZeroIsRefused) {
 // Views own their Mats: a copy taken before the next build() that reuses the buffers.
 std::vector<geometry::RenderedView> cloned(const std::vector<geometry::RenderedView>& views) {
   std::vector<geometry::RenderedView> out = views;
-  for (geometry::RenderedView& v : out) v.rgb = v.rgb.clone(), v.pointmap = v.pointmap.clone(), v.valid = v.valid.clone();
+  for (geometry::RenderedView& v : out)
+    v.rgb = v.rgb.clone(), v.pointmap = v.pointmap.clone(), v.valid = v.valid.clone();
   return out;
 }
 
@@ -457,7 +458,8 @@ TEST(BadVirtualCamera, CloudTooWideForTheSortKeyIsRefused) {
   cloud.push_back(3e38f, 1, 1, 1, 2, 3);
   geometry::VoxelGrid grid(0.005);
   geometry::VoxelCloud voxels;
-  EXPECT_THAT([&] { grid.down_sample(cloud, voxels); }, ThrowsMessage<Error>(HasSubstr("does not fit a 64-bit sort key")));
+  EXPECT_THAT([&] { grid.down_sample(cloud, voxels); },
+              ThrowsMessage<Error>(HasSubstr("does not fit a 64-bit sort key")));
 }
 
 TEST(BadRig, ZeroVoxelSizeIsRefused) {

@@ -41,7 +41,8 @@ TEST_F(BadCliInput, TruncatedModelIsNamed) {
 TEST_F(BadCliInput, ModelOfAnotherVersionIsNamed) {
   std::string bytes = test::read_bytes(small_golden("model.rmap"));
   bytes[8] = 7;  // the version field follows the 8-byte magic
-  expect_one_line_error(predict(file("model.rmap", bytes), small_golden("episode.json")), "unsupported .rmap version 7");
+  expect_one_line_error(predict(file("model.rmap", bytes), small_golden("episode.json")),
+                        "unsupported .rmap version 7");
 }
 
 TEST_F(BadCliInput, CorruptTensorIsFoundByInspectVerify) {

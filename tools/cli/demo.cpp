@@ -61,7 +61,9 @@ cv::Mat trajectory_picture(const ActionChunk& chunk, int n_obs_steps) {
                 cv::Scalar(235, 245, 235), cv::FILLED);
   float lo = chunk.trajectory.front(), hi = lo;
   for (float v : chunk.trajectory) lo = std::min(lo, v), hi = std::max(hi, v);
-  const auto y_of = [&](float v) { return height - margin - int((v - lo) / std::max(hi - lo, 1e-6f) * (height - 2 * margin)); };
+  const auto y_of = [&](float v) {
+    return height - margin - int((v - lo) / std::max(hi - lo, 1e-6f) * (height - 2 * margin));
+  };
   for (int d = 0; d < chunk.action_dim; ++d) {
     cv::Mat hue(1, 1, CV_8UC3, cv::Scalar(180 * d / chunk.action_dim, 200, 200)), bgr;
     cv::cvtColor(hue, bgr, cv::COLOR_HSV2BGR);
@@ -103,7 +105,8 @@ void run_demo(const DemoOptions& o) {
     std::vector<geometry::RgbdFrame> cameras;
     for (std::size_t c : {0, 2, 3}) {  // head and both wrists
       const std::size_t i = cameras.size();
-      geometry::render_rgbd(scene, intrinsics, poses[c].second, 0.001, colors[i], depths[i], geometry::ChannelOrder::kBgr);
+      geometry::render_rgbd(scene, intrinsics, poses[c].second, 0.001, colors[i], depths[i],
+                            geometry::ChannelOrder::kBgr);
       cameras.push_back(geometry::RgbdFrame::from_mats(poses[c].first, colors[i], geometry::ChannelOrder::kBgr,
                                                        depths[i], 0.001, intrinsics, poses[c].second));
     }
@@ -116,7 +119,8 @@ void run_demo(const DemoOptions& o) {
     const StageTimings& s = policy.timings();
     std::printf("%-5d %8.1fms %8.1fms %8.1fms %8.1fms\n", t, render_ms, s.reproject_ms, s.encode_ms, s.sample_ms);
     if (t + 1 == o.steps) {
-      for (const geometry::RenderedView& view : policy.last_views()) write_view(view, policy.rig().channel_order, o.out);
+      for (const geometry::RenderedView& view : policy.last_views())
+        write_view(view, policy.rig().channel_order, o.out);
       require(cv::imwrite(o.out + "/trajectory.png", trajectory_picture(chunk, policy.n_obs_steps())), o.out,
               "/trajectory.png: cannot write");
       io::write_npy(o.out + "/actions.npy", chunk.executed.data(),

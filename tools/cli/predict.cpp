@@ -31,7 +31,8 @@ std::vector<std::size_t> frames_to_observe(const PredictOptions& o, const io::Ep
   const std::size_t count = episode.frames.size();
   require(count > 0, o.episode, ": the episode has no frames");
   if (!o.frames.empty()) {
-    for (std::size_t f : o.frames) require(f < count, "--frames: frame ", f, " is past the episode's ", count, " frames");
+    for (std::size_t f : o.frames)
+      require(f < count, "--frames: frame ", f, " is past the episode's ", count, " frames");
     return o.frames;
   }
   std::vector<std::size_t> frames;
@@ -45,7 +46,8 @@ void run_predict(const PredictOptions& o) {
   PolicyOptions policy_options;
   policy_options.threads = o.threads;
   policy_options.weights = weight_format(o.weights);
-  policy_options.out_of_view = o.discard_out_of_view ? geometry::OutOfView::kDiscard : geometry::OutOfView::kClampToBorder;
+  policy_options.out_of_view =
+      o.discard_out_of_view ? geometry::OutOfView::kDiscard : geometry::OutOfView::kClampToBorder;
   policy_options.rig = episode.rig;
   const auto load_start = std::chrono::steady_clock::now();
   Policy policy(o.model, policy_options);
@@ -107,7 +109,9 @@ void add_predict_command(CLI::App& app) {
       ->check(CLI::IsMember({"ddpm", "ddim"}));
   cmd->add_option("--steps", o->steps, "DDIM steps")->check(CLI::Range(1, 1000));
   cmd->add_option("--threads", o->threads, "worker threads")->check(CLI::Range(1, 256));
-  cmd->add_option("--weights", o->weights, "f32 (published), bf16 (matrices stored bf16) or bf16-dot (also bf16 activations in every GEMM and conv; AVX512-BF16)")
+  cmd->add_option("--weights", o->weights,
+                  "f32 (published), bf16 (matrices stored bf16) or bf16-dot "
+                  "(also bf16 activations in every GEMM and conv; AVX512-BF16)")
       ->check(CLI::IsMember({"f32", "bf16", "bf16-dot"}));
   cmd->add_flag("--discard-out-of-view", o->discard_out_of_view,
                 "drop points outside a virtual view instead of clamping them to its border (not published)");

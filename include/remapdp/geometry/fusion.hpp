@@ -110,8 +110,8 @@ REMAPDP_AVX512_EXACT_FLOAT inline std::size_t back_project_row_avx512(const Back
   const auto* depth_row = static_cast<const std::uint8_t*>(frame.depth.data) + v * frame.depth.row_stride;
   const bool is_u16 = frame.depth.format == DepthView::Format::kUint16;
   const __m512 lanes = _mm512_setr_ps(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
-  const __m512i byte_offsets = _mm512_mullo_epi32(_mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15),
-                                                  _mm512_set1_epi32(3));
+  const __m512i byte_offsets =
+      _mm512_mullo_epi32(_mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15), _mm512_set1_epi32(3));
   // Swaps bytes 0 and 2 of each 32-bit lane (BGR -> RGB) and clears byte 3.
   const __m512i swap = _mm512_set4_epi32(int(0x800c0d0eu), int(0x8008090au), int(0x80040506u), int(0x80000102u));
   const __m512i keep_three = _mm512_set1_epi32(0x00ffffff);

@@ -114,7 +114,8 @@ class Reprojector {
           last_column(c.width - 1),
           last_row(c.height - 1),
           discard(discard_out_of_view) {
-      for (int a = 0; a < 3; ++a) position[a] = c.position(a), right[a] = c.right(a), up[a] = c.up(a), forward[a] = c.forward(a);
+      for (int a = 0; a < 3; ++a)
+        position[a] = c.position(a), right[a] = c.right(a), up[a] = c.up(a), forward[a] = c.forward(a);
     }
   };
 
@@ -155,7 +156,8 @@ REMAPDP_AVX512_KERNELS_BEGIN
   REMAPDP_AVX512_EXACT_FLOAT void project_avx512(const VoxelCloud& cloud, const Projection& k) {
     REMAPDP_EXACT_FLOAT_BODY
     const std::size_t n = cloud.size(), full = n / 8 * 8;
-    const __m512d px0 = _mm512_set1_pd(k.position[0]), py0 = _mm512_set1_pd(k.position[1]), pz0 = _mm512_set1_pd(k.position[2]);
+    const __m512d px0 = _mm512_set1_pd(k.position[0]), py0 = _mm512_set1_pd(k.position[1]),
+                  pz0 = _mm512_set1_pd(k.position[2]);
     const __m512d near = _mm512_set1_pd(VirtualCamera::kNearPlane), zero = _mm512_setzero_pd();
     const __m512d umin = _mm512_set1_pd(k.umin), vmax = _mm512_set1_pd(k.vmax);
     const __m512d u_range = _mm512_set1_pd(k.u_range), v_range = _mm512_set1_pd(k.v_range);
@@ -169,8 +171,10 @@ REMAPDP_AVX512_KERNELS_BEGIN
       _mm512_storeu_pd(camera_z_.data() + i, z);
       __mmask8 keep = _mm512_cmp_pd_mask(z, near, _CMP_GT_OQ);
       const __m512d u = _mm512_div_pd(x, z), v = _mm512_div_pd(y, z);
-      __m512d px = _mm512_roundscale_pd(_mm512_mul_pd(_mm512_div_pd(_mm512_sub_pd(u, umin), u_range), last_column), kRound);
-      __m512d py = _mm512_roundscale_pd(_mm512_mul_pd(_mm512_div_pd(_mm512_sub_pd(vmax, v), v_range), last_row), kRound);
+      __m512d px = _mm512_roundscale_pd(_mm512_mul_pd(_mm512_div_pd(_mm512_sub_pd(u, umin), u_range), last_column),
+                                        kRound);
+      __m512d py = _mm512_roundscale_pd(_mm512_mul_pd(_mm512_div_pd(_mm512_sub_pd(vmax, v), v_range), last_row),
+                                        kRound);
       if (k.discard) {
         keep &= _mm512_cmp_pd_mask(px, zero, _CMP_GE_OQ) & _mm512_cmp_pd_mask(px, last_column, _CMP_LE_OQ) &
                 _mm512_cmp_pd_mask(py, zero, _CMP_GE_OQ) & _mm512_cmp_pd_mask(py, last_row, _CMP_LE_OQ);
@@ -203,7 +207,8 @@ REMAPDP_AVX512_KERNELS_END
       if (column_[i] == kDropped) continue;
       const std::size_t pixel = std::size_t(row_[i] + r) * padded_width + std::size_t(column_[i] + r);
       // Voxels come in index order, so on equal depth the later one is i.
-      if (camera_z_[i] <= centre_depth_[pixel]) centre_depth_[pixel] = camera_z_[i], centre_winner_[pixel] = std::uint32_t(i);
+      if (camera_z_[i] <= centre_depth_[pixel])
+        centre_depth_[pixel] = camera_z_[i], centre_winner_[pixel] = std::uint32_t(i);
     }
     for (int y = 0; y < height_; ++y) {
       const std::size_t row = std::size_t(y + r) * padded_width;

@@ -68,7 +68,8 @@ class Scene {
 
   // An axis-aligned box of one colour, as 12 triangles.
   void add_box(const Eigen::Vector3d& min, const Eigen::Vector3d& max, const Eigen::Vector3d& color) {
-    static const int kFaces[6][4] = {{0, 2, 6, 4}, {1, 5, 7, 3}, {0, 4, 5, 1}, {2, 3, 7, 6}, {0, 1, 3, 2}, {4, 6, 7, 5}};
+    static const int kFaces[6][4] = {{0, 2, 6, 4}, {1, 5, 7, 3}, {0, 4, 5, 1},
+                                     {2, 3, 7, 6}, {0, 1, 3, 2}, {4, 6, 7, 5}};
     std::array<Eigen::Vector3d, 8> corners;
     for (int i = 0; i < 8; ++i) {
       corners[i] = {i & 4 ? max.x() : min.x(), i & 2 ? max.y() : min.y(), i & 1 ? max.z() : min.z()};
@@ -122,7 +123,8 @@ inline void render_rgbd(const Scene& scene, const PinholeIntrinsics& intrinsics,
       if (in_front) q[k] = intrinsics.project(p[k]);
     }
     if (!in_front) continue;
-    const Eigen::Vector3d normal = (triangle.vertices[1] - triangle.vertices[0]).cross(triangle.vertices[2] - triangle.vertices[0]);
+    const Eigen::Vector3d normal =
+        (triangle.vertices[1] - triangle.vertices[0]).cross(triangle.vertices[2] - triangle.vertices[0]);
     if (normal.norm() == 0) continue;
     const double shade = 0.6 + 0.4 * std::abs(normal.normalized().dot(light));
     const double area = (q[1] - q[0]).x() * (q[2] - q[0]).y() - (q[1] - q[0]).y() * (q[2] - q[0]).x();

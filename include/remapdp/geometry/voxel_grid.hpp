@@ -150,7 +150,8 @@ REMAPDP_AVX512_KERNELS_BEGIN
     REMAPDP_EXACT_FLOAT_BODY
     const std::size_t n = cloud.size(), full = n / 8 * 8;
     const __m512d voxel = _mm512_set1_pd(k.voxel);
-    const __m512d ax = _mm512_set1_pd(k.anchor.x()), ay = _mm512_set1_pd(k.anchor.y()), az = _mm512_set1_pd(k.anchor.z());
+    const __m512d ax = _mm512_set1_pd(k.anchor.x()), ay = _mm512_set1_pd(k.anchor.y()),
+                  az = _mm512_set1_pd(k.anchor.z());
     const __m512i x_shift = _mm512_set1_epi64(k.x_shift), y_shift = _mm512_set1_epi64(k.y_shift);
     const __m512i index_shift = _mm512_set1_epi64(k.index_bits), step = _mm512_set1_epi64(8);
     __m512i index = _mm512_setr_epi64(0, 1, 2, 3, 4, 5, 6, 7);
@@ -186,7 +187,8 @@ REMAPDP_AVX512_KERNELS_END
       }
 #endif
       lo[a] = hi[a] = axes[a][0];
-      for (std::size_t i = 1; i < cloud.size(); ++i) lo[a] = std::min(lo[a], axes[a][i]), hi[a] = std::max(hi[a], axes[a][i]);
+      for (std::size_t i = 1; i < cloud.size(); ++i)
+        lo[a] = std::min(lo[a], axes[a][i]), hi[a] = std::max(hi[a], axes[a][i]);
     }
   }
   // An index too large for 64 bits (or not finite) takes all 64, so the key check refuses it.
@@ -224,7 +226,8 @@ REMAPDP_AVX512_KERNELS_END
     histograms_.zero();
     std::uint32_t* histograms = histograms_.data();
     for (std::size_t i = 0; i < n; ++i) {
-      for (int pass = 0; pass < passes; ++pass) ++histograms[(std::size_t(pass) << digit) + ((from[i] >> (low + pass * digit)) & mask)];
+      for (int pass = 0; pass < passes; ++pass)
+        ++histograms[(std::size_t(pass) << digit) + ((from[i] >> (low + pass * digit)) & mask)];
     }
     for (int pass = 0; pass < passes; ++pass) {
       const int shift = low + pass * digit;

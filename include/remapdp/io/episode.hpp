@@ -69,7 +69,8 @@ Eigen::Matrix<double, Rows, Cols> json_matrix(const nlohmann::json& value, const
   Eigen::Matrix<double, Rows, Cols> m;
   for (int r = 0; r < Rows; ++r) {
     require(value[r].is_array() && value[r].size() == Cols, what, ": row ", r, " must hold ", Cols, " numbers");
-    for (int c = 0; c < Cols; ++c) m(r, c) = json_number(value[r][c], what + "[" + std::to_string(r) + "][" + std::to_string(c) + "]");
+    for (int c = 0; c < Cols; ++c)
+      m(r, c) = json_number(value[r][c], what + "[" + std::to_string(r) + "][" + std::to_string(c) + "]");
   }
   return m;
 }
@@ -85,7 +86,8 @@ inline Eigen::Isometry3d json_pose(const nlohmann::json& value, const std::strin
 
 inline EpisodeCamera parse_camera(const nlohmann::json& json, const std::string& what) {
   require_keys(json, what, {"name", "rgb", "depth", "depth_scale", "K", "world_to_camera"});
-  for (const char* key : {"name", "rgb", "depth"}) require(json[key].is_string(), what, ".", key, ": expected a string");
+  for (const char* key : {"name", "rgb", "depth"})
+    require(json[key].is_string(), what, ".", key, ": expected a string");
   EpisodeCamera camera;
   camera.name = json["name"].get<std::string>();
   camera.rgb = json["rgb"].get<std::string>();

@@ -46,7 +46,8 @@ inline int json_int(const nlohmann::json& value, const std::string& what) {
 
 inline Eigen::Vector3d json_vector3(const nlohmann::json& value, const std::string& what) {
   require(value.is_array() && value.size() == 3, what, ": expected an array of 3 numbers, got ", value.dump());
-  return {json_number(value[0], what + "[0]"), json_number(value[1], what + "[1]"), json_number(value[2], what + "[2]")};
+  return {json_number(value[0], what + "[0]"), json_number(value[1], what + "[1]"),
+          json_number(value[2], what + "[2]")};
 }
 
 inline nlohmann::json json_of(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
@@ -58,7 +59,8 @@ inline geometry::Rig rig_from_json(const nlohmann::json& json, const std::string
   using detail::json_int;
   using detail::json_number;
   detail::require_keys(json, what,
-                       {"views", "workspace_bounds", "voxel_size", "fov_deg", "image_size", "point_size", "channel_order"});
+                       {"views", "workspace_bounds", "voxel_size", "fov_deg", "image_size", "point_size",
+                        "channel_order"});
   geometry::Rig rig;
   const nlohmann::json& views = json["views"];
   require(views.is_array() && !views.empty(), what, ": views: expected a non-empty array");
@@ -71,7 +73,8 @@ inline geometry::Rig rig_from_json(const nlohmann::json& json, const std::string
                          detail::json_vector3(views[i]["up"], where + ".up")});
   }
   const nlohmann::json& bounds = json["workspace_bounds"];
-  require(bounds.is_array() && bounds.size() == 3, what, ": workspace_bounds: expected [[xmin, xmax], [ymin, ymax], [zmin, zmax]]");
+  require(bounds.is_array() && bounds.size() == 3, what,
+          ": workspace_bounds: expected [[xmin, xmax], [ymin, ymax], [zmin, zmax]]");
   for (int axis = 0; axis < 3; ++axis) {
     const std::string where = what + ": workspace_bounds[" + std::to_string(axis) + "]";
     require(bounds[axis].is_array() && bounds[axis].size() == 2, where, ": expected [min, max]");
