@@ -105,10 +105,9 @@ class VoxelGrid {
     {
       make_keys(cloud, layout, 0, n, keys_.data());
     }
-    const std::size_t parts = pool != nullptr && n >= kPointsPerPart ? std::size_t(pool->size()) : 1;
-    if (parts == 1) radix_sort(index_bits, key_bits);
-    else radix_sort_in_parts(index_bits, key_bits, *pool);
-    reduce(cloud, index_bits, out, parts == 1 ? nullptr : pool);
+    ThreadPool* sharing = n >= kPointsPerPart ? pool : nullptr;
+    radix_sort(index_bits, key_bits, sharing);
+    reduce(cloud, index_bits, out, sharing);
   }
 
  private:
@@ -212,53 +211,26 @@ REMAPDP_AVX512_KERNELS_END
           mask((std::uint64_t{1} << bits) - 1) {}
   };
 
-  // Stable LSD radix sort of keys_ on bits [low, low + count), digits of at most kDigitBits; the
-  // histograms of all passes come from one read.
-  void radix_sort(int low, int count) {
+  // Stable LSD radix sort of keys_ on bits [low, low + count), digits of at most kDigitBits, with
+  // the keys in one contiguous part per pool thread (one part without a pool): per pass, each
+  // part counts its digits, then scatters its keys after those of the parts before it, so the
+  // order is stable and the same for any number of parts.
+  void radix_sort(int low, int count, ThreadPool* pool) {
     const Digits digits(count);
-    const int passes = digits.passes, digit = digits.bits;
-    if (passes == 0) return;
-    const std::uint64_t mask = digits.mask;
-    const std::size_t n = keys_.size();
-    std::uint64_t* from = keys_.data();
-    std::uint64_t* to = scratch_.data();
-    histograms_.resize(std::size_t(passes) << digit);
-    histograms_.zero();
-    std::uint32_t* histograms = histograms_.data();
-    for (std::size_t i = 0; i < n; ++i) {
-      for (int pass = 0; pass < passes; ++pass)
-        ++histograms[(std::size_t(pass) << digit) + ((from[i] >> (low + pass * digit)) & mask)];
-    }
-    for (int pass = 0; pass < passes; ++pass) {
-      const int shift = low + pass * digit;
-      std::uint32_t* offsets = histograms + (std::size_t(pass) << digit);
-      std::uint32_t offset = 0;
-      for (std::uint64_t d = 0; d <= mask; ++d) {
-        const std::uint32_t c = offsets[d];
-        offsets[d] = offset;
-        offset += c;
-      }
-      for (std::size_t i = 0; i < n; ++i) to[offsets[(from[i] >> shift) & mask]++] = from[i];
-      std::swap(from, to);
-    }
-    if (from != keys_.data()) std::copy(from, from + n, keys_.data());
-  }
-
-  // The same sort with the keys in one contiguous part per pool thread: per pass, each part counts
-  // its digits, then scatters its keys after those of the parts before it, so the order is stable.
-  void radix_sort_in_parts(int low, int count, ThreadPool& pool) {
-    const Digits digits(count);
-    const std::size_t n = keys_.size(), parts = std::size_t(pool.size()), buckets = std::size_t(1) << digits.bits;
+    const std::size_t n = keys_.size(), parts = part_count(pool), buckets = std::size_t(1) << digits.bits;
     std::uint64_t* from = keys_.data();
     std::uint64_t* to = scratch_.data();
     histograms_.resize(parts * buckets);
     for (int pass = 0; pass < digits.passes; ++pass) {
       const int shift = low + pass * digits.bits;
-      auto digit_of = [&](std::uint64_t key) { return std::size_t((key >> shift) & digits.mask); };
-      pool.for_each_thread([&](int t, int) {
-        std::uint32_t* counts = histograms_.data() + std::size_t(t) * buckets;
+      // By value, and each part's bounds computed once: the scatter's stores could alias anything
+      // captured by reference, which the loops would then reload (a division per key).
+      auto digit_of = [shift, mask = digits.mask](std::uint64_t key) { return std::size_t((key >> shift) & mask); };
+      for_each_part(pool, [&](std::size_t t) {
+        std::uint32_t* counts = histograms_.data() + t * buckets;
         std::fill(counts, counts + buckets, 0u);
-        for (std::size_t i = part_begin(t, parts, n); i < part_begin(t + 1, parts, n); ++i) ++counts[digit_of(from[i])];
+        const std::uint64_t* const end = from + part_begin(t + 1, parts, n);
+        for (const std::uint64_t* key = from + part_begin(t, parts, n); key < end; ++key) ++counts[digit_of(*key)];
       });
       std::uint32_t offset = 0;
       for (std::size_t d = 0; d < buckets; ++d)
@@ -268,23 +240,32 @@ REMAPDP_AVX512_KERNELS_END
           slot = offset;
           offset += c;
         }
-      pool.for_each_thread([&](int t, int) {
-        std::uint32_t* offsets = histograms_.data() + std::size_t(t) * buckets;
-        for (std::size_t i = part_begin(t, parts, n); i < part_begin(t + 1, parts, n); ++i)
-          to[offsets[digit_of(from[i])]++] = from[i];
+      for_each_part(pool, [&](std::size_t t) {
+        std::uint32_t* offsets = histograms_.data() + t * buckets;
+        std::uint64_t* const sorted = to;
+        const std::uint64_t* const end = from + part_begin(t + 1, parts, n);
+        for (const std::uint64_t* key = from + part_begin(t, parts, n); key < end; ++key)
+          sorted[offsets[digit_of(*key)]++] = *key;
       });
       std::swap(from, to);
     }
     if (from != keys_.data()) std::copy(from, from + n, keys_.data());
   }
 
+  static std::size_t part_count(const ThreadPool* pool) { return pool != nullptr ? std::size_t(pool->size()) : 1; }
+  // fn(t) for each part t: on the pool's threads, or here for the one part without a pool.
+  template <typename Fn>
+  static void for_each_part(ThreadPool* pool, Fn&& fn) {
+    if (pool != nullptr) pool->for_each_thread([&](int t, int) { fn(std::size_t(t)); });
+    else fn(0);
+  }
   static std::size_t part_begin(std::size_t part, std::size_t parts, std::size_t n) { return n * part / parts; }
 
   // One output point per run of equal keys, summing its points in input (= index) order. With a
   // pool, part t takes the runs that start in its share of the sorted keys.
   void reduce(const PointCloud& cloud, int index_bits, VoxelCloud& out, ThreadPool* pool) {
     const std::size_t n = keys_.size();
-    const std::size_t parts = pool != nullptr ? std::size_t(pool->size()) : 1;
+    const std::size_t parts = part_count(pool);
     run_starts_.resize(parts + 1);
     first_voxels_.resize(parts + 1);
     for (std::size_t t = 0; t <= parts; ++t) run_starts_[t] = first_run_at(part_begin(t, parts, n), index_bits);
@@ -294,13 +275,11 @@ REMAPDP_AVX512_KERNELS_END
     auto reduce_part = [&](std::size_t t) {
       reduce_runs(cloud, index_bits, run_starts_[t], run_starts_[t + 1], first_voxels_[t], out);
     };
-    if (pool != nullptr) pool->for_each_thread([&](int t, int) { count_part(std::size_t(t)); });
-    else count_part(0);
+    for_each_part(pool, count_part);
     first_voxels_[0] = 0;
     for (std::size_t t = 0; t < parts; ++t) first_voxels_[t + 1] += first_voxels_[t];
     out.resize(first_voxels_[parts]);
-    if (pool != nullptr) pool->for_each_thread([&](int t, int) { reduce_part(std::size_t(t)); });
-    else reduce_part(0);
+    for_each_part(pool, reduce_part);
     out.pack();
   }
 
