@@ -30,7 +30,6 @@ namespace {
 
 using namespace remapdp;
 
-
 // U-Net tensors with PyTorch-like spreads: matrices U(+-1/sqrt(fan_in)), norms near 1, small biases.
 void write_published_weights(const std::string& path) {
   const nlohmann::json model = bench::published_model_config();
