@@ -1,5 +1,6 @@
 // AlignedBuffer: cache-line alignment always, huge-page alignment for buffers of half a huge page
-// or more (packed weights), and no reallocation when a workspace shrinks or regrows within capacity.
+// or more (packed weights), and no reallocation when a workspace shrinks or regrows within capacity
+// or a reserve.
 #include <gtest/gtest.h>
 
 #include <cstdint>
@@ -35,6 +36,19 @@ TEST(AlignedBuffer, ShrinkingAndRegrowingWithinCapacityKeepsTheMemory) {
   b.resize(5000);
   EXPECT_EQ(b.data(), first);
   EXPECT_EQ(b.size(), 5000u);
+}
+
+TEST(AlignedBuffer, ReserveKeepsTheSizeAndLaterGrowthWithinItKeepsTheMemory) {
+  AlignedBuffer<double> b(10);
+  b.reserve(300000);
+  EXPECT_EQ(b.size(), 10u);
+  const double* reserved = b.data();
+  EXPECT_EQ(address(reserved) % remapdp::kHugePage, 0u);  // 2.4 MB: huge-page aligned
+  b.resize(300000);
+  EXPECT_EQ(b.data(), reserved);
+  b.reserve(20);  // within capacity: nothing changes
+  EXPECT_EQ(b.data(), reserved);
+  EXPECT_EQ(b.size(), 300000u);
 }
 
 }  // namespace

@@ -68,6 +68,29 @@ TEST(ObservationBuilder, RebuildingTheSameFramesGivesTheSameViewsInTheSameBuffer
   EXPECT_EQ(cv::norm(second[0].rgb, rgb, cv::NORM_INF), 0);
 }
 
+
+// Frame 2 of the sample has more voxels than frame 1 (46k against 36k): the buffers sized by the
+// first frame's pixels already hold it, and the views are those of a fresh builder.
+TEST(ObservationBuilder, AFrameWithMoreVoxelsReusesTheBuffers) {
+  const io::Episode episode = io::load_episode(test::source_path("examples/data/sample_episode/episode.json"));
+  const io::LoadedFrame smaller = io::load_frame(episode, 1), larger = io::load_frame(episode, 2);
+  ObservationBuilder builder(Rig::robotwin());
+  builder.build(smaller.cameras);
+  const std::size_t voxels_before = builder.voxels().size();
+  const double* means = builder.voxels().x.data();
+  const float* packed = builder.voxels().xyz32.data();
+  const auto& views = builder.build(larger.cameras);
+  ASSERT_GT(builder.voxels().size(), voxels_before);
+  EXPECT_EQ(builder.voxels().x.data(), means);
+  EXPECT_EQ(builder.voxels().xyz32.data(), packed);
+  ObservationBuilder fresh(Rig::robotwin());
+  const auto& expected = fresh.build(larger.cameras);
+  for (std::size_t v = 0; v < views.size(); ++v) {
+    SCOPED_TRACE(views[v].name);
+    EXPECT_EQ(cv::norm(views[v].rgb, expected[v].rgb, cv::NORM_INF), 0);
+    EXPECT_EQ(cv::norm(views[v].pointmap, expected[v].pointmap, cv::NORM_INF), 0);
+  }
+}
 TEST(ObservationBuilder, ViewsRenderedOnAPoolEqualTheSerialOnes) {
   const io::Episode episode = io::load_episode(test::source_path("examples/data/sample_episode/episode.json"));
   const io::LoadedFrame frame = io::load_frame(episode, 1);

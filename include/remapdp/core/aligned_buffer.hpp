@@ -25,10 +25,13 @@ class AlignedBuffer {
 
   // Reallocates only when growing, so reusing a workspace never touches the heap.
   void resize(std::size_t count) {
-    if (count <= capacity_) {
-      size_ = count;
-      return;
-    }
+    reserve(count);
+    size_ = count;
+  }
+  // Room for `count` elements, the size unchanged. A reallocation keeps no contents (as in
+  // resize), and no page is faulted in until it is written, so reserving for a bound is cheap.
+  void reserve(std::size_t count) {
+    if (count <= capacity_) return;
     // Buffers of half a huge page or more (packed weights) take whole huge pages and ask for them:
     // first-touch faults of 4 KiB pages dominated loading a published model on a VM, and a
     // streamed gigabyte then crosses 500 page boundaries instead of 250 000, which lifts the read
@@ -42,7 +45,7 @@ class AlignedBuffer {
     if (alignment == kHugePage) ::madvise(memory, bytes, MADV_HUGEPAGE);
 #endif
     data_.reset(static_cast<T*>(memory));
-    size_ = capacity_ = count;
+    capacity_ = count;
   }
   void zero() { std::memset(static_cast<void*>(data_.get()), 0, size_ * sizeof(T)); }
 

@@ -73,6 +73,9 @@ class Reprojector {
   int width() const { return width_; }
   int height() const { return height_; }
 
+  // Room to render clouds of up to `voxels` voxels without reallocating.
+  void reserve(std::size_t voxels) { column_.reserve(voxels), row_.reserve(voxels), camera_z_.reserve(voxels); }
+
   // `isa` picks the projection kernel (all give the same bits); the default is the best this CPU runs.
   void render(const VoxelCloud& cloud, const VirtualCamera& camera, const ReprojectionOptions& options,
               RenderedView& out, Isa isa = cpu_features().best_isa()) {

@@ -102,6 +102,7 @@ class ObservationBuilder {
   // renders the views in parallel.
   const std::vector<RenderedView>& build(const std::vector<RgbdFrame>& frames, ThreadPool* pool = nullptr) {
     fuse_frames(frames, rig_.workspace, cloud_);
+    reserve(cloud_.capacity());
     voxel_grid_.down_sample(cloud_, voxels_, cpu_features().best_isa(), pool);
     auto render = [&](std::size_t begin, std::size_t end) {
       for (std::size_t i = begin; i < end; ++i) reprojectors_[i].render(voxels_, cameras_[i], options_, views_[i]);
@@ -117,6 +118,15 @@ class ObservationBuilder {
   const VoxelCloud& voxels() const { return voxels_; }    // last down-sampled cloud
 
  private:
+  // A cloud holds at most one point per camera pixel (its capacity) and one voxel per point, so a
+  // frame with more points or voxels than the last does not reallocate: on this VM the first touch
+  // of a fresh page costs about 10 us, and rebuilding the buffers for one such frame cost 16 ms.
+  void reserve(std::size_t points) {
+    voxel_grid_.reserve(points);
+    voxels_.reserve(points);
+    for (Reprojector& reprojector : reprojectors_) reprojector.reserve(points);
+  }
+
   static Rig validated(Rig rig) {
     rig.validate("rig");
     return rig;

@@ -47,6 +47,11 @@ struct VoxelCloud {
     size_ = count;
     packed_ = count == 0 ? 0 : ~std::size_t{0};
   }
+  // Room for `count` voxels in every array, contents not kept (AlignedBuffer::reserve).
+  void reserve(std::size_t count) {
+    for (auto* means : {&x, &y, &z, &r, &g, &b}) means->reserve(count);
+    xyz32.reserve(4 * count), rgb8.reserve(count);
+  }
   // Call after writing the double means (VoxelGrid does); reprojection reads the packed forms.
   void pack() {
     xyz32.resize(4 * size_), rgb8.resize(size_);
@@ -71,6 +76,9 @@ class VoxelGrid {
   }
 
   double voxel_size() const { return voxel_size_; }
+
+  // Room to sort clouds of up to `points` points without reallocating.
+  void reserve(std::size_t points) { keys_.reserve(points), scratch_.reserve(points); }
 
   // Replaces `out` with the down-sampled `cloud` (empty in, empty out). `isa` picks the kernel (all
   // give the same bits); the default is the best this CPU runs. `pool` (optional) shares the sort
