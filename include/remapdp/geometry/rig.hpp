@@ -119,8 +119,8 @@ class ObservationBuilder {
 
  private:
   // A cloud holds at most one point per camera pixel (its capacity) and one voxel per point, so a
-  // frame with more points or voxels than the last does not reallocate: on this VM the first touch
-  // of a fresh page costs about 10 us, and rebuilding the buffers for one such frame cost 16 ms.
+  // frame with more points or voxels than the last does not reallocate. Reallocating them for one
+  // such frame cost 16-19 ms on this VM, mostly in the page faults of the fresh buffers.
   void reserve(std::size_t points) {
     voxel_grid_.reserve(points);
     voxels_.reserve(points);
