@@ -99,11 +99,6 @@ void add_stage_counter(benchmark::State& state, const char* name, double ms) {
   counter.flags = benchmark::Counter::kAvgIterations;
 }
 
-// The trained sampler is allocated with the policy; a DDIM sampler on its first call.
-void warm_up(Policy& policy, diffusion::NoiseSource& noise, const SamplerOptions& sampler) {
-  if (sampler.kind == SamplerKind::kDdim) policy.predict(noise, sampler);
-}
-
 void BM_PolicyLoad(benchmark::State& state, nn::WeightFormat format, int threads) {
   for (auto _ : state) benchmark::DoNotOptimize(cached_policy(format, threads, true)->feature_dim());
 }
@@ -114,12 +109,11 @@ void add_observe_counters(benchmark::State& state, const Policy& policy) {
   add_stage_counter(state, "reencoded", policy.timings().frames_reencoded);
 }
 
-// The cached policy of (format, threads) with a full history and `sampler` warmed up.
-Policy& ready_to_predict(nn::WeightFormat format, int threads, diffusion::NoiseSource& noise,
-                         const SamplerOptions& sampler) {
+// The cached policy of (format, threads), warmed up with `sampler` (Policy::warm_up), with a full history.
+Policy& ready_to_predict(nn::WeightFormat format, int threads, const SamplerOptions& sampler) {
   Policy& policy = policy_for(format, threads);
+  policy.warm_up(setup().frames[0].cameras, sampler);
   fill_history(policy);
-  warm_up(policy, noise, sampler);
   return policy;
 }
 
@@ -134,7 +128,7 @@ void BM_Observe(benchmark::State& state, nn::WeightFormat format, int threads) {
 
 void BM_Predict(benchmark::State& state, nn::WeightFormat format, int threads, SamplerOptions sampler) {
   diffusion::GaussianNoise noise(5);
-  Policy& policy = ready_to_predict(format, threads, noise, sampler);
+  Policy& policy = ready_to_predict(format, threads, sampler);
   for (auto _ : state) {
     benchmark::DoNotOptimize(policy.predict(noise, sampler).executed.data());
     add_stage_counter(state, "sample_ms", policy.timings().sample_ms);
@@ -144,7 +138,7 @@ void BM_Predict(benchmark::State& state, nn::WeightFormat format, int threads, S
 // One control step: a new frame observed (older frames come from the cache), then a chunk.
 void BM_Call(benchmark::State& state, nn::WeightFormat format, int threads, SamplerOptions sampler) {
   diffusion::GaussianNoise noise(5);
-  Policy& policy = ready_to_predict(format, threads, noise, sampler);
+  Policy& policy = ready_to_predict(format, threads, sampler);
   for (auto _ : state) {
     observe_next(policy);
     benchmark::DoNotOptimize(policy.predict(noise, sampler).executed.data());

@@ -1,5 +1,6 @@
 // A control loop: frames arrive one by one; each is reprojected and encoded once, then a chunk is
-// sampled from the history. Prints each call's first action and its latency per stage.
+// sampled from the history. Prints each call's first action and its latency per stage, after a
+// warm-up step.
 //   control_loop MODEL.rmap EPISODE.json [--ddim STEPS]
 #include <chrono>
 #include <cstdio>
@@ -21,6 +22,8 @@ int main(int argc, char** argv) try {
     sampler.steps = std::atoi(argv[4]);
   }
   const remapdp::io::Episode episode = remapdp::io::load_episode(argv[2]);
+  // Writes every workspace once, so that frame 0's latency is that of a steady loop.
+  policy.warm_up(remapdp::io::load_frame(episode, 0).cameras, sampler);
   remapdp::diffusion::GaussianNoise noise(42);
   for (std::size_t f = 0; f < episode.frames.size(); ++f) {
     const remapdp::io::LoadedFrame frame = remapdp::io::load_frame(episode, f);  // from disk: not timed

@@ -9,7 +9,9 @@
 //   }
 //
 // Every workspace is allocated when the policy is built (and the first time a frame size or a
-// sampler is seen): observe() and predict() after warm-up do not touch the heap.
+// sampler is seen): observe() and predict() after warm-up do not touch the heap. The first touch
+// of that memory is slow on some machines (a fresh fast-mode policy's first call took 356 ms, its
+// third 188 ms, on the project's VM): warm_up(cameras, sampler) before the episode pays it.
 #pragma once
 
 #include <algorithm>
@@ -114,6 +116,17 @@ class Policy {
 
   // Forgets the observation history (a new episode).
   void reset() { observed_ = 0; }
+
+  // Runs whole control steps on `cameras` (every history slot, then one chunk with `sampler`) and
+  // forgets them, so that each workspace is written once before the episode. Its noise is its own:
+  // the caller's noise source and history are as before (empty, as after reset()).
+  void warm_up(const std::vector<geometry::RgbdFrame>& cameras, const SamplerOptions& sampler = {}) {
+    const std::vector<float> state(state_dim_, 0.0f);
+    for (std::size_t slot = 0; slot < history_.size(); ++slot) observe(cameras, state.data(), state.size());
+    diffusion::GaussianNoise noise(0);
+    predict(noise, sampler);
+    reset();
+  }
 
   // One control step: the cameras are fused and reprojected, the frame encoded and kept.
   void observe(const std::vector<geometry::RgbdFrame>& cameras, const float* state, std::size_t state_size) {

@@ -184,6 +184,27 @@ TEST_F(PolicyParity, SameInputsGiveBitIdenticalActionsForAnyThreadCount) {
   }
 }
 
+// warm_up runs and forgets whole steps: afterwards the history is empty and the same calls give
+// the same bits as on a fresh policy.
+TEST_F(PolicyParity, WarmUpLeavesNoTrace) {
+  PolicyOptions options;
+  options.threads = 2;
+  Policy warmed(golden("model.rmap"), options);
+  SamplerOptions ddim;
+  ddim.kind = SamplerKind::kDdim;
+  warmed.warm_up(io::load_frame(episode_, 2).cameras, ddim);
+  EXPECT_THAT([&] { warmed.predict(noise_); }, ::testing::ThrowsMessage<Error>(HasSubstr("no frame observed")));
+  for (std::size_t f : {0, 1}) {
+    const io::LoadedFrame loaded = io::load_frame(episode_, f);
+    warmed.observe(loaded.cameras, loaded.state.data(), loaded.state.size());
+    observe(f);
+    noise_.rewind();
+    const std::vector<float> expected = warmed.predict(noise_).trajectory;
+    EXPECT_EQ(predict().trajectory, expected) << "frame " << f;
+    EXPECT_EQ(history_features(warmed), history_features(*policy_)) << "frame " << f;
+  }
+}
+
 TEST_F(PolicyParity, PredictBeforeAnyFrameIsRefused) {
   EXPECT_THAT([&] { predict(); }, ::testing::ThrowsMessage<Error>(HasSubstr("no frame observed")));
 }
