@@ -68,7 +68,6 @@ TEST(ObservationBuilder, RebuildingTheSameFramesGivesTheSameViewsInTheSameBuffer
   EXPECT_EQ(cv::norm(second[0].rgb, rgb, cv::NORM_INF), 0);
 }
 
-
 // Frame 2 of the sample has more voxels than frame 1 (46k against 36k): the buffers sized by the
 // first frame's pixels already hold it, and the views are those of a fresh builder.
 TEST(ObservationBuilder, AFrameWithMoreVoxelsReusesTheBuffers) {
@@ -91,6 +90,7 @@ TEST(ObservationBuilder, AFrameWithMoreVoxelsReusesTheBuffers) {
     EXPECT_EQ(cv::norm(views[v].pointmap, expected[v].pointmap, cv::NORM_INF), 0);
   }
 }
+
 TEST(ObservationBuilder, ViewsRenderedOnAPoolEqualTheSerialOnes) {
   const io::Episode episode = io::load_episode(test::source_path("examples/data/sample_episode/episode.json"));
   const io::LoadedFrame frame = io::load_frame(episode, 1);
