@@ -1,7 +1,7 @@
 // Whole remapdp::Policy calls at the published size: construction, observe() (reprojection and
 // encoding of one new frame), predict() (DDPM 100 or DDIM 10) and one control step (observe a new
-// frame + predict), weights f32, bf16 and bf16-dot, 1 and 2 threads. Counters carry
-// Policy::timings().
+// frame + predict), and the first such step of a fresh policy with and without Policy::warm_up;
+// weights f32, bf16 and bf16-dot, 1 and 2 threads. Counters carry Policy::timings().
 //
 //   REMAPDP_POLICY_MODEL=M.rmap REMAPDP_POLICY_EPISODE=episode.json bench_policy
 //
@@ -147,6 +147,22 @@ void BM_Call(benchmark::State& state, nn::WeightFormat format, int threads, Samp
   }
 }
 
+// The first call (a new frame, then a chunk) of a freshly built policy, with or without
+// Policy::warm_up before it; only the call is timed.
+void BM_FirstCall(benchmark::State& state, nn::WeightFormat format, int threads, SamplerOptions sampler, bool warm) {
+  diffusion::GaussianNoise noise(5);
+  for (auto _ : state) {
+    Policy& policy = *cached_policy(format, threads, true);
+    if (warm) policy.warm_up(setup().frames[0].cameras, sampler);
+    const auto start = std::chrono::steady_clock::now();
+    observe_next(policy);
+    benchmark::DoNotOptimize(policy.predict(noise, sampler).executed.data());
+    state.SetIterationTime(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    add_observe_counters(state, policy);
+    add_stage_counter(state, "sample_ms", policy.timings().sample_ms);
+  }
+}
+
 void register_all() {
   const SamplerOptions ddpm{SamplerKind::kTrained, 100}, ddim{SamplerKind::kDdim, 10};
   for (nn::WeightFormat format : {nn::WeightFormat::kF32, nn::WeightFormat::kBF16, nn::WeightFormat::kBF16Dot}) {
@@ -165,6 +181,11 @@ void register_all() {
                                         ddim), 3);
       unit(benchmark::RegisterBenchmark(("BM_Call" + suffix + "/ddpm100").c_str(), BM_Call, format, threads, ddpm), 1);
       unit(benchmark::RegisterBenchmark(("BM_Call" + suffix + "/ddim10").c_str(), BM_Call, format, threads, ddim), 3);
+      for (bool warm : {false, true}) {
+        const std::string name = "BM_FirstCall" + suffix + "/ddim10/" + (warm ? "warmed_up" : "cold");
+        benchmark::RegisterBenchmark(name.c_str(), BM_FirstCall, format, threads, ddim, warm)
+            ->Unit(benchmark::kMillisecond)->UseManualTime()->Iterations(1);
+      }
     }
   }
 }
