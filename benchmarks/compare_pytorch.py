@@ -167,7 +167,8 @@ def main():
     vit = run_json(bench("bench_vit"), f"--benchmark_filter=(BM_DinoV2View/threads:{n}/format:0|"
                                        f"BM_PointMapViTView/threads:{n}|BM_FusionView/threads:{n}/format:0)/")
     env = dict(os.environ, REMAPDP_POLICY_MODEL=model_path, REMAPDP_POLICY_EPISODE=EPISODE)
-    pol = run_json(bench("bench_policy"), f"--benchmark_filter=/threads:{n}/", env=env)
+    pol = run_json(bench("bench_policy"), f"--benchmark_filter=^BM_(PolicyLoad|Observe|Predict|Call)/.*/threads:{n}/",
+                   env=env)
     torch_t, torch_action = pytorch_times(policy, frames, rig, noise, args.repeats)
     cli = os.path.join(args.build, "tools", "remapdp")
     published, load_f32 = cli_actions(cli, model_path, EPISODE, noise_path, args.cache, n, "f32", "ddpm100")
