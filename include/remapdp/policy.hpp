@@ -118,8 +118,8 @@ class Policy {
   void reset() { observed_ = 0; }
 
   // Runs whole control steps on `cameras` (every history slot, then one chunk with `sampler`) and
-  // forgets them, so that each workspace is written once before the episode. Its noise is its own:
-  // the caller's noise source and history are as before (empty, as after reset()).
+  // forgets them, so that each workspace is written once before the episode. Its noise is its own
+  // (the caller's source is not drawn from); the history is left empty, as reset() leaves it.
   void warm_up(const std::vector<geometry::RgbdFrame>& cameras, const SamplerOptions& sampler = {}) {
     const std::vector<float> state(state_dim_, 0.0f);
     for (std::size_t slot = 0; slot < history_.size(); ++slot) observe(cameras, state.data(), state.size());
