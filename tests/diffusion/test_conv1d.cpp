@@ -175,14 +175,11 @@ TEST(Conv1d, Bf16DotMatchesTheDefinitionOnBf16RoundedWeightsAndInputs) {
 }
 
 TEST(Conv1d, EveryIsaGivesTheSameBits) {
-  std::vector<Isa> isas = {Isa::kScalar};
-  if (cpu_features().avx2_fma) isas.push_back(Isa::kAvx2);
-  if (cpu_features().avx512f) isas.push_back(Isa::kAvx512);
   for (const Case& c : random_cases()) {
     for (WeightFormat format : {WeightFormat::kF32, WeightFormat::kBF16}) {
       const PackedConv1d conv = pack(c, format);
       const std::vector<float> reference = run(conv, c, 1, Isa::kScalar);
-      for (Isa isa : isas) EXPECT_EQ(run(conv, c, 1, isa), reference) << isa_name(isa) << " in " << c.in;
+      for (Isa isa : test::available_isas()) EXPECT_EQ(run(conv, c, 1, isa), reference) << isa_name(isa) << " in " << c.in;
     }
   }
 }

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "../support/test_support.hpp"
 #include "remapdp/nn/kernels/gemm.hpp"
 
 namespace remapdp::nn {
@@ -22,13 +23,6 @@ std::vector<float> random_values(std::size_t count, unsigned seed) {
   return v;
 }
 
-std::vector<Isa> available_isas() {
-  std::vector<Isa> isas{Isa::kScalar};
-  if (cpu_features().avx2_fma) isas.push_back(Isa::kAvx2);
-  if (cpu_features().avx512f) isas.push_back(Isa::kAvx512);
-  return isas;
-}
-
 struct IsaFormat {
   Isa isa;
   WeightFormat format;
@@ -36,7 +30,7 @@ struct IsaFormat {
 // Every (ISA, weight format) this machine runs.
 std::vector<IsaFormat> all_cases() {
   std::vector<IsaFormat> cases;
-  for (Isa isa : available_isas())
+  for (Isa isa : test::available_isas())
     for (WeightFormat f : {WeightFormat::kF32, WeightFormat::kBF16, WeightFormat::kBF16Dot})
       if (weight_format_supported(f, isa)) cases.push_back({isa, f});
   return cases;

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -38,7 +39,7 @@ TEST(Layers, LinearMatchesTorchLinear) {
 TEST(Layers, LayerNormMatchesTorchLayerNorm) {
   const Golden x = golden("layer_norm_in");
   const LayerNorm norm(golden("layer_norm_weight").values, golden("layer_norm_bias").values, 1e-6f);
-  for (Isa isa : {Isa::kScalar, cpu_features().best_isa()}) {
+  for (Isa isa : remapdp::test::available_isas()) {
     Tensor y{x.shape[0], x.shape[1]};
     norm.forward(x.matrix(), y.matrix(), Context{nullptr, isa});
     EXPECT_LE(scaled_max_diff(y.matrix(), golden("layer_norm_out")), 1e-6) << isa_name(isa);
@@ -46,7 +47,7 @@ TEST(Layers, LayerNormMatchesTorchLayerNorm) {
 }
 
 TEST(Layers, GeluIsTheExactErfFormOfTorch) {
-  for (Isa isa : {Isa::kScalar, cpu_features().best_isa()}) {
+  for (Isa isa : remapdp::test::available_isas()) {
     Golden x = golden("gelu_in");
     MatrixRef m(x.values.data(), x.shape[0], x.shape[1]);
     gelu(m, Context{nullptr, isa});
@@ -55,11 +56,39 @@ TEST(Layers, GeluIsTheExactErfFormOfTorch) {
 }
 
 TEST(Layers, SoftmaxMatchesTorchSoftmaxOfScaledRows) {
-  for (Isa isa : {Isa::kScalar, cpu_features().best_isa()}) {
+  for (Isa isa : remapdp::test::available_isas()) {
     Golden x = golden("softmax_in");
     MatrixRef m(x.values.data(), x.shape[0], x.shape[1]);
     softmax_rows(m, 0.125f, Context{nullptr, isa});
     EXPECT_LE(scaled_max_diff(m, golden("softmax_out")), 1e-6) << isa_name(isa);
+  }
+}
+
+// The vector rows against the scalar ones at widths that leave every tail length of 8 and 16 lanes
+// (the layers' goldens are all multiples of 16 wide but the 257-token rows of attention).
+TEST(Layers, VectorRowsMatchTheScalarRowsAtEveryTailLength) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> dist(-4.0f, 4.0f);
+  for (std::size_t n : {1, 5, 8, 9, 15, 16, 17, 24, 31, 257}) {
+    std::vector<float> x(n), gamma(n), beta(n), y(n);
+    for (auto* v : {&x, &gamma, &beta, &y}) std::generate(v->begin(), v->end(), [&] { return dist(rng); });
+    auto rows = [&](Isa isa) {
+      std::vector<float> soft = x, gelu = x, norm(n), added = x;
+      kernels::softmax_row(isa, soft.data(), n, 0.5f);
+      kernels::gelu_row(isa, gelu.data(), n);
+      kernels::layer_norm_row(isa, x.data(), norm.data(), n, gamma.data(), beta.data(), 1e-6f);
+      kernels::residual_add_row(isa, added.data(), y.data(), gamma.data(), n);
+      return std::vector<std::vector<float>>{soft, gelu, norm, added};
+    };
+    const auto want = rows(Isa::kScalar);
+    for (Isa isa : remapdp::test::available_isas()) {
+      const auto got = rows(isa);
+      for (std::size_t k = 0; k < want.size(); ++k) {
+        const float scale = std::max(1.0f, remapdp::test::max_abs(want[k].data(), n));
+        EXPECT_LE(remapdp::test::max_abs_difference(got[k].data(), want[k].data(), n), 2e-6f * scale)
+            << isa_name(isa) << " row kernel " << k << " width " << n;
+      }
+    }
   }
 }
 
@@ -209,7 +238,7 @@ TEST(Layers, ResidualAddRoundsTheLayerScaleProductFirst) {
   std::vector<float> x{1.0f, 2.0f, 3.0f};
   const std::vector<float> y{0.5f, -1.0f, 4.0f};
   const std::vector<float> gamma{2.0f, 0.25f, -1.0f};
-  for (Isa isa : {Isa::kScalar, cpu_features().best_isa()}) {
+  for (Isa isa : remapdp::test::available_isas()) {
     std::vector<float> out = x;
     residual_add(MatrixRef(out.data(), 1, 3), ConstMatrixRef(y.data(), 1, 3), gamma.data(), Context{nullptr, isa});
     EXPECT_EQ(out, (std::vector<float>{2.0f, 1.75f, -1.0f})) << isa_name(isa);

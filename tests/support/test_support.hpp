@@ -1,4 +1,5 @@
-// Shared by the test suites: paths handed in by CTest, whole-file bytes, running the CLI, comparing arrays.
+// Shared by the test suites: paths handed in by CTest, whole-file bytes, running the CLI, comparing arrays,
+// the ISAs this machine runs.
 #pragma once
 
 #include <sys/wait.h>
@@ -13,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "remapdp/core/cpu_features.hpp"
 #include "remapdp/core/error.hpp"
 #include "remapdp/io/npy.hpp"
 
@@ -63,6 +65,14 @@ inline CliResult run_cli(const std::string& arguments, bool keep_stderr = true) 
 // The same, keeping stdout and stderr interleaved as a terminal shows them.
 inline CliResult run_cli_interleaved(const std::string& arguments) {
   return detail::run_cli_redirected(arguments, " 2>&1");
+}
+
+// Every ISA this machine runs, scalar first: the kernels' dispatch targets a test compares.
+inline std::vector<Isa> available_isas() {
+  std::vector<Isa> isas{Isa::kScalar};
+  if (cpu_features().avx2_fma) isas.push_back(Isa::kAvx2);
+  if (cpu_features().avx512f) isas.push_back(Isa::kAvx512);
+  return isas;
 }
 
 inline int line_count(const std::string& text) { return int(std::count(text.begin(), text.end(), '\n')); }

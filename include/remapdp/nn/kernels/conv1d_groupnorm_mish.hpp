@@ -71,22 +71,11 @@ REMAPDP_TARGET_AVX512 REMAPDP_CONV1D_INLINE __m512 mish_avx512(__m512 x) {
   return _mm512_mul_ps(x, _mm512_div_ps(n, _mm512_add_ps(n, _mm512_set1_ps(2.0f))));
 }
 
+// exp_avx512 in 8 lanes: n >= -126 after the clamp, so 2^n fits the exponent field.
 REMAPDP_TARGET_AVX2 REMAPDP_CONV1D_INLINE __m256 exp_avx2(__m256 x) {
-  x = _mm256_max_ps(x, _mm256_set1_ps(-87.0f));
-  const __m256 n = _mm256_round_ps(_mm256_mul_ps(x, _mm256_set1_ps(1.44269504088896341f)),
-                                   _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
-  __m256 r = _mm256_fnmadd_ps(n, _mm256_set1_ps(0.693359375f), x);
-  r = _mm256_fnmadd_ps(n, _mm256_set1_ps(-2.12194440e-4f), r);
-  __m256 p = _mm256_set1_ps(1.9875691500e-4f);
-  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(1.3981999507e-3f));
-  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(8.3334519073e-3f));
-  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(4.1665795894e-2f));
-  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(1.6666665459e-1f));
-  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(5.0000001201e-1f));
-  p = _mm256_fmadd_ps(_mm256_mul_ps(p, r), r, _mm256_add_ps(r, _mm256_set1_ps(1.0f)));
-  // 2^n through the exponent field; n >= -126 after the clamp, so the result is a normal float.
-  const __m256i bits = _mm256_slli_epi32(_mm256_add_epi32(_mm256_cvtps_epi32(n), _mm256_set1_epi32(127)), 23);
-  return _mm256_mul_ps(p, _mm256_castsi256_ps(bits));
+  const kernels::ExpParts8 e = kernels::exp_parts_avx2(_mm256_max_ps(x, _mm256_set1_ps(-87.0f)));
+  const __m256 y = _mm256_fmadd_ps(_mm256_mul_ps(e.p, e.r), e.r, _mm256_add_ps(e.r, _mm256_set1_ps(1.0f)));
+  return kernels::scale_by_pow2_avx2(y, e.n);
 }
 
 REMAPDP_TARGET_AVX2 REMAPDP_CONV1D_INLINE __m256 mish_avx2(__m256 x) {

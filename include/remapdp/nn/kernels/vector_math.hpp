@@ -1,10 +1,12 @@
 // Row kernels of the transformer: softmax, exact (erf) GELU, LayerNorm, scaled residual add.
 //
-// Each has an AVX-512 version (16 lanes, exp and erf by polynomials accurate to a few ulp) and a
-// scalar version using <cmath>; `isa` picks one (AVX2 machines use the scalar rows: these kernels
-// are a few percent of the encoder's time, the GEMMs are the rest).
+// Each has an AVX-512 version (16 lanes, exp and erf by polynomials accurate to a few ulp), an AVX2
+// version of the same algorithms (a 16-lane block as two 8-lane halves, its sums added in the same
+// lanes and reduction tree) and a scalar version using <cmath>; `isa` picks one. On AVX2 machines
+// the scalar rows (std::exp, std::erf) had taken a fifth of a DINOv2 view (docs/benchmarks.md).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 
@@ -175,6 +177,160 @@ REMAPDP_TARGET_AVX512 inline void residual_add_row_avx512(float* x, const float*
     _mm512_mask_storeu_ps(x + i, m, _mm512_add_ps(_mm512_maskz_loadu_ps(m, x + i), term));
   }
 }
+
+// ---- AVX2 rows -----------------------------------------------------------------------------
+
+REMAPDP_TARGET_AVX2 inline __m256 broadcast8(float v) { return _mm256_set1_ps(v); }
+
+// exp_parts_avx512 in 8 lanes.
+struct ExpParts8 {
+  __m256 n, r, p;
+};
+REMAPDP_TARGET_AVX2 inline ExpParts8 exp_parts_avx2(__m256 x) {
+  const __m256 n = _mm256_round_ps(_mm256_mul_ps(x, broadcast8(1.44269504088896341f)),
+                                   _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
+  __m256 r = _mm256_fnmadd_ps(n, broadcast8(0.693359375f), x);
+  r = _mm256_fnmadd_ps(n, broadcast8(-2.12194440e-4f), r);
+  __m256 p = broadcast8(1.9875691500e-4f);
+  p = _mm256_fmadd_ps(p, r, broadcast8(1.3981999507e-3f));
+  p = _mm256_fmadd_ps(p, r, broadcast8(8.3334519073e-3f));
+  p = _mm256_fmadd_ps(p, r, broadcast8(4.1665795894e-2f));
+  p = _mm256_fmadd_ps(p, r, broadcast8(1.6666665459e-1f));
+  p = _mm256_fmadd_ps(p, r, broadcast8(5.0000001201e-1f));
+  return {n, r, p};
+}
+
+// y * 2^n for integral n in [-126, 127], through the exponent field of 2^n: what scalef computes
+// there (one rounding, only where y * 2^n is subnormal).
+REMAPDP_TARGET_AVX2 inline __m256 scale_by_pow2_avx2(__m256 y, __m256 n) {
+  const __m256i bits = _mm256_slli_epi32(_mm256_add_epi32(_mm256_cvtps_epi32(n), _mm256_set1_epi32(127)), 23);
+  return _mm256_mul_ps(y, _mm256_castsi256_ps(bits));
+}
+
+// exp(x) for x clamped to [-87.5, 88]: exp_avx512's rounding, with n <= 127 (88.5 would give 128,
+// which the exponent field cannot hold; softmax's arguments are never positive).
+REMAPDP_TARGET_AVX2 inline __m256 exp_avx2(__m256 x) {
+  const ExpParts8 e = exp_parts_avx2(_mm256_min_ps(_mm256_max_ps(x, broadcast8(-87.5f)), broadcast8(88.0f)));
+  const __m256 y = _mm256_add_ps(_mm256_fmadd_ps(_mm256_mul_ps(e.p, e.r), e.r, e.r), broadcast8(1.0f));
+  return scale_by_pow2_avx2(y, e.n);
+}
+
+// erf_avx512's rational approximation in 8 lanes.
+REMAPDP_TARGET_AVX2 inline __m256 erf_avx2(__m256 x) {
+  x = _mm256_min_ps(_mm256_max_ps(x, broadcast8(-4.0f)), broadcast8(4.0f));
+  const __m256 x2 = _mm256_mul_ps(x, x);
+  __m256 p = _mm256_fmadd_ps(x2, broadcast8(-2.72614225801306e-10f), broadcast8(2.77068142495902e-08f));
+  p = _mm256_fmadd_ps(x2, p, broadcast8(-2.10102402082508e-06f));
+  p = _mm256_fmadd_ps(x2, p, broadcast8(-5.69250639462346e-05f));
+  p = _mm256_fmadd_ps(x2, p, broadcast8(-7.34990630326855e-04f));
+  p = _mm256_fmadd_ps(x2, p, broadcast8(-2.95459980854025e-03f));
+  p = _mm256_fmadd_ps(x2, p, broadcast8(-1.60960333262415e-02f));
+  p = _mm256_mul_ps(x, p);
+  __m256 q = _mm256_fmadd_ps(x2, broadcast8(-1.45660718464996e-05f), broadcast8(-2.13374055278905e-04f));
+  q = _mm256_fmadd_ps(x2, q, broadcast8(-1.68282697438203e-03f));
+  q = _mm256_fmadd_ps(x2, q, broadcast8(-7.37332916720468e-03f));
+  q = _mm256_fmadd_ps(x2, q, broadcast8(-1.42647390514189e-02f));
+  return _mm256_div_ps(p, q);
+}
+
+// The lanes of x[i, i + 8) below n, as a mask and as a load that reads zeros past n.
+struct Half {
+  __m256 mask;
+  __m256 values;
+};
+REMAPDP_TARGET_AVX2 inline Half load_half(const float* x, std::size_t i, std::size_t n) {
+  const __m256i mask = lane_mask_avx2(int(std::min<std::size_t>(n - std::min(i, n), 8)), 0);
+  return {_mm256_castsi256_ps(mask), _mm256_maskload_ps(x + std::min(i, n), mask)};
+}
+REMAPDP_TARGET_AVX2 inline void store_half(float* x, std::size_t i, std::size_t n, const Half& h, __m256 v) {
+  if (i < n) _mm256_maskstore_ps(x + i, _mm256_castps_si256(h.mask), v);
+}
+
+// _mm512_reduce_add_ps of the 16 lanes (lo, hi): the same tree, so the same sum.
+REMAPDP_TARGET_AVX2 inline float reduce_add_avx2(__m256 lo, __m256 hi) {
+  const __m256 s8 = _mm256_add_ps(hi, lo);
+  const __m128 s4 = _mm_add_ps(_mm256_extractf128_ps(s8, 1), _mm256_castps256_ps128(s8));
+  const __m128 s2 = _mm_add_ps(s4, _mm_shuffle_ps(s4, s4, _MM_SHUFFLE(1, 0, 3, 2)));
+  return _mm_cvtss_f32(s2) + _mm_cvtss_f32(_mm_shuffle_ps(s2, s2, _MM_SHUFFLE(1, 1, 1, 1)));
+}
+REMAPDP_TARGET_AVX2 inline float reduce_max_avx2(__m256 v) {
+  const __m128 m4 = _mm_max_ps(_mm256_extractf128_ps(v, 1), _mm256_castps256_ps128(v));
+  const __m128 m2 = _mm_max_ps(m4, _mm_shuffle_ps(m4, m4, _MM_SHUFFLE(1, 0, 3, 2)));
+  return std::fmax(_mm_cvtss_f32(m2), _mm_cvtss_f32(_mm_shuffle_ps(m2, m2, _MM_SHUFFLE(1, 1, 1, 1))));
+}
+
+REMAPDP_TARGET_AVX2 inline void softmax_row_avx2(float* x, std::size_t n, float scale) {
+  const __m256 lowest = broadcast8(-INFINITY);
+  __m256 vmax = lowest;
+  for (std::size_t i = 0; i < n; i += 8) {
+    const Half h = load_half(x, i, n);
+    vmax = _mm256_max_ps(vmax, _mm256_blendv_ps(lowest, h.values, h.mask));
+  }
+  const __m256 max = broadcast8(reduce_max_avx2(vmax));
+  const __m256 vscale = broadcast8(scale);
+  __m256 sum_lo = _mm256_setzero_ps(), sum_hi = _mm256_setzero_ps();
+  for (std::size_t i = 0; i < n; i += 16) {
+    for (std::size_t half = 0; half < 2; ++half) {
+      const Half h = load_half(x, i + 8 * half, n);
+      const __m256 e = _mm256_and_ps(exp_avx2(_mm256_mul_ps(_mm256_sub_ps(h.values, max), vscale)), h.mask);
+      __m256& sum = half == 0 ? sum_lo : sum_hi;
+      sum = _mm256_add_ps(sum, e);
+      store_half(x, i + 8 * half, n, h, e);
+    }
+  }
+  const __m256 inv = broadcast8(1.0f / reduce_add_avx2(sum_lo, sum_hi));
+  for (std::size_t i = 0; i < n; i += 8) {
+    const Half h = load_half(x, i, n);
+    store_half(x, i, n, h, _mm256_mul_ps(h.values, inv));
+  }
+}
+
+REMAPDP_TARGET_AVX2 inline void gelu_row_avx2(float* x, std::size_t n) {
+  const __m256 half = broadcast8(0.5f);
+  const __m256 one = broadcast8(1.0f);
+  const __m256 alpha = broadcast8(static_cast<float>(M_SQRT1_2));
+  for (std::size_t i = 0; i < n; i += 8) {
+    const Half h = load_half(x, i, n);
+    const __m256 v = h.values;
+    store_half(x, i, n, h, _mm256_mul_ps(_mm256_mul_ps(v, half), _mm256_add_ps(one, erf_avx2(_mm256_mul_ps(v, alpha)))));
+  }
+}
+
+REMAPDP_TARGET_AVX2 inline void layer_norm_row_avx2(const float* x, float* y, std::size_t n, const float* gamma,
+                                                     const float* beta, float eps) {
+  __m256 sum_lo = _mm256_setzero_ps(), sum_hi = _mm256_setzero_ps();
+  for (std::size_t i = 0; i < n; i += 16) {
+    sum_lo = _mm256_add_ps(sum_lo, load_half(x, i, n).values);
+    sum_hi = _mm256_add_ps(sum_hi, load_half(x, i + 8, n).values);
+  }
+  const float mean = reduce_add_avx2(sum_lo, sum_hi) / static_cast<float>(n);
+  const __m256 vmean = broadcast8(mean);
+  __m256 sq_lo = _mm256_setzero_ps(), sq_hi = _mm256_setzero_ps();
+  for (std::size_t i = 0; i < n; i += 16) {
+    const Half lo = load_half(x, i, n), hi = load_half(x, i + 8, n);
+    const __m256 d_lo = _mm256_and_ps(_mm256_sub_ps(lo.values, vmean), lo.mask);
+    const __m256 d_hi = _mm256_and_ps(_mm256_sub_ps(hi.values, vmean), hi.mask);
+    sq_lo = _mm256_fmadd_ps(d_lo, d_lo, sq_lo);
+    sq_hi = _mm256_fmadd_ps(d_hi, d_hi, sq_hi);
+  }
+  const float rstd = 1.0f / std::sqrt(reduce_add_avx2(sq_lo, sq_hi) / static_cast<float>(n) + eps);
+  const __m256 vrstd = broadcast8(rstd);
+  for (std::size_t i = 0; i < n; i += 8) {
+    const Half h = load_half(x, i, n);
+    const __m256 d = _mm256_mul_ps(_mm256_sub_ps(h.values, vmean), vrstd);
+    const __m256 out = _mm256_fmadd_ps(d, load_half(gamma, i, n).values, load_half(beta, i, n).values);
+    store_half(y, i, n, h, out);
+  }
+}
+
+REMAPDP_TARGET_AVX2 inline void residual_add_row_avx2(float* x, const float* y, const float* scale, std::size_t n) {
+  for (std::size_t i = 0; i < n; i += 8) {
+    const Half h = load_half(x, i, n);
+    __m256 term = load_half(y, i, n).values;
+    if (scale != nullptr) term = _mm256_mul_ps(term, load_half(scale, i, n).values);
+    store_half(x, i, n, h, _mm256_add_ps(h.values, term));
+  }
+}
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic pop
 #endif
@@ -185,6 +341,7 @@ REMAPDP_TARGET_AVX512 inline void residual_add_row_avx512(float* x, const float*
 inline void softmax_row(Isa isa, float* x, std::size_t n, float scale) {
 #ifdef REMAPDP_X86
   if (isa == Isa::kAvx512) return softmax_row_avx512(x, n, scale);
+  if (isa == Isa::kAvx2) return softmax_row_avx2(x, n, scale);
 #endif
   (void)isa;
   softmax_row_scalar(x, n, scale);
@@ -193,6 +350,7 @@ inline void softmax_row(Isa isa, float* x, std::size_t n, float scale) {
 inline void gelu_row(Isa isa, float* x, std::size_t n) {
 #ifdef REMAPDP_X86
   if (isa == Isa::kAvx512) return gelu_row_avx512(x, n);
+  if (isa == Isa::kAvx2) return gelu_row_avx2(x, n);
 #endif
   (void)isa;
   gelu_row_scalar(x, n);
@@ -202,6 +360,7 @@ inline void layer_norm_row(Isa isa, const float* x, float* y, std::size_t n, con
                            float eps) {
 #ifdef REMAPDP_X86
   if (isa == Isa::kAvx512) return layer_norm_row_avx512(x, y, n, gamma, beta, eps);
+  if (isa == Isa::kAvx2) return layer_norm_row_avx2(x, y, n, gamma, beta, eps);
 #endif
   (void)isa;
   layer_norm_row_scalar(x, y, n, gamma, beta, eps);
@@ -210,6 +369,7 @@ inline void layer_norm_row(Isa isa, const float* x, float* y, std::size_t n, con
 inline void residual_add_row(Isa isa, float* x, const float* y, const float* scale, std::size_t n) {
 #ifdef REMAPDP_X86
   if (isa == Isa::kAvx512) return residual_add_row_avx512(x, y, scale, n);
+  if (isa == Isa::kAvx2) return residual_add_row_avx2(x, y, scale, n);
 #endif
   (void)isa;
   residual_add_row_scalar(x, y, scale, n);
