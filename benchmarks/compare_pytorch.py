@@ -8,7 +8,8 @@ converted with tools/convert_checkpoint.py (cached under --cache), so both sides
 weights. Frames: the bundled sample episode and its rig. remapdp times come from bench_policy
 (whole Policy calls, Policy::timings()), bench_vit (one DINOv2 / PointMap ViT / fusion view, one
 frame), bench_unet (one U-Net step, and the read bandwidth) and bench_gemm (the FMA and vdpbf16ps
-peaks), all run here.
+peaks), all run here. The fast mode's weights are bf16-dot on AVX512-BF16 machines and bf16 (widened
+to float32 in the kernels) elsewhere; the FMA peak is the best ISA's (AVX-512, else AVX2).
 Bounds: FLOPs / (peak x threads) for the transformers; U-Net weight bytes / read bandwidth for the
 sampling; reprojection: its input and output bytes / one thread's read bandwidth.
 PyTorch times are the best of --repeats (the whole predict_action: best of 2).
@@ -32,7 +33,9 @@ from remapdp_reference.episode import load_episode, obs_dict  # noqa: E402
 from remapdp_reference.scheduler import DDIMScheduler, make_scheduler, sample  # noqa: E402
 
 EPISODE = os.path.join(ROOT, "examples", "data", "sample_episode", "episode.json")
-FAST = "bf16-dot"  # the fast mode's weights: bf16 weights and activations
+# The fast mode's weights, by what the machine runs: (name, bench_unet / bench_vit format index).
+BF16_DOT = ("bf16-dot", 2)  # bf16 weights and activations, vdpbf16ps
+BF16 = ("bf16", 1)  # bf16 weights widened to float32, float32 activations
 
 
 def layer_flops(t, d, ff):
@@ -74,9 +77,16 @@ class Results:
 
     def __getitem__(self, name):
         for b in self.benchmarks:
-            if b["name"] == name or b["name"].startswith(name + "/"):
+            if (b["name"] == name or b["name"].startswith(name + "/")) and not b.get("error_occurred"):
                 return b
         raise KeyError(f"no benchmark {name} in {[b['name'] for b in self.benchmarks]}")
+
+    def __contains__(self, name):
+        try:
+            self[name]
+            return True
+        except KeyError:
+            return False
 
 
 def prepare_model(cache, rig):
@@ -160,25 +170,27 @@ def main():
     np.save(noise_path, noise)
     load_before = os.getloadavg()
 
-    peaks = run_json(bench("bench_gemm"), "--benchmark_filter=BM_(FmaPeak_Avx512|Bf16DotPeak)")
-    peak = peaks["BM_FmaPeak_Avx512"]["GFLOP/s"]
-    dot_peak = peaks["BM_Bf16DotPeak"]["GFLOP/s"]
-    unet = run_json(bench("bench_unet"), f"--benchmark_filter=BM_UnetStep/format:[02]/threads:{n}/")
+    peaks = run_json(bench("bench_gemm"), "--benchmark_filter=BM_(FmaPeak_Avx512|FmaPeak_Avx2|Bf16DotPeak)$")
+    fma_isa = "Avx512" if "BM_FmaPeak_Avx512" in peaks else "Avx2"
+    peak = peaks[f"BM_FmaPeak_{fma_isa}"]["GFLOP/s"]
+    dot_peak = peaks["BM_Bf16DotPeak"]["GFLOP/s"] if "BM_Bf16DotPeak" in peaks else None
+    fast, fast_index = BF16_DOT if dot_peak is not None else BF16
+    unet = run_json(bench("bench_unet"), f"--benchmark_filter=BM_UnetStep/format:[0{fast_index}]/threads:{n}/")
     vit = run_json(bench("bench_vit"), f"--benchmark_filter=(BM_DinoV2View/threads:{n}/format:0|"
                                        f"BM_PointMapViTView/threads:{n}|BM_FusionView/threads:{n}/format:0)/")
     env = dict(os.environ, REMAPDP_POLICY_MODEL=model_path, REMAPDP_POLICY_EPISODE=EPISODE)
-    pol = run_json(bench("bench_policy"), f"--benchmark_filter=^BM_(PolicyLoad|Observe|Predict|Call)/.*/threads:{n}/",
-                   env=env)
+    pol = run_json(bench("bench_policy"),
+                   f"--benchmark_filter=^BM_(PolicyLoad|Observe|Predict|Call)/(f32|{fast})/threads:{n}/", env=env)
     torch_t, torch_action = pytorch_times(policy, frames, rig, noise, args.repeats)
     cli = os.path.join(args.build, "tools", "remapdp")
     published, load_f32 = cli_actions(cli, model_path, EPISODE, noise_path, args.cache, n, "f32", "ddpm100")
-    fast, load_fast = cli_actions(cli, model_path, EPISODE, noise_path, args.cache, n, FAST, "ddim10")
+    fast_actions, load_fast = cli_actions(cli, model_path, EPISODE, noise_path, args.cache, n, fast, "ddim10")
     f32_ddim, _ = cli_actions(cli, model_path, EPISODE, noise_path, args.cache, n, "f32", "ddim10")
     load_after = os.getloadavg()
 
     cfg = policy.model_cfg
     gflops = peak * n
-    step = {fmt: unet[f"BM_UnetStep/format:{i}/threads:{n}"] for fmt, i in (("f32", 0), (FAST, 2))}
+    step = {fmt: unet[f"BM_UnetStep/format:{i}/threads:{n}"] for fmt, i in (("f32", 0), (fast, fast_index))}
     bandwidth = step["f32"]["read_GB_per_s"]
     bandwidth_1 = bandwidth / n  # one thread's share (GB/s)
     image_bytes = sum(c["rgb"].nbytes + c["depth"].nbytes for c in frames[-1][0])
@@ -193,19 +205,21 @@ def main():
     def row(stage, ours, torch_ms, bound_ms, how):
         rows.append((stage, ours, torch_ms, bound_ms, how))
 
-    for fmt in ("f32", FAST):
+    fma_bound = f"FLOPs / {'AVX-512' if fma_isa == 'Avx512' else 'AVX2'} FMA peak"
+    for fmt in ("f32", fast):
         obs_b = pol[f"BM_Observe/{fmt}/threads:{n}"]
         step_b = step[fmt]
         limit = step_b["limit_ms"]
         if fmt == "f32":
             row("reprojection (1 frame, 3 views)", obs_b["reproject_ms"], torch_t["reproject"],
                 (image_bytes + view_bytes) / bandwidth_1 / 1e6, "bytes in+out / 1-thread read BW")
-            row("DINOv2, 3 views", dino, torch_t["dino"], dino_f / gflops / 1e6, "FLOPs / FMA peak")
-            row("PointMap ViT, 3 views", pmp, torch_t["pointmap"], pmp_f / gflops / 1e6, "FLOPs / FMA peak")
-            row("fusion, 3 views", fusion, torch_t["fusion"], fus_f / gflops / 1e6, "FLOPs / FMA peak")
-        encode_bound = (dino_f + pmp_f + fus_f) / (gflops if fmt == "f32" else dot_peak * n) / 1e6
+            row("DINOv2, 3 views", dino, torch_t["dino"], dino_f / gflops / 1e6, fma_bound)
+            row("PointMap ViT, 3 views", pmp, torch_t["pointmap"], pmp_f / gflops / 1e6, fma_bound)
+            row("fusion, 3 views", fusion, torch_t["fusion"], fus_f / gflops / 1e6, fma_bound)
+        dot = fmt == BF16_DOT[0]
+        encode_bound = (dino_f + pmp_f + fus_f) / (dot_peak * n if dot else gflops) / 1e6
         row(f"encode 1 frame [{fmt}]", obs_b["encode_ms"], torch_t["encode"], encode_bound,
-            "FLOPs / FMA peak" if fmt == "f32" else "FLOPs / vdpbf16ps peak")
+            "FLOPs / vdpbf16ps peak" if dot else fma_bound)
         row(f"U-Net step [{fmt}]", step_b["best_ms"], torch_t["unet_step"], limit, "weight bytes / read BW")
         row(f"DDPM-100 chunk [{fmt}]", pol[f"BM_Predict/{fmt}/threads:{n}/ddpm100"]["sample_ms"], torch_t["ddpm100"],
             100 * limit, "100 x step bound")
@@ -220,7 +234,8 @@ def main():
             f"remapdp predict's own load: {load_f32 if fmt == 'f32' else load_fast:.0f} ms")
 
     print(f"torch {torch.__version__}, {n} threads, {os.cpu_count()} CPUs; load average "
-          f"{load_before[0]:.1f} before, {load_after[0]:.1f} after; FMA peak {peak:.0f}, vdpbf16ps peak {dot_peak:.0f} GFLOP/s per core; "
+          f"{load_before[0]:.1f} before, {load_after[0]:.1f} after; {fma_isa} FMA peak {peak:.0f}"
+          f"{'' if dot_peak is None else f', vdpbf16ps peak {dot_peak:.0f}'} GFLOP/s per core; "
           f"read bandwidth {bandwidth:.1f} GB/s ({n} threads)")
     print("| stage | remapdp ms | PyTorch ms | PyTorch / remapdp | bound ms | remapdp / bound | bound |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
@@ -232,9 +247,9 @@ def main():
     scale = np.abs(published).max()
     print(f"actions (executed chunk, same frames {len(frames) - 2},{len(frames) - 1} and noise): "
           f"max |remapdp f32 DDPM-100 - PyTorch predict_action| = {np.abs(published - torch_action).max():.2e}; "
-          f"max |fast ({FAST}, DDIM-10) - published (f32, DDPM-100)| = {np.abs(fast - published).max():.3f} "
-          f"(of max |action| {scale:.3f}); of which {FAST} alone: max |{FAST} DDIM-10 - f32 DDIM-10| = "
-          f"{np.abs(fast - f32_ddim).max():.2e}")
+          f"max |fast ({fast}, DDIM-10) - published (f32, DDPM-100)| = {np.abs(fast_actions - published).max():.3f} "
+          f"(of max |action| {scale:.3f}); of which {fast} alone: max |{fast} DDIM-10 - f32 DDIM-10| = "
+          f"{np.abs(fast_actions - f32_ddim).max():.2e}")
 
 
 if __name__ == "__main__":
