@@ -10,8 +10,9 @@ weights. Frames: the bundled sample episode and its rig. remapdp times come from
 frame), bench_unet (one U-Net step, and the read bandwidth) and bench_gemm (the FMA and vdpbf16ps
 peaks), all run here. The fast mode's weights are bf16-dot on AVX512-BF16 machines and bf16 (widened
 to float32 in the kernels) elsewhere; the FMA peak is the best ISA's (AVX-512, else AVX2).
-Bounds: FLOPs / (peak x threads) for the transformers; U-Net weight bytes / read bandwidth for the
-sampling; reprojection: its input and output bytes / one thread's read bandwidth.
+Bounds: FLOPs / (peak x threads) for the transformers; for a U-Net step the larger of its weight
+bytes / read bandwidth and its convolutions' FLOPs / (peak x threads); reprojection: its input and
+output bytes / one thread's read bandwidth.
 PyTorch times are the best of --repeats (the whole predict_action: best of 2).
 """
 import argparse
@@ -105,8 +106,27 @@ def prepare_model(cache, rig):
     return policy, out
 
 
+def conv_flops(model, *inputs):
+    """FLOPs of the convolutions in one call of model: 2 per weight per output position (a
+    transposed convolution's weights meet every input position)."""
+    flops = []
+
+    def count(module, args, output):
+        positions = args[0].shape[-1] if isinstance(module, torch.nn.ConvTranspose1d) else output.shape[-1]
+        flops.append(2.0 * module.weight.numel() * positions)
+
+    convs = [m for m in model.modules() if isinstance(m, (torch.nn.Conv1d, torch.nn.ConvTranspose1d))]
+    hooks = [m.register_forward_hook(count) for m in convs]
+    with torch.no_grad():
+        model(*inputs)
+    for hook in hooks:
+        hook.remove()
+    return sum(flops)
+
+
 def pytorch_times(policy, frames, rig, noise, repeats):
-    """Best-of times in ms of each stage of the reference, one frame (3 views) where per frame."""
+    """Best-of times in ms of each stage of the reference, one frame (3 views) where per frame, the
+    reference's actions, and the FLOPs of one U-Net step's convolutions."""
     cameras = frames[-1][0]
     views = [geometry.observation(c, rig) for c, _ in frames[-2:]]
     obs = obs_dict(policy, [(v, s) for v, (_, s) in zip(views, frames[-2:])])
@@ -136,7 +156,7 @@ def pytorch_times(policy, frames, rig, noise, repeats):
         t["ddim10"] = best_ms(lambda: chunk(ddim), repeats)
         t["ddpm100"] = best_ms(lambda: chunk(make_scheduler(policy.model_cfg)), 1)
         t["predict"] = best_ms(lambda: policy.predict_action(obs, noise=noise), 1)
-    return t, policy.predict_action(obs, noise=noise)["action"][0].numpy()
+    return t, policy.predict_action(obs, noise=noise)["action"][0].numpy(), conv_flops(policy.model, x, 50, cond)
 
 
 def cli_actions(cli, model, episode, noise_path, cache, threads, weights, sampler):
@@ -170,7 +190,7 @@ def main():
     np.save(noise_path, noise)
     load_before = os.getloadavg()
 
-    peaks = run_json(bench("bench_gemm"), "--benchmark_filter=BM_(FmaPeak_Avx512|FmaPeak_Avx2|Bf16DotPeak)$")
+    peaks = run_json(bench("bench_gemm"), "--benchmark_filter=BM_(FmaPeak_Avx512|FmaPeak_Avx2|Bf16DotPeak)/")
     fma_isa = "Avx512" if "BM_FmaPeak_Avx512" in peaks else "Avx2"
     peak = peaks[f"BM_FmaPeak_{fma_isa}"]["GFLOP/s"]
     dot_peak = peaks["BM_Bf16DotPeak"]["GFLOP/s"] if "BM_Bf16DotPeak" in peaks else None
@@ -181,7 +201,7 @@ def main():
     env = dict(os.environ, REMAPDP_POLICY_MODEL=model_path, REMAPDP_POLICY_EPISODE=EPISODE)
     pol = run_json(bench("bench_policy"),
                    f"--benchmark_filter=^BM_(PolicyLoad|Observe|Predict|Call)/(f32|{fast})/threads:{n}/", env=env)
-    torch_t, torch_action = pytorch_times(policy, frames, rig, noise, args.repeats)
+    torch_t, torch_action, step_flops = pytorch_times(policy, frames, rig, noise, args.repeats)
     cli = os.path.join(args.build, "tools", "remapdp")
     published, load_f32 = cli_actions(cli, model_path, EPISODE, noise_path, args.cache, n, "f32", "ddpm100")
     fast_actions, load_fast = cli_actions(cli, model_path, EPISODE, noise_path, args.cache, n, fast, "ddim10")
@@ -209,18 +229,21 @@ def main():
     for fmt in ("f32", fast):
         obs_b = pol[f"BM_Observe/{fmt}/threads:{n}"]
         step_b = step[fmt]
-        limit = step_b["limit_ms"]
+        dot = fmt == BF16_DOT[0]
+        arithmetic = dot_peak * n if dot else gflops  # GFLOP/s of the format's multiply-adds
+        # A step streams its weights and does their multiply-adds: the slower of the two bounds it.
+        limit = max(step_b["limit_ms"], step_flops / arithmetic / 1e6)
         if fmt == "f32":
             row("reprojection (1 frame, 3 views)", obs_b["reproject_ms"], torch_t["reproject"],
                 (image_bytes + view_bytes) / bandwidth_1 / 1e6, "bytes in+out / 1-thread read BW")
             row("DINOv2, 3 views", dino, torch_t["dino"], dino_f / gflops / 1e6, fma_bound)
             row("PointMap ViT, 3 views", pmp, torch_t["pointmap"], pmp_f / gflops / 1e6, fma_bound)
             row("fusion, 3 views", fusion, torch_t["fusion"], fus_f / gflops / 1e6, fma_bound)
-        dot = fmt == BF16_DOT[0]
-        encode_bound = (dino_f + pmp_f + fus_f) / (dot_peak * n if dot else gflops) / 1e6
+        encode_bound = (dino_f + pmp_f + fus_f) / arithmetic / 1e6
         row(f"encode 1 frame [{fmt}]", obs_b["encode_ms"], torch_t["encode"], encode_bound,
             "FLOPs / vdpbf16ps peak" if dot else fma_bound)
-        row(f"U-Net step [{fmt}]", step_b["best_ms"], torch_t["unet_step"], limit, "weight bytes / read BW")
+        row(f"U-Net step [{fmt}]", step_b["best_ms"], torch_t["unet_step"], limit,
+            "max(weight bytes / read BW, conv FLOPs / peak)")
         row(f"DDPM-100 chunk [{fmt}]", pol[f"BM_Predict/{fmt}/threads:{n}/ddpm100"]["sample_ms"], torch_t["ddpm100"],
             100 * limit, "100 x step bound")
         row(f"DDIM-10 chunk [{fmt}]", pol[f"BM_Predict/{fmt}/threads:{n}/ddim10"]["sample_ms"], torch_t["ddim10"],
