@@ -15,6 +15,20 @@
 
 namespace remapdp::nn::kernels {
 
+// The vector rows' polynomials, highest degree first, evaluated by Horner's rule on every ISA:
+// Cephes expf (x = n ln2 + r with ln2 in two parts, e^r = 1 + r + r^2 p(r)) and Eigen's erf
+// (erf(x) = x P(x^2) / Q(x^2) on [-4, 4]).
+inline constexpr float kLog2e = 1.44269504088896341f;
+inline constexpr float kLn2High = 0.693359375f;
+inline constexpr float kLn2Low = -2.12194440e-4f;
+inline constexpr float kExpPolynomial[] = {1.9875691500e-4f, 1.3981999507e-3f, 8.3334519073e-3f,
+                                           4.1665795894e-2f, 1.6666665459e-1f, 5.0000001201e-1f};
+inline constexpr float kErfNumerator[] = {-2.72614225801306e-10f, 2.77068142495902e-08f, -2.10102402082508e-06f,
+                                          -5.69250639462346e-05f, -7.34990630326855e-04f, -2.95459980854025e-03f,
+                                          -1.60960333262415e-02f};
+inline constexpr float kErfDenominator[] = {-1.45660718464996e-05f, -2.13374055278905e-04f, -1.68282697438203e-03f,
+                                            -7.37332916720468e-03f, -1.42647390514189e-02f};
+
 // ---- scalar rows ---------------------------------------------------------------------------
 
 // x = softmax(scale * x) over n values (scale > 0).
@@ -64,23 +78,26 @@ inline void residual_add_row_scalar(float* x, const float* y, const float* scale
 #endif
 // ---- AVX-512 rows --------------------------------------------------------------------------
 
-// Cephes' expf before its last step: x = n ln2 + r (|r| <= ln2 / 2, ln2 in two parts) and
-// e^r = 1 + r + r^2 p with p the degree-5 polynomial in r. Shared with the U-Net's Mish.
+// Cephes' expf before its last step: x = n ln2 + r (|r| <= ln2 / 2) and e^r = 1 + r + r^2 p with
+// p = kExpPolynomial(r). Shared with the U-Net's Mish.
 struct ExpParts {
   __m512 n, r, p;
 };
+
+template <std::size_t N>
+REMAPDP_TARGET_AVX512 inline __m512 horner_avx512(__m512 x, const float (&c)[N]) {
+  __m512 p = _mm512_set1_ps(c[0]);
+#pragma GCC unroll 8
+  for (std::size_t i = 1; i < N; ++i) p = _mm512_fmadd_ps(p, x, _mm512_set1_ps(c[i]));
+  return p;
+}
+
 REMAPDP_TARGET_AVX512 inline ExpParts exp_parts_avx512(__m512 x) {
-  const __m512 n = _mm512_roundscale_ps(_mm512_mul_ps(x, _mm512_set1_ps(1.44269504088896341f)),
+  const __m512 n = _mm512_roundscale_ps(_mm512_mul_ps(x, _mm512_set1_ps(kLog2e)),
                                         _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
-  __m512 r = _mm512_fnmadd_ps(n, _mm512_set1_ps(0.693359375f), x);
-  r = _mm512_fnmadd_ps(n, _mm512_set1_ps(-2.12194440e-4f), r);
-  __m512 p = _mm512_set1_ps(1.9875691500e-4f);
-  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.3981999507e-3f));
-  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(8.3334519073e-3f));
-  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(4.1665795894e-2f));
-  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.6666665459e-1f));
-  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(5.0000001201e-1f));
-  return {n, r, p};
+  __m512 r = _mm512_fnmadd_ps(n, _mm512_set1_ps(kLn2High), x);
+  r = _mm512_fnmadd_ps(n, _mm512_set1_ps(kLn2Low), r);
+  return {n, r, horner_avx512(r, kExpPolynomial)};
 }
 
 // exp(x) for x clamped to [-87.5, 88.5]: (r + r^2 p) + 1, then 2^n by scalef.
@@ -94,18 +111,7 @@ REMAPDP_TARGET_AVX512 inline __m512 exp_avx512(__m512 x) {
 REMAPDP_TARGET_AVX512 inline __m512 erf_avx512(__m512 x) {
   x = _mm512_min_ps(_mm512_max_ps(x, _mm512_set1_ps(-4.0f)), _mm512_set1_ps(4.0f));
   const __m512 x2 = _mm512_mul_ps(x, x);
-  __m512 p = _mm512_fmadd_ps(x2, _mm512_set1_ps(-2.72614225801306e-10f), _mm512_set1_ps(2.77068142495902e-08f));
-  p = _mm512_fmadd_ps(x2, p, _mm512_set1_ps(-2.10102402082508e-06f));
-  p = _mm512_fmadd_ps(x2, p, _mm512_set1_ps(-5.69250639462346e-05f));
-  p = _mm512_fmadd_ps(x2, p, _mm512_set1_ps(-7.34990630326855e-04f));
-  p = _mm512_fmadd_ps(x2, p, _mm512_set1_ps(-2.95459980854025e-03f));
-  p = _mm512_fmadd_ps(x2, p, _mm512_set1_ps(-1.60960333262415e-02f));
-  p = _mm512_mul_ps(x, p);
-  __m512 q = _mm512_fmadd_ps(x2, _mm512_set1_ps(-1.45660718464996e-05f), _mm512_set1_ps(-2.13374055278905e-04f));
-  q = _mm512_fmadd_ps(x2, q, _mm512_set1_ps(-1.68282697438203e-03f));
-  q = _mm512_fmadd_ps(x2, q, _mm512_set1_ps(-7.37332916720468e-03f));
-  q = _mm512_fmadd_ps(x2, q, _mm512_set1_ps(-1.42647390514189e-02f));
-  return _mm512_div_ps(p, q);
+  return _mm512_div_ps(_mm512_mul_ps(x, horner_avx512(x2, kErfNumerator)), horner_avx512(x2, kErfDenominator));
 }
 
 REMAPDP_TARGET_AVX512 inline __mmask16 tail_mask(std::size_t remaining) {
@@ -186,18 +192,20 @@ REMAPDP_TARGET_AVX2 inline __m256 broadcast8(float v) { return _mm256_set1_ps(v)
 struct ExpParts8 {
   __m256 n, r, p;
 };
+
+template <std::size_t N>
+REMAPDP_TARGET_AVX2 inline __m256 horner_avx2(__m256 x, const float (&c)[N]) {
+  __m256 p = broadcast8(c[0]);
+#pragma GCC unroll 8
+  for (std::size_t i = 1; i < N; ++i) p = _mm256_fmadd_ps(p, x, broadcast8(c[i]));
+  return p;
+}
+
 REMAPDP_TARGET_AVX2 inline ExpParts8 exp_parts_avx2(__m256 x) {
-  const __m256 n = _mm256_round_ps(_mm256_mul_ps(x, broadcast8(1.44269504088896341f)),
-                                   _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
-  __m256 r = _mm256_fnmadd_ps(n, broadcast8(0.693359375f), x);
-  r = _mm256_fnmadd_ps(n, broadcast8(-2.12194440e-4f), r);
-  __m256 p = broadcast8(1.9875691500e-4f);
-  p = _mm256_fmadd_ps(p, r, broadcast8(1.3981999507e-3f));
-  p = _mm256_fmadd_ps(p, r, broadcast8(8.3334519073e-3f));
-  p = _mm256_fmadd_ps(p, r, broadcast8(4.1665795894e-2f));
-  p = _mm256_fmadd_ps(p, r, broadcast8(1.6666665459e-1f));
-  p = _mm256_fmadd_ps(p, r, broadcast8(5.0000001201e-1f));
-  return {n, r, p};
+  const __m256 n = _mm256_round_ps(_mm256_mul_ps(x, broadcast8(kLog2e)), _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
+  __m256 r = _mm256_fnmadd_ps(n, broadcast8(kLn2High), x);
+  r = _mm256_fnmadd_ps(n, broadcast8(kLn2Low), r);
+  return {n, r, horner_avx2(r, kExpPolynomial)};
 }
 
 // y * 2^n for integral n in [-126, 127], through the exponent field of 2^n: what scalef computes
@@ -215,22 +223,11 @@ REMAPDP_TARGET_AVX2 inline __m256 exp_avx2(__m256 x) {
   return scale_by_pow2_avx2(y, e.n);
 }
 
-// erf_avx512's rational approximation in 8 lanes.
+// erf_avx512 in 8 lanes.
 REMAPDP_TARGET_AVX2 inline __m256 erf_avx2(__m256 x) {
   x = _mm256_min_ps(_mm256_max_ps(x, broadcast8(-4.0f)), broadcast8(4.0f));
   const __m256 x2 = _mm256_mul_ps(x, x);
-  __m256 p = _mm256_fmadd_ps(x2, broadcast8(-2.72614225801306e-10f), broadcast8(2.77068142495902e-08f));
-  p = _mm256_fmadd_ps(x2, p, broadcast8(-2.10102402082508e-06f));
-  p = _mm256_fmadd_ps(x2, p, broadcast8(-5.69250639462346e-05f));
-  p = _mm256_fmadd_ps(x2, p, broadcast8(-7.34990630326855e-04f));
-  p = _mm256_fmadd_ps(x2, p, broadcast8(-2.95459980854025e-03f));
-  p = _mm256_fmadd_ps(x2, p, broadcast8(-1.60960333262415e-02f));
-  p = _mm256_mul_ps(x, p);
-  __m256 q = _mm256_fmadd_ps(x2, broadcast8(-1.45660718464996e-05f), broadcast8(-2.13374055278905e-04f));
-  q = _mm256_fmadd_ps(x2, q, broadcast8(-1.68282697438203e-03f));
-  q = _mm256_fmadd_ps(x2, q, broadcast8(-7.37332916720468e-03f));
-  q = _mm256_fmadd_ps(x2, q, broadcast8(-1.42647390514189e-02f));
-  return _mm256_div_ps(p, q);
+  return _mm256_div_ps(_mm256_mul_ps(x, horner_avx2(x2, kErfNumerator)), horner_avx2(x2, kErfDenominator));
 }
 
 // The lanes of x[i, i + 8) below n, as a mask and as a load that reads zeros past n.
@@ -292,7 +289,8 @@ REMAPDP_TARGET_AVX2 inline void gelu_row_avx2(float* x, std::size_t n) {
   for (std::size_t i = 0; i < n; i += 8) {
     const Half h = load_half(x, i, n);
     const __m256 v = h.values;
-    store_half(x, i, n, h, _mm256_mul_ps(_mm256_mul_ps(v, half), _mm256_add_ps(one, erf_avx2(_mm256_mul_ps(v, alpha)))));
+    const __m256 g = _mm256_mul_ps(_mm256_mul_ps(v, half), _mm256_add_ps(one, erf_avx2(_mm256_mul_ps(v, alpha))));
+    store_half(x, i, n, h, g);
   }
 }
 
