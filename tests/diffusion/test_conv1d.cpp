@@ -179,7 +179,9 @@ TEST(Conv1d, EveryIsaGivesTheSameBits) {
     for (WeightFormat format : {WeightFormat::kF32, WeightFormat::kBF16}) {
       const PackedConv1d conv = pack(c, format);
       const std::vector<float> reference = run(conv, c, 1, Isa::kScalar);
-      for (Isa isa : test::available_isas()) EXPECT_EQ(run(conv, c, 1, isa), reference) << isa_name(isa) << " in " << c.in;
+      for (Isa isa : test::available_isas()) {
+        EXPECT_EQ(run(conv, c, 1, isa), reference) << isa_name(isa) << " in " << c.in;
+      }
     }
   }
 }
