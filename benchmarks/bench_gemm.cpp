@@ -83,6 +83,7 @@ double best_of_ten() {
   return peak;
 }
 double avx512_peak() { return best_of_ten<avx512_fma_peak_once>(); }
+double avx2_peak() { return best_of_ten<avx2_fma_peak_once>(); }
 double bf16_dot_peak() { return best_of_ten<bf16_dot_peak_once>(); }
 
 void BM_FmaPeak_Avx512(benchmark::State& state) {
@@ -99,25 +100,6 @@ void BM_Bf16DotPeak(benchmark::State& state) {
 }
 BENCHMARK(BM_Bf16DotPeak)->Iterations(1)->Unit(benchmark::kMillisecond);
 
-// The FMA loop on every thread of a pool at once, timed by the wall clock: what the machine gives
-// threads that share nothing. of_one_core is their summed rate over one core's peak (2.0 would be
-// perfect scaling); on this VM it bounds every 2-thread figure of the encoder.
-void BM_FmaPeak_Avx512_Pool(benchmark::State& state) {
-  if (!cpu_features().avx512f) return state.SkipWithError("no AVX-512");
-  ThreadPool pool(static_cast<int>(state.range(0)));
-  double best = 0.0;
-  for (auto _ : state) {
-    const auto start = std::chrono::steady_clock::now();
-    pool.for_each_thread([](int, int) { avx512_fma_peak_once(); });
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    best = std::max(best, 32.0 * 12 * double(kPeakIterations) * pool.size() / seconds * 1e-9);
-  }
-  state.counters["GFLOP/s"] = best;
-  state.counters["of_one_core"] = best / avx512_peak();
-}
-BENCHMARK(BM_FmaPeak_Avx512_Pool)->Arg(2)->ArgName("threads")->Iterations(10)->Unit(benchmark::kMillisecond)
-    ->UseRealTime();
-
 void BM_FmaPeak_Avx2(benchmark::State& state) {
   if (!cpu_features().avx2_fma) return state.SkipWithError("no AVX2+FMA");
   double best = 0.0;
@@ -125,6 +107,36 @@ void BM_FmaPeak_Avx2(benchmark::State& state) {
   state.counters["GFLOP/s"] = best;
 }
 BENCHMARK(BM_FmaPeak_Avx2)->Iterations(3)->Unit(benchmark::kMillisecond);
+
+// The FMA loop on every thread of a pool at once, timed by the wall clock: what the machine gives
+// threads that share nothing. of_one_core is their summed rate over one core's peak (2.0 would be
+// perfect scaling): a VM's two vCPUs may share a core's FMA units, and then this, not twice one
+// core's peak, bounds every 2-thread figure of the encoder.
+template <double (*once)(), double (*one_core_peak)()>
+void fma_peak_on_pool(benchmark::State& state, int flops_per_op) {
+  ThreadPool pool(static_cast<int>(state.range(0)));
+  double best = 0.0;
+  for (auto _ : state) {
+    const auto start = std::chrono::steady_clock::now();
+    pool.for_each_thread([](int, int) { once(); });
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    best = std::max(best, double(flops_per_op) * 12 * double(kPeakIterations) * pool.size() / seconds * 1e-9);
+  }
+  state.counters["GFLOP/s"] = best;
+  state.counters["of_one_core"] = best / one_core_peak();
+}
+void BM_FmaPeak_Avx512_Pool(benchmark::State& state) {
+  if (!cpu_features().avx512f) return state.SkipWithError("no AVX-512");
+  fma_peak_on_pool<avx512_fma_peak_once, avx512_peak>(state, 32);
+}
+BENCHMARK(BM_FmaPeak_Avx512_Pool)->Arg(2)->ArgName("threads")->Iterations(10)->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+void BM_FmaPeak_Avx2_Pool(benchmark::State& state) {
+  if (!cpu_features().avx2_fma) return state.SkipWithError("no AVX2+FMA");
+  fma_peak_on_pool<avx2_fma_peak_once, avx2_peak>(state, 16);
+}
+BENCHMARK(BM_FmaPeak_Avx2_Pool)->Arg(2)->ArgName("threads")->Iterations(10)->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 // GFLOP/s per second of this thread's CPU time, and that as a fraction of the measured peak.
 void report(benchmark::State& state, std::size_t k, std::size_t n, double cpu_seconds) {

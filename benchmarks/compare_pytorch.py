@@ -10,9 +10,11 @@ weights. Frames: the bundled sample episode and its rig. remapdp times come from
 frame), bench_unet (one U-Net step, and the read bandwidth) and bench_gemm (the FMA and vdpbf16ps
 peaks), all run here. The fast mode's weights are bf16-dot on AVX512-BF16 machines and bf16 (widened
 to float32 in the kernels) elsewhere; the FMA peak is the best ISA's (AVX-512, else AVX2).
-Bounds: FLOPs / (peak x threads) for the transformers; for a U-Net step the larger of its weight
-bytes / read bandwidth and its convolutions' FLOPs / (peak x threads); reprojection: its input and
-output bytes / one thread's read bandwidth.
+Bounds: FLOPs / the threads' peak for the transformers; for a U-Net step the larger of its weight
+bytes / read bandwidth and its convolutions' FLOPs / the threads' peak; reprojection: its input and
+output bytes / one thread's read bandwidth. The threads' peak is the FMA loop's rate on 2 threads at
+once (BM_FmaPeak_*_Pool) when --threads is 2, else one core's peak x threads; the vdpbf16ps peak is
+scaled by the same 2-thread factor.
 PyTorch times are the best of --repeats (the whole predict_action: best of 2).
 """
 import argparse
@@ -190,10 +192,15 @@ def main():
     np.save(noise_path, noise)
     load_before = os.getloadavg()
 
-    peaks = run_json(bench("bench_gemm"), "--benchmark_filter=BM_(FmaPeak_Avx512|FmaPeak_Avx2|Bf16DotPeak)/")
+    peaks = run_json(bench("bench_gemm"),
+                     f"--benchmark_filter=BM_(FmaPeak_Avx512|FmaPeak_Avx2|Bf16DotPeak|FmaPeak_Avx512_Pool/threads:{n}|"
+                     f"FmaPeak_Avx2_Pool/threads:{n})/")
     fma_isa = "Avx512" if "BM_FmaPeak_Avx512" in peaks else "Avx2"
     peak = peaks[f"BM_FmaPeak_{fma_isa}"]["GFLOP/s"]
     dot_peak = peaks["BM_Bf16DotPeak"]["GFLOP/s"] if "BM_Bf16DotPeak" in peaks else None
+    # What n threads together get over n times one core (below 1 where the vCPUs share FMA units).
+    pool = f"BM_FmaPeak_{fma_isa}_Pool/threads:{n}"
+    scaling = min(1.0, peaks[pool]["GFLOP/s"] / (peak * n)) if n > 1 and pool in peaks else 1.0
     fast, fast_index = BF16_DOT if dot_peak is not None else BF16
     unet = run_json(bench("bench_unet"), f"--benchmark_filter=BM_UnetStep/format:[0{fast_index}]/threads:{n}/")
     vit = run_json(bench("bench_vit"), f"--benchmark_filter=(BM_DinoV2View/threads:{n}/format:0|"
@@ -209,7 +216,7 @@ def main():
     load_after = os.getloadavg()
 
     cfg = policy.model_cfg
-    gflops = peak * n
+    gflops = peak * n * scaling
     step = {fmt: unet[f"BM_UnetStep/format:{i}/threads:{n}"] for fmt, i in (("f32", 0), (fast, fast_index))}
     bandwidth = step["f32"]["read_GB_per_s"]
     bandwidth_1 = bandwidth / n  # one thread's share (GB/s)
@@ -230,7 +237,7 @@ def main():
         obs_b = pol[f"BM_Observe/{fmt}/threads:{n}"]
         step_b = step[fmt]
         dot = fmt == BF16_DOT[0]
-        arithmetic = dot_peak * n if dot else gflops  # GFLOP/s of the format's multiply-adds
+        arithmetic = dot_peak * n * scaling if dot else gflops  # GFLOP/s of the format's multiply-adds
         # A step streams its weights and does their multiply-adds: the slower of the two bounds it.
         limit = max(step_b["limit_ms"], step_flops / arithmetic / 1e6)
         if fmt == "f32":
@@ -258,7 +265,8 @@ def main():
 
     print(f"torch {torch.__version__}, {n} threads, {os.cpu_count()} CPUs; load average "
           f"{load_before[0]:.1f} before, {load_after[0]:.1f} after; {fma_isa} FMA peak {peak:.0f}"
-          f"{'' if dot_peak is None else f', vdpbf16ps peak {dot_peak:.0f}'} GFLOP/s per core; "
+          f"{'' if dot_peak is None else f', vdpbf16ps peak {dot_peak:.0f}'} GFLOP/s per core, "
+          f"{n} threads together {scaling * n:.2f}x one core; "
           f"read bandwidth {bandwidth:.1f} GB/s ({n} threads)")
     print("| stage | remapdp ms | PyTorch ms | PyTorch / remapdp | bound ms | remapdp / bound | bound |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
