@@ -43,6 +43,15 @@ struct MicroTile {
 };
 using Microkernel = void (*)(const MicroTile&);
 
+// Where column j of a packed B row nr wide is stored. bfloat16 rows 16 wide (the AVX2 and scalar
+// kernels) hold columns j and j + 8 as the low and high half of 32-bit lane j, so AVX2 widens a
+// row with one load, a shift and an AND; float32 rows and AVX-512's 32-wide rows keep column order.
+template <typename BType>
+constexpr std::size_t packed_column(std::size_t j, std::size_t nr) {
+  if constexpr (std::is_same_v<BType, std::uint16_t>) return nr == 16 ? (j % 8) * 2 + j / 8 : j;
+  else return j;
+}
+
 template <typename BType>
 inline float widen(BType v) {
   if constexpr (std::is_same_v<BType, float>) return v;
@@ -58,7 +67,8 @@ void microkernel_reference(const MicroTile& t, int nr) {
     const float* a = static_cast<const float*>(t.a) + static_cast<std::size_t>(i) * t.lda;
     for (int j = 0; j < t.n; ++j) {
       float acc = t.accumulate ? c[j] : 0.0f;
-      for (std::size_t k = 0; k < t.kc; ++k) acc += a[k] * widen(b[k * static_cast<std::size_t>(nr) + j]);
+      const std::size_t column = packed_column<BType>(static_cast<std::size_t>(j), static_cast<std::size_t>(nr));
+      for (std::size_t k = 0; k < t.kc; ++k) acc += a[k] * widen(b[k * static_cast<std::size_t>(nr) + column]);
       c[j] = t.bias != nullptr ? acc + t.bias[j] : acc;
     }
   }
@@ -239,10 +249,16 @@ REMAPDP_TARGET_AVX512 inline void interleave_rows_bf16_avx512(const std::uint16_
   }
 }
 
-REMAPDP_TARGET_AVX2 inline __m256 load8_avx2(const float* p) { return _mm256_loadu_ps(p); }
-REMAPDP_TARGET_AVX2 inline __m256 load8_avx2(const std::uint16_t* p) {
-  const __m128i h = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
-  return _mm256_castsi256_ps(_mm256_slli_epi32(_mm256_cvtepu16_epi32(h), 16));
+// One packed row of 16 columns as two 8-lane halves; a bf16 row's pairs (packed_column) split by a
+// shift and an AND, where two 16-byte loads each took a zero-extension and a shift.
+REMAPDP_TARGET_AVX2 inline void load16_avx2(const float* p, __m256& low, __m256& high) {
+  low = _mm256_loadu_ps(p);
+  high = _mm256_loadu_ps(p + 8);
+}
+REMAPDP_TARGET_AVX2 inline void load16_avx2(const std::uint16_t* p, __m256& low, __m256& high) {
+  const __m256i pairs = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
+  low = _mm256_castsi256_ps(_mm256_slli_epi32(pairs, 16));
+  high = _mm256_castsi256_ps(_mm256_and_si256(pairs, _mm256_set1_epi32(static_cast<int>(0xffff0000u))));
 }
 
 // Lane mask for columns [base, base + 8) of a tile n wide.
@@ -266,8 +282,9 @@ REMAPDP_TARGET_AVX2 void microkernel_avx2(const MicroTile& t) {
   }
   const BType* b = static_cast<const BType*>(t.b);
   for (std::size_t k = 0; k < t.kc; ++k) {
-    const __m256 b0 = load8_avx2(b + k * kNr);
-    const __m256 b1 = load8_avx2(b + k * kNr + 8);
+    __m256 b0;
+    __m256 b1;
+    load16_avx2(b + k * kNr, b0, b1);
 #pragma GCC unroll 6
     for (int i = 0; i < M; ++i) {
       const __m256 ai = _mm256_broadcast_ss(static_cast<const float*>(t.a) + static_cast<std::size_t>(i) * t.lda + k);

@@ -5,6 +5,7 @@
 // Weights are packed once at load time, float32 or bfloat16; attention packs its K and V per head
 // into storage reserved at load time. kBF16Dot interleaves k-pairs per column (K padded to even):
 // element (k, j) of a panel at ((k / 2) * NR + j) * 2 + k % 2, the operand order of vdpbf16ps.
+// kBF16 rows 16 wide pair columns j and j + 8 (kernels::packed_column).
 #pragma once
 
 #include <algorithm>
@@ -147,7 +148,7 @@ class PackedMatrix {
   std::uint16_t* bf16_at(std::size_t p, std::size_t kk, std::size_t j) {
     const std::size_t row = p * padded_k() + kk;
     if (format_ == WeightFormat::kBF16Dot) return bf16_.data() + (row / 2 * nr_ + j) * 2 + row % 2;
-    return bf16_.data() + row * nr_ + j;
+    return bf16_.data() + row * nr_ + kernels::packed_column<std::uint16_t>(j, nr_);
   }
 
   void require_bf16_dot(const char* what) const {
