@@ -102,11 +102,10 @@ BENCHMARK(BM_Bf16DotPeak)->Iterations(1)->Unit(benchmark::kMillisecond);
 
 void BM_FmaPeak_Avx2(benchmark::State& state) {
   if (!cpu_features().avx2_fma) return state.SkipWithError("no AVX2+FMA");
-  double best = 0.0;
-  for (auto _ : state) best = std::max(best, avx2_fma_peak_once());
-  state.counters["GFLOP/s"] = best;
+  for (auto _ : state) benchmark::DoNotOptimize(avx2_fma_peak_once());
+  state.counters["GFLOP/s"] = avx2_peak();
 }
-BENCHMARK(BM_FmaPeak_Avx2)->Iterations(3)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FmaPeak_Avx2)->Iterations(1)->Unit(benchmark::kMillisecond);
 
 // The FMA loop on every thread of a pool at once, timed by the wall clock: what the machine gives
 // threads that share nothing. of_one_core is their summed rate over one core's peak (2.0 would be
