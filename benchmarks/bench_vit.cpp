@@ -1,11 +1,12 @@
 // The observation encoder's transformers at the published sizes (seeded untrained weights made by
 // io::write_seeded_model from examples/data/published_model_config.json): one DINOv2 view, one
 // PointMap ViT view, one layer's attention, the fusion stage of one view and a whole frame (3
-// views), with 1 and 2 threads.
+// views), with 1 and 2 threads; and the row kernels (softmax, GELU, LayerNorm, residual add).
 #include <benchmark/benchmark.h>
 
 #include <time.h>
 
+#include <array>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -116,6 +117,38 @@ void BM_Attention(benchmark::State& state) {
 BENCHMARK(BM_Attention)->ArgsProduct({{257}, {6}, {0, 2}, {1, 2}})->ArgsProduct({{512}, {4}, {0, 2}, {1, 2}})
     ->ArgNames({"tokens", "heads", "format", "threads"})->Unit(benchmark::kMicrosecond)->UseRealTime();
 
+
+// The transformer's row kernels on this machine's best ISA, 64 rows of `width` values (widths of
+// the PointMap ViT, DINOv2, the fusion tokens and DINOv2's hidden layer): kernel 0 softmax, 1 GELU,
+// 2 LayerNorm, 3 scaled residual add. Items are values.
+void BM_RowKernel(benchmark::State& state) {
+  const int kernel = static_cast<int>(state.range(0));
+  const auto width = static_cast<std::size_t>(state.range(1));
+  constexpr std::size_t kRows = 64;
+  const Isa isa = cpu_features().best_isa();
+  auto x = bench::uniform_values(kRows * width, -2.0f, 2.0f, 5);
+  const auto y = bench::uniform_values(kRows * width, -2.0f, 2.0f, 6);
+  const auto gamma = bench::uniform_values(width, 0.5f, 1.5f, 7);
+  const auto beta = bench::uniform_values(width, -0.5f, 0.5f, 8);
+  std::vector<float> out(kRows * width);
+  for (auto _ : state) {
+    for (std::size_t r = 0; r < kRows; ++r) {
+      float* row = x.data() + r * width;
+      switch (kernel) {
+        case 0: nn::kernels::softmax_row(isa, row, width, 0.125f); break;
+        case 1: nn::kernels::gelu_row(isa, row, width); break;
+        case 2: nn::kernels::layer_norm_row(isa, row, out.data() + r * width, width, gamma.data(), beta.data(), 1e-5f);
+                break;
+        default: nn::kernels::residual_add_row(isa, row, y.data() + r * width, gamma.data(), width);
+      }
+    }
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(kRows * width));
+  state.SetLabel(std::string(isa_name(isa)) + " " + std::array{"softmax", "gelu", "layer_norm", "residual_add"}[kernel]);
+}
+BENCHMARK(BM_RowKernel)->ArgsProduct({{0, 1, 2, 3}, {128, 384, 512, 1536}})->ArgNames({"kernel", "width"})
+    ->Unit(benchmark::kMicrosecond);
 // The fusion stage of one view: both projections, the 2 post-norm layers over 512 tokens, the mean.
 void BM_FusionView(benchmark::State& state) {
   const nn::PackingOptions packing = packing_for(state, 1);

@@ -298,6 +298,8 @@ REMAPDP_TARGET_AVX2 void microkernel_avx2(const MicroTile& t) {
     bias0 = _mm256_maskload_ps(t.bias, mask0);
     bias1 = _mm256_maskload_ps(t.bias + 8, mask1);
   }
+  // Full tiles store unmasked: vmaskmovps stores are slow on AMD's Zen cores (vector_math.hpp).
+  const bool full = t.n == kNr;
 #pragma GCC unroll 6
   for (int i = 0; i < M; ++i) {
     float* c = t.c + static_cast<std::size_t>(i) * t.ldc;
@@ -311,8 +313,13 @@ REMAPDP_TARGET_AVX2 void microkernel_avx2(const MicroTile& t) {
       r0 = _mm256_add_ps(r0, bias0);
       r1 = _mm256_add_ps(r1, bias1);
     }
-    _mm256_maskstore_ps(c, mask0, r0);
-    _mm256_maskstore_ps(c + 8, mask1, r1);
+    if (full) {
+      _mm256_storeu_ps(c, r0);
+      _mm256_storeu_ps(c + 8, r1);
+    } else {
+      _mm256_maskstore_ps(c, mask0, r0);
+      _mm256_maskstore_ps(c + 8, mask1, r1);
+    }
   }
 }
 

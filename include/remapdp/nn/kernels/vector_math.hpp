@@ -230,17 +230,21 @@ REMAPDP_TARGET_AVX2 inline __m256 erf_avx2(__m256 x) {
   return _mm256_div_ps(_mm256_mul_ps(x, horner_avx2(x2, kErfNumerator)), horner_avx2(x2, kErfDenominator));
 }
 
-// The lanes of x[i, i + 8) below n, as a mask and as a load that reads zeros past n.
+// The lanes of x[i, i + 8) below n, as a mask and as a load that reads zeros past n. Only a
+// row's tail is masked: AMD's Zen cores take about 5 times as long for vmaskmovps stores as for
+// plain ones (docs/benchmarks.md, "AVX2 tails").
 struct Half {
   __m256 mask;
   __m256 values;
 };
 REMAPDP_TARGET_AVX2 inline Half load_half(const float* x, std::size_t i, std::size_t n) {
-  const __m256i mask = lane_mask_avx2(int(std::min<std::size_t>(n - std::min(i, n), 8)), 0);
+  if (i + 8 <= n) return {_mm256_castsi256_ps(_mm256_set1_epi32(-1)), _mm256_loadu_ps(x + i)};
+  const __m256i mask = lane_mask_avx2(int(n - std::min(i, n)), 0);
   return {_mm256_castsi256_ps(mask), _mm256_maskload_ps(x + std::min(i, n), mask)};
 }
 REMAPDP_TARGET_AVX2 inline void store_half(float* x, std::size_t i, std::size_t n, const Half& h, __m256 v) {
-  if (i < n) _mm256_maskstore_ps(x + i, _mm256_castps_si256(h.mask), v);
+  if (i + 8 <= n) _mm256_storeu_ps(x + i, v);
+  else if (i < n) _mm256_maskstore_ps(x + i, _mm256_castps_si256(h.mask), v);
 }
 
 // _mm512_reduce_add_ps of the 16 lanes (lo, hi): the same tree, so the same sum.
