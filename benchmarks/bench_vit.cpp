@@ -117,7 +117,6 @@ void BM_Attention(benchmark::State& state) {
 BENCHMARK(BM_Attention)->ArgsProduct({{257}, {6}, {0, 2}, {1, 2}})->ArgsProduct({{512}, {4}, {0, 2}, {1, 2}})
     ->ArgNames({"tokens", "heads", "format", "threads"})->Unit(benchmark::kMicrosecond)->UseRealTime();
 
-
 // The transformer's row kernels on this machine's best ISA, 64 rows of `width` values (widths of
 // the PointMap ViT, DINOv2, the fusion tokens and DINOv2's hidden layer): kernel 0 softmax, 1 GELU,
 // 2 LayerNorm, 3 scaled residual add. Items are values.
@@ -137,18 +136,21 @@ void BM_RowKernel(benchmark::State& state) {
       switch (kernel) {
         case 0: nn::kernels::softmax_row(isa, row, width, 0.125f); break;
         case 1: nn::kernels::gelu_row(isa, row, width); break;
-        case 2: nn::kernels::layer_norm_row(isa, row, out.data() + r * width, width, gamma.data(), beta.data(), 1e-5f);
-                break;
+        case 2:
+          nn::kernels::layer_norm_row(isa, row, out.data() + r * width, width, gamma.data(), beta.data(), 1e-5f);
+          break;
         default: nn::kernels::residual_add_row(isa, row, y.data() + r * width, gamma.data(), width);
       }
     }
     benchmark::ClobberMemory();
   }
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(kRows * width));
-  state.SetLabel(std::string(isa_name(isa)) + " " + std::array{"softmax", "gelu", "layer_norm", "residual_add"}[kernel]);
+  constexpr std::array<const char*, 4> kNames = {"softmax", "gelu", "layer_norm", "residual_add"};
+  state.SetLabel(std::string(isa_name(isa)) + " " + kNames[static_cast<std::size_t>(kernel)]);
 }
 BENCHMARK(BM_RowKernel)->ArgsProduct({{0, 1, 2, 3}, {128, 384, 512, 1536}})->ArgNames({"kernel", "width"})
     ->Unit(benchmark::kMicrosecond);
+
 // The fusion stage of one view: both projections, the 2 post-norm layers over 512 tokens, the mean.
 void BM_FusionView(benchmark::State& state) {
   const nn::PackingOptions packing = packing_for(state, 1);
