@@ -10,6 +10,7 @@
 // AVX-512, AVX2 and scalar variants give bit-identical results.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -193,17 +194,39 @@ REMAPDP_TARGET_AVX512 void microkernel_avx512(const void* weights, std::size_t i
   for (int c = 0; c < NB * Chunk; ++c) _mm512_storeu_ps(out + c * kLanes, acc[c]);
 }
 
-// NB * Chunk <= 8 accumulators (16 registers); the two 8-lane halves of a block are two passes.
+// One 8-lane half of NB blocks over `channels` input channels, continuing the sums in `sums`.
+template <typename Taps, int Chunk, int NB, typename W>
+REMAPDP_TARGET_AVX2 __attribute__((noinline)) void half_pass_avx2(const W* w, std::size_t tap_step, const float* x,
+                                                                  std::size_t channels, std::size_t x_stride,
+                                                                  float* sums) {
+  __m256 acc[NB * Chunk];
+  for (int c = 0; c < NB * Chunk; ++c) acc[c] = _mm256_loadu_ps(sums + c * kLanes);
+  channels_avx2<Taps, Chunk>(acc, w, tap_step, x, channels, x_stride, std::make_integer_sequence<int, Taps::kTaps>(),
+                             std::make_integer_sequence<int, NB>());
+  for (int c = 0; c < NB * Chunk; ++c) _mm256_storeu_ps(sums + c * kLanes, acc[c]);
+}
+
+// NB * Chunk <= 8 accumulators (16 registers), so the two 8-lane halves of a block are two passes.
+// Short chunks (a weight vector feeds at most 4 outputs) wait on memory: when their pass reads
+// more weights than L2 holds, the passes go a slice of input channels at a time, so that the
+// second finds the slice's weights (256 vectors, 16 KiB of f32) in L1 rather than in L3. Between
+// slices the sums wait in `out`, which leaves each lane's sum unchanged. Chunks of 8 are bound by
+// their FMAs and loads, and ran up to 25% slower sliced (docs/benchmarks-unet.md).
 template <typename Taps, int Chunk, int NB, typename W>
 REMAPDP_TARGET_AVX2 void microkernel_avx2(const void* weights, std::size_t interleave, const float* x,
                                           std::size_t in_channels, std::size_t x_stride, float* out) {
-  for (int half = 0; half < 2; ++half) {
-    __m256 acc[NB * Chunk];
-    for (int c = 0; c < NB * Chunk; ++c) acc[c] = _mm256_setzero_ps();
-    channels_avx2<Taps, Chunk>(acc, static_cast<const W*>(weights) + half * 8, interleave * kLanes, x, in_channels,
-                               x_stride,
-                               std::make_integer_sequence<int, Taps::kTaps>(), std::make_integer_sequence<int, NB>());
-    for (int c = 0; c < NB * Chunk; ++c) _mm256_storeu_ps(out + c * kLanes + half * 8, acc[c]);
+  constexpr std::size_t kPassBytesPerChannel = Taps::kTaps * NB * kLanes * sizeof(W);
+  constexpr std::size_t kSlicedPassBytes = 512 * 1024;
+  const bool sliced = Chunk <= 4 && in_channels * kPassBytesPerChannel > kSlicedPassBytes;
+  const std::size_t slice = sliced ? std::size_t(std::max(4, 256 / (Taps::kTaps * NB))) : in_channels;
+  const std::size_t tap_step = interleave * kLanes;
+  std::fill(out, out + NB * Chunk * kLanes, 0.0f);
+  for (std::size_t first = 0; first < in_channels; first += slice) {
+    const W* w = static_cast<const W*>(weights) + first * Taps::kTaps * tap_step;
+    for (int half = 0; half < 2; ++half) {
+      half_pass_avx2<Taps, Chunk, NB>(w + half * 8, tap_step, x + first * x_stride,
+                                      std::min(slice, in_channels - first), x_stride, out + half * 8);
+    }
   }
 }
 
