@@ -174,8 +174,8 @@ TEST(Conv1d, Bf16DotMatchesTheDefinitionOnBf16RoundedWeightsAndInputs) {
   }
 }
 
-TEST(Conv1d, EveryIsaGivesTheSameBits) {
-  for (const Case& c : random_cases()) {
+void expect_every_isa_gives_the_same_bits(const std::vector<Case>& cases) {
+  for (const Case& c : cases) {
     for (WeightFormat format : {WeightFormat::kF32, WeightFormat::kBF16}) {
       const PackedConv1d conv = pack(c, format);
       const std::vector<float> reference = run(conv, c, 1, Isa::kScalar);
@@ -184,6 +184,15 @@ TEST(Conv1d, EveryIsaGivesTheSameBits) {
       }
     }
   }
+}
+
+TEST(Conv1d, EveryIsaGivesTheSameBits) { expect_every_isa_gives_the_same_bits(random_cases()); }
+
+// Wide enough inputs that AVX2 makes its two half passes a slice of channels at a time (passes of
+// more than 512 KiB, chunks of 4 and of 2 outputs), 1703 channels leaving a short last slice.
+TEST(Conv1d, EveryIsaGivesTheSameBitsWhereAvx2SlicesItsPasses) {
+  expect_every_isa_gives_the_same_bits({random_case(Conv1dKind::kSame, 1703, 40, 5, 4, 12),
+                                        random_case(Conv1dKind::kDownsample, 1703, 64, 3, 4, 13)});
 }
 
 TEST(Conv1d, OneTwoAndThreeThreadsGiveTheSameBits) {
