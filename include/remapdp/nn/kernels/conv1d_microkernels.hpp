@@ -217,8 +217,9 @@ REMAPDP_TARGET_AVX2 void microkernel_avx2(const void* weights, std::size_t inter
                                           std::size_t in_channels, std::size_t x_stride, float* out) {
   constexpr std::size_t kPassBytesPerChannel = Taps::kTaps * NB * kLanes * sizeof(W);
   constexpr std::size_t kSlicedPassBytes = 512 * 1024;
+  constexpr std::size_t kSliceChannels = std::max(4, 256 / (Taps::kTaps * NB));  // 256 weight vectors
   const bool sliced = Chunk <= 4 && in_channels * kPassBytesPerChannel > kSlicedPassBytes;
-  const std::size_t slice = sliced ? std::size_t(std::max(4, 256 / (Taps::kTaps * NB))) : in_channels;
+  const std::size_t slice = sliced ? kSliceChannels : in_channels;
   const std::size_t tap_step = interleave * kLanes;
   std::fill(out, out + NB * Chunk * kLanes, 0.0f);
   for (std::size_t first = 0; first < in_channels; first += slice) {
