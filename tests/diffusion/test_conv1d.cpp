@@ -188,11 +188,12 @@ void expect_every_isa_gives_the_same_bits(const std::vector<Case>& cases) {
 
 TEST(Conv1d, EveryIsaGivesTheSameBits) { expect_every_isa_gives_the_same_bits(random_cases()); }
 
-// Wide enough inputs that AVX2 makes its two half passes a slice of channels at a time (passes of
-// more than 512 KiB, chunks of 4 and of 2 outputs), 1703 channels leaving a short last slice.
-TEST(Conv1d, EveryIsaGivesTheSameBitsWhereAvx2SlicesItsPasses) {
-  expect_every_isa_gives_the_same_bits({random_case(Conv1dKind::kSame, 1703, 40, 5, 4, 12),
-                                        random_case(Conv1dKind::kDownsample, 1703, 64, 3, 4, 13)});
+// Packed for one or two outputs, blocks are interleaved and run side by side (AVX2: 4 or 2 in one
+// pass, AVX-512: 16 or 8), as the U-Net's FiLM layers run; 7 and 5 blocks leave single blocks over.
+TEST(Conv1d, EveryIsaGivesTheSameBitsWithBlocksSideBySide) {
+  expect_every_isa_gives_the_same_bits({random_case(Conv1dKind::kSame, 40, 100, 1, 1, 12),
+                                        random_case(Conv1dKind::kSame, 33, 70, 3, 2, 13),
+                                        random_case(Conv1dKind::kSame, 19, 260, 1, 1, 14)});
 }
 
 TEST(Conv1d, OneTwoAndThreeThreadsGiveTheSameBits) {

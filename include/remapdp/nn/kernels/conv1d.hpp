@@ -32,10 +32,11 @@ enum class Conv1dKind {
 namespace conv1d_detail {
 
 inline int max_chunk(Isa isa) { return isa == Isa::kAvx2 ? 8 : 16; }
-// Blocks run side by side for a chunk: enough independent accumulators to hide FMA latency.
+// Blocks run side by side for a chunk: enough independent accumulators to hide FMA latency
+// (16 of 16 lanes on AVX-512; on AVX2, 8 of 8 lanes, both halves of a block counted).
 inline int blocks_per_call(Isa isa, int chunk) {
   if (isa == Isa::kScalar) return 1;
-  return std::max(1, (isa == Isa::kAvx2 ? 8 : 16) / chunk);
+  return std::max(1, (isa == Isa::kAvx2 ? 4 : 16) / chunk);
 }
 // The largest power-of-two chunk of outputs from `first` on.
 inline int chunk_at(Isa isa, int first, int out_length) {

@@ -137,12 +137,23 @@ REMAPDP_TARGET_AVX512 REMAPDP_CONV1D_INLINE void position_avx512(__m512* acc, co
     ((acc[Bs * Chunk + C] = _mm512_fmadd_ps(wk[Bs], xp, acc[Bs * Chunk + C])), ...);
   }
 }
-template <int Chunk, int P, int C, int... Bs>
+// An AVX2 pass over NB blocks runs over 8-lane vectors V: with Halves 2, both halves of every
+// block (V is half V % 2 of block V / 2); with Halves 1, one half of each (the one the weight
+// pointer starts at). weight_offset: where V starts in a row of the group; accumulator: the index
+// of V's sum for chunk output C, such that storing sum j at out + 8 j (Halves 2) or out + 16 j
+// (Halves 1, out at the half) fills out[(b * Chunk + c) * 16 + lane].
+template <int Halves, int Chunk>
+struct Avx2Vectors {
+  static constexpr int weight_offset(int v) { return (v / Halves) * kLanes + (v % Halves) * 8; }
+  static constexpr int accumulator(int v, int c) { return ((v / Halves) * Chunk + c) * Halves + v % Halves; }
+};
+
+template <typename Vectors, int P, int C, int... Vs>
 REMAPDP_TARGET_AVX2 REMAPDP_CONV1D_INLINE void position_avx2(__m256* acc, const __m256* wk, const float* x,
-                                                             std::integer_sequence<int, Bs...>) {
+                                                             std::integer_sequence<int, Vs...>) {
   if constexpr (P >= 0) {
     const __m256 xp = _mm256_set1_ps(x[P]);
-    ((acc[Bs * Chunk + C] = _mm256_fmadd_ps(wk[Bs], xp, acc[Bs * Chunk + C])), ...);
+    ((acc[Vectors::accumulator(Vs, C)] = _mm256_fmadd_ps(wk[Vs], xp, acc[Vectors::accumulator(Vs, C)])), ...);
   }
 }
 
@@ -154,13 +165,13 @@ REMAPDP_TARGET_AVX512 REMAPDP_CONV1D_INLINE void tap_avx512(__m512* acc, const W
   const __m512 wk[] = {load16(w + K * tap_step + Bs * kLanes)...};
   (position_avx512<Chunk, input_of<Taps, Chunk>(Cs, K), Cs>(acc, wk, x, blocks), ...);
 }
-template <typename Taps, int Chunk, int K, typename W, int... Bs, int... Cs>
+template <typename Taps, int Chunk, typename Vectors, int K, typename W, int... Vs, int... Cs>
 REMAPDP_TARGET_AVX2 REMAPDP_CONV1D_INLINE void tap_avx2(__m256* acc, const W* w, std::size_t tap_step,
-                                                        const float* x, std::integer_sequence<int, Bs...> blocks,
+                                                        const float* x, std::integer_sequence<int, Vs...> vectors,
                                                         std::integer_sequence<int, Cs...>) {
-  (prefetch_ahead(w + K * tap_step + Bs * kLanes), ...);
-  const __m256 wk[] = {load8(w + K * tap_step + Bs * kLanes)...};
-  (position_avx2<Chunk, input_of<Taps, Chunk>(Cs, K), Cs>(acc, wk, x, blocks), ...);
+  (prefetch_ahead(w + K * tap_step + Vectors::weight_offset(Vs)), ...);
+  const __m256 wk[] = {load8(w + K * tap_step + Vectors::weight_offset(Vs))...};
+  (position_avx2<Vectors, input_of<Taps, Chunk>(Cs, K), Cs>(acc, wk, x, vectors), ...);
 }
 
 template <typename Taps, int Chunk, typename W, int... Ks, typename Blocks>
@@ -173,13 +184,14 @@ REMAPDP_TARGET_AVX512 REMAPDP_CONV1D_INLINE void channels_avx512(__m512* acc, co
     (tap_avx512<Taps, Chunk, Ks>(acc, w, tap_step, x, blocks, std::make_integer_sequence<int, Chunk>()), ...);
   }
 }
-template <typename Taps, int Chunk, typename W, int... Ks, typename Blocks>
+template <typename Taps, int Chunk, typename Vectors, typename W, int... Ks, typename VectorIndices>
 REMAPDP_TARGET_AVX2 REMAPDP_CONV1D_INLINE void channels_avx2(__m256* acc, const W* w, std::size_t tap_step,
                                                              const float* x, std::size_t in_channels,
                                                              std::size_t x_stride, std::integer_sequence<int, Ks...>,
-                                                             Blocks blocks) {
+                                                             VectorIndices vectors) {
   for (std::size_t i = 0; i < in_channels; ++i, w += sizeof...(Ks) * tap_step, x += x_stride) {
-    (tap_avx2<Taps, Chunk, Ks>(acc, w, tap_step, x, blocks, std::make_integer_sequence<int, Chunk>()), ...);
+    (tap_avx2<Taps, Chunk, Vectors, Ks>(acc, w, tap_step, x, vectors, std::make_integer_sequence<int, Chunk>()),
+     ...);
   }
 }
 
@@ -194,40 +206,35 @@ REMAPDP_TARGET_AVX512 void microkernel_avx512(const void* weights, std::size_t i
   for (int c = 0; c < NB * Chunk; ++c) _mm512_storeu_ps(out + c * kLanes, acc[c]);
 }
 
-// One 8-lane half of NB blocks over `channels` input channels, continuing the sums in `sums`.
-template <typename Taps, int Chunk, int NB, typename W>
-REMAPDP_TARGET_AVX2 __attribute__((noinline)) void half_pass_avx2(const W* w, std::size_t tap_step, const float* x,
-                                                                  std::size_t channels, std::size_t x_stride,
-                                                                  float* sums) {
-  __m256 acc[NB * Chunk];
-  for (int c = 0; c < NB * Chunk; ++c) acc[c] = _mm256_loadu_ps(sums + c * kLanes);
-  channels_avx2<Taps, Chunk>(acc, w, tap_step, x, channels, x_stride, std::make_integer_sequence<int, Taps::kTaps>(),
-                             std::make_integer_sequence<int, NB>());
-  for (int c = 0; c < NB * Chunk; ++c) _mm256_storeu_ps(sums + c * kLanes, acc[c]);
+// NB blocks in Halves passes of 8-lane vectors, each pass summing over all input channels into
+// Halves * NB * Chunk <= 8 accumulators (with the weight vectors and a broadcast, 16 registers).
+// Not inlined: inlined into the loop over halves, GCC 12 spilled an accumulator in the channel loop.
+template <typename Taps, int Chunk, int NB, int Halves, typename W>
+REMAPDP_TARGET_AVX2 __attribute__((noinline)) void pass_avx2(const W* w, std::size_t tap_step, const float* x,
+                                                             std::size_t in_channels, std::size_t x_stride,
+                                                             float* out, std::size_t out_stride) {
+  constexpr int kVectors = Halves * NB;
+  __m256 acc[kVectors * Chunk];
+  for (int c = 0; c < kVectors * Chunk; ++c) acc[c] = _mm256_setzero_ps();
+  channels_avx2<Taps, Chunk, Avx2Vectors<Halves, Chunk>>(acc, w, tap_step, x, in_channels, x_stride,
+                                                         std::make_integer_sequence<int, Taps::kTaps>(),
+                                                         std::make_integer_sequence<int, kVectors>());
+  for (int c = 0; c < kVectors * Chunk; ++c) _mm256_storeu_ps(out + c * out_stride, acc[c]);
 }
 
-// NB * Chunk <= 8 accumulators (16 registers), so the two 8-lane halves of a block are two passes.
-// Short chunks (a weight vector feeds at most 4 outputs) wait on memory: when their pass reads
-// more weights than L2 holds, the passes go a slice of input channels at a time, so that the
-// second finds the slice's weights (256 vectors, 16 KiB of f32) in L1 rather than in L3. Between
-// slices the sums wait in `out`, which leaves each lane's sum unchanged. Chunks of 8 are bound by
-// their FMAs and loads, and ran up to 25% slower sliced (docs/benchmarks-unet.md).
+// Chunks of up to 4 outputs per block (NB * Chunk <= 4) sum both halves of their blocks in one
+// pass over the weights, a single stream from memory. Longer chunks need 8 accumulators per half,
+// so the two halves of a block are two passes (the second reads the block's weights from cache).
 template <typename Taps, int Chunk, int NB, typename W>
 REMAPDP_TARGET_AVX2 void microkernel_avx2(const void* weights, std::size_t interleave, const float* x,
                                           std::size_t in_channels, std::size_t x_stride, float* out) {
-  constexpr std::size_t kPassBytesPerChannel = Taps::kTaps * NB * kLanes * sizeof(W);
-  constexpr std::size_t kSlicedPassBytes = 512 * 1024;
-  constexpr std::size_t kSliceChannels = std::max(4, 256 / (Taps::kTaps * NB));  // 256 weight vectors
-  const bool sliced = Chunk <= 4 && in_channels * kPassBytesPerChannel > kSlicedPassBytes;
-  const std::size_t slice = sliced ? kSliceChannels : in_channels;
+  const W* w = static_cast<const W*>(weights);
   const std::size_t tap_step = interleave * kLanes;
-  std::fill(out, out + NB * Chunk * kLanes, 0.0f);
-  for (std::size_t first = 0; first < in_channels; first += slice) {
-    const W* w = static_cast<const W*>(weights) + first * Taps::kTaps * tap_step;
-    for (int half = 0; half < 2; ++half) {
-      half_pass_avx2<Taps, Chunk, NB>(w + half * 8, tap_step, x + first * x_stride,
-                                      std::min(slice, in_channels - first), x_stride, out + half * 8);
-    }
+  if constexpr (NB * Chunk <= 4) {
+    pass_avx2<Taps, Chunk, NB, 2>(w, tap_step, x, in_channels, x_stride, out, 8);
+  } else {
+    for (int half = 0; half < 2; ++half)
+      pass_avx2<Taps, Chunk, NB, 1>(w + half * 8, tap_step, x, in_channels, x_stride, out + half * 8, kLanes);
   }
 }
 
