@@ -189,7 +189,8 @@ void expect_every_isa_gives_the_same_bits(const std::vector<Case>& cases) {
 TEST(Conv1d, EveryIsaGivesTheSameBits) { expect_every_isa_gives_the_same_bits(random_cases()); }
 
 // Packed for one or two outputs, blocks are interleaved and run side by side (AVX2: 4 or 2 in one
-// pass, AVX-512: 16 or 8), as the U-Net's FiLM layers run; 7 and 5 blocks leave single blocks over.
+// pass; AVX-512: up to 16 or 8), as the U-Net's FiLM layers run; 7, 5 and 17 blocks leave single
+// blocks over.
 TEST(Conv1d, EveryIsaGivesTheSameBitsWithBlocksSideBySide) {
   expect_every_isa_gives_the_same_bits({random_case(Conv1dKind::kSame, 40, 100, 1, 1, 12),
                                         random_case(Conv1dKind::kSame, 33, 70, 3, 2, 13),

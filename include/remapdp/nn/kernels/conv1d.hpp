@@ -33,7 +33,7 @@ namespace conv1d_detail {
 
 inline int max_chunk(Isa isa) { return isa == Isa::kAvx2 ? 8 : 16; }
 // Blocks run side by side for a chunk: enough independent accumulators to hide FMA latency
-// (16 of 16 lanes on AVX-512; on AVX2, 8 of 8 lanes, both halves of a block counted).
+// (AVX-512: 16 of 16 lanes; AVX2: 8 of 8 lanes, a block's two halves counting as two).
 inline int blocks_per_call(Isa isa, int chunk) {
   if (isa == Isa::kScalar) return 1;
   return std::max(1, (isa == Isa::kAvx2 ? 4 : 16) / chunk);
