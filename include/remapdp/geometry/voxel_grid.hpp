@@ -93,7 +93,7 @@ class VoxelGrid {
     float lo[3], hi[3];
     bounds(cloud, lo, hi, isa);
     const double half = voxel_size_ * 0.5;
-    const Eigen::Vector3d anchor(double(lo[0]) - half, double(lo[1]) - half, double(lo[2]) - half);
+    const Eigen::Vector3d anchor = Eigen::Vector3d(lo[0], lo[1], lo[2]) - Eigen::Vector3d::Constant(half);
     out.anchor = anchor;
     // Indices are monotone in the coordinate, so the largest index is the maximum point's.
     const Eigen::Vector3d extent = voxel_index(Eigen::Vector3d(hi[0], hi[1], hi[2]), anchor);
