@@ -4,6 +4,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -41,6 +42,14 @@ bool same_bits(const cv::Mat& a, const cv::Mat& b) {
          std::memcmp(a.data, b.data, a.total() * a.elemSize()) == 0;
 }
 
+// The SIMD kernels this CPU runs, each checked against the scalar references.
+std::vector<remapdp::Isa> simd_isas() {
+  std::vector<remapdp::Isa> isas;
+  if (remapdp::cpu_features().avx2_fma) isas.push_back(remapdp::Isa::kAvx2);
+  if (remapdp::cpu_features().avx512f) isas.push_back(remapdp::Isa::kAvx512);
+  return isas;
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
@@ -67,17 +76,21 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   try {
     const VirtualCamera camera = VirtualCamera::look_at(position, lookat, up, fov, width, height);
     VoxelGrid grid(voxel);
-    VoxelCloud voxels, voxels_scalar;
-    grid.down_sample(cloud, voxels);
+    VoxelCloud voxels_scalar;
     grid.down_sample(cloud, voxels_scalar, remapdp::Isa::kScalar);
-    if (voxels.size() != voxels_scalar.size()) __builtin_trap();
     Reprojector reprojector(width, height);
-    RenderedView best, scalar;
-    reprojector.render(voxels, camera, options, best);
-    reprojector.render(voxels, camera, options, scalar, remapdp::Isa::kScalar);
-    if (!same_bits(best.rgb, scalar.rgb) || !same_bits(best.pointmap, scalar.pointmap) ||
-        !same_bits(best.valid, scalar.valid)) {
-      __builtin_trap();  // the kernels promise the same bits
+    RenderedView scalar;
+    reprojector.render(voxels_scalar, camera, options, scalar, remapdp::Isa::kScalar);
+    for (const remapdp::Isa isa : simd_isas()) {
+      VoxelCloud voxels;
+      grid.down_sample(cloud, voxels, isa);
+      if (voxels.size() != voxels_scalar.size()) __builtin_trap();
+      RenderedView view;
+      reprojector.render(voxels, camera, options, view, isa);
+      if (!same_bits(view.rgb, scalar.rgb) || !same_bits(view.pointmap, scalar.pointmap) ||
+          !same_bits(view.valid, scalar.valid) || !same_bits(view.depth, scalar.depth)) {
+        __builtin_trap();  // the kernels promise the same bits
+      }
     }
   } catch (const remapdp::Error&) {
   }

@@ -1,6 +1,7 @@
 // Back-projection of RGB-D frames into the world, multi-camera fusion and the workspace crop.
 #include <cmath>
 #include <limits>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -124,6 +125,62 @@ TEST(Fusion, CropDuringFusionEqualsCropAfterwards) {
   ASSERT_GT(during.size(), 0u);
   ASSERT_LT(during.size(), 12u);
   for (std::size_t i = 0; i < during.size(); ++i) EXPECT_EQ(during.x[i], after.x[i]);
+}
+
+// `frames` fused by every ISA this machine runs give the points of `expected`, bit for bit.
+void expect_every_isa_gives(const PointCloud& expected, const std::vector<RgbdFrame>& frames,
+                            const WorkspaceBounds& bounds, const std::string& what) {
+  for (const Isa isa : test::available_isas()) {
+    SCOPED_TRACE(std::string(isa_name(isa)) + ", " + what);
+    PointCloud cloud;
+    fuse_frames(frames, bounds, cloud, isa);
+    ASSERT_EQ(cloud.size(), expected.size());
+    for (std::size_t i = 0; i < expected.size(); ++i) {
+      ASSERT_EQ(cloud.x[i], expected.x[i]) << i;
+      ASSERT_EQ(cloud.y[i], expected.y[i]) << i;
+      ASSERT_EQ(cloud.z[i], expected.z[i]) << i;
+      ASSERT_EQ(cloud.rgb[i], expected.rgb[i]) << i;
+    }
+  }
+}
+
+// The SIMD back-projections against the scalar reference, on rows long enough for their vector
+// loops and a scalar tail: depths the frame drops (zero, negative, NaN, infinite), both depth
+// formats and channel orders, with and without a crop that cuts the rows, and a second camera
+// after the first.
+TEST(Fusion, EveryIsaGivesTheSameCloud) {
+  const int width = 45, height = 6;
+  cv::RNG rng(7);
+  cv::Mat color(height, width, CV_8UC3), millimetres(height, width, CV_16UC1), metres(height, width, CV_32FC1);
+  rng.fill(color, cv::RNG::UNIFORM, 0, 256);
+  rng.fill(millimetres, cv::RNG::UNIFORM, 0, 3000);
+  rng.fill(metres, cv::RNG::UNIFORM, -0.5, 3.0);
+  for (int v = 0; v < height; ++v) millimetres.at<std::uint16_t>(v, (5 * v) % width) = 0;
+  metres.at<float>(0, 3) = std::numeric_limits<float>::quiet_NaN();
+  metres.at<float>(1, 10) = std::numeric_limits<float>::infinity();
+  metres.at<float>(2, 17) = -std::numeric_limits<float>::infinity();
+  metres.at<float>(3, 20) = 0;
+  Eigen::Isometry3d pose = translation(0.05, -0.02, 0.1);
+  pose.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  WorkspaceBounds crop;
+  crop.min = Eigen::Vector3d(-0.4, -0.3, 0.3);
+  crop.max = Eigen::Vector3d(0.4, 0.3, 2.2);
+  for (const ChannelOrder order : {ChannelOrder::kRgb, ChannelOrder::kBgr}) {
+    for (const cv::Mat& depth : {millimetres, metres}) {
+      const double depth_scale = depth.type() == CV_16UC1 ? 0.001 : 1.0;
+      const RgbdFrame frame =
+          RgbdFrame::from_mats("f", color, order, depth, depth_scale, {40, 40, 22, 3, width, height}, pose);
+      for (const WorkspaceBounds& bounds : {crop, WorkspaceBounds::everywhere()}) {
+        PointCloud expected;
+        fuse_frames({frame, frame}, bounds, expected, Isa::kScalar);
+        ASSERT_GT(expected.size(), 100u);
+        expect_every_isa_gives(expected, {frame, frame}, bounds,
+                               std::string(depth_scale == 1.0 ? "float32 depth" : "uint16 depth") +
+                                   (order == ChannelOrder::kBgr ? ", bgr" : ", rgb") +
+                                   (bounds.min.x() < -1 ? ", no crop" : ", cropped"));
+      }
+    }
+  }
 }
 
 TEST(RgbdFrame, RejectsMismatchedSizesAndNonRigidPoses) {

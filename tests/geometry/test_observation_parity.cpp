@@ -111,42 +111,47 @@ TEST(ObservationBuilder, ViewsRenderedOnAPoolEqualTheSerialOnes) {
   }
 }
 
-// The AVX-512 kernels are checked against the scalar references on real frames.
+// The SIMD kernels are checked against the scalar references on real frames.
 TEST(ObservationKernels, EveryIsaGivesTheSameCloudVoxelsAndViews) {
   const io::Episode episode = io::load_episode(test::source_path("examples/data/sample_episode/episode.json"));
   const io::LoadedFrame frame = io::load_frame(episode, 2);
   const Rig rig = Rig::robotwin();
-  const Isa best = cpu_features().best_isa();
-  PointCloud scalar_cloud, best_cloud;
+  PointCloud scalar_cloud;
   fuse_frames(frame.cameras, rig.workspace, scalar_cloud, Isa::kScalar);
-  fuse_frames(frame.cameras, rig.workspace, best_cloud, best);
-  ASSERT_EQ(scalar_cloud.size(), best_cloud.size());
   ASSERT_GT(scalar_cloud.size(), 100000u);
-  for (std::size_t i = 0; i < scalar_cloud.size(); ++i) {
-    ASSERT_EQ(scalar_cloud.x[i], best_cloud.x[i]) << i;
-    ASSERT_EQ(scalar_cloud.y[i], best_cloud.y[i]) << i;
-    ASSERT_EQ(scalar_cloud.z[i], best_cloud.z[i]) << i;
-    ASSERT_EQ(scalar_cloud.rgb[i], best_cloud.rgb[i]) << i;
-  }
   VoxelGrid grid(rig.voxel_size);
-  VoxelCloud scalar_voxels, best_voxels;
+  VoxelCloud scalar_voxels;
   grid.down_sample(scalar_cloud, scalar_voxels, Isa::kScalar);
-  grid.down_sample(scalar_cloud, best_voxels, best);
-  ASSERT_EQ(scalar_voxels.size(), best_voxels.size());
-  for (std::size_t i = 0; i < scalar_voxels.size(); ++i) {
-    ASSERT_EQ(scalar_voxels.x[i], best_voxels.x[i]) << i;
-    ASSERT_EQ(scalar_voxels.r[i], best_voxels.r[i]) << i;
-  }
   Reprojector reprojector(rig.width, rig.height);
-  for (const OutOfView mode : {OutOfView::kClampToBorder, OutOfView::kDiscard}) {
-    for (const RigView& rig_view : rig.views) {
-      RenderedView scalar_view, best_view;
-      reprojector.render(scalar_voxels, rig.camera(rig_view), rig.reprojection_options(mode), scalar_view,
-                         Isa::kScalar);
-      reprojector.render(scalar_voxels, rig.camera(rig_view), rig.reprojection_options(mode), best_view, best);
-      EXPECT_EQ(cv::norm(scalar_view.rgb, best_view.rgb, cv::NORM_INF), 0) << rig_view.name;
-      EXPECT_EQ(cv::norm(scalar_view.pointmap, best_view.pointmap, cv::NORM_INF), 0) << rig_view.name;
-      EXPECT_EQ(cv::norm(scalar_view.valid, best_view.valid, cv::NORM_INF), 0) << rig_view.name;
+  for (const Isa isa : test::available_isas()) {
+    SCOPED_TRACE(isa_name(isa));
+    PointCloud cloud;
+    fuse_frames(frame.cameras, rig.workspace, cloud, isa);
+    ASSERT_EQ(scalar_cloud.size(), cloud.size());
+    for (std::size_t i = 0; i < scalar_cloud.size(); ++i) {
+      ASSERT_EQ(scalar_cloud.x[i], cloud.x[i]) << i;
+      ASSERT_EQ(scalar_cloud.y[i], cloud.y[i]) << i;
+      ASSERT_EQ(scalar_cloud.z[i], cloud.z[i]) << i;
+      ASSERT_EQ(scalar_cloud.rgb[i], cloud.rgb[i]) << i;
+    }
+    VoxelCloud voxels;
+    grid.down_sample(scalar_cloud, voxels, isa);
+    ASSERT_EQ(scalar_voxels.size(), voxels.size());
+    for (std::size_t i = 0; i < scalar_voxels.size(); ++i) {
+      ASSERT_EQ(scalar_voxels.x[i], voxels.x[i]) << i;
+      ASSERT_EQ(scalar_voxels.r[i], voxels.r[i]) << i;
+    }
+    for (const OutOfView mode : {OutOfView::kClampToBorder, OutOfView::kDiscard}) {
+      for (const RigView& rig_view : rig.views) {
+        RenderedView scalar_view, view;
+        reprojector.render(scalar_voxels, rig.camera(rig_view), rig.reprojection_options(mode), scalar_view,
+                           Isa::kScalar);
+        reprojector.render(scalar_voxels, rig.camera(rig_view), rig.reprojection_options(mode), view, isa);
+        EXPECT_EQ(cv::norm(scalar_view.rgb, view.rgb, cv::NORM_INF), 0) << rig_view.name;
+        EXPECT_EQ(cv::norm(scalar_view.pointmap, view.pointmap, cv::NORM_INF), 0) << rig_view.name;
+        EXPECT_EQ(cv::norm(scalar_view.valid, view.valid, cv::NORM_INF), 0) << rig_view.name;
+        EXPECT_EQ(cv::norm(scalar_view.depth, view.depth, cv::NORM_INF), 0) << rig_view.name;
+      }
     }
   }
 }

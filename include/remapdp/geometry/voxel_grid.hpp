@@ -105,9 +105,11 @@ class VoxelGrid {
     keys_.resize(n);
     scratch_.resize(n);
     const KeyLayout layout{anchor, voxel_size_, index_bits, y_bits + z_bits, z_bits};
-#if REMAPDP_HAVE_AVX512_KERNELS
+#if REMAPDP_HAVE_X86_KERNELS
     if (isa == Isa::kAvx512) {
       make_keys_avx512(cloud, layout, keys_.data());
+    } else if (isa == Isa::kAvx2 && extent.maxCoeff() < 0x1p31) {
+      make_keys_avx2(cloud, layout, keys_.data());
     } else
 #endif
     {
@@ -145,8 +147,48 @@ class VoxelGrid {
     }
   }
 
-#if REMAPDP_HAVE_AVX512_KERNELS
-REMAPDP_AVX512_KERNELS_BEGIN
+#if REMAPDP_HAVE_X86_KERNELS
+REMAPDP_X86_KERNELS_BEGIN
+  // AVX2 converts doubles to 32-bit integers only: the caller checks that every index fits.
+  REMAPDP_AVX2_EXACT_FLOAT static __m256i axis_index(const float* p, __m256d anchor, __m256d voxel) {
+    REMAPDP_EXACT_FLOAT_BODY
+    const __m256d q = _mm256_div_pd(_mm256_sub_pd(_mm256_cvtps_pd(_mm_loadu_ps(p)), anchor), voxel);
+    return _mm256_cvtepu32_epi64(_mm256_cvttpd_epi32(_mm256_floor_pd(q)));
+  }
+  REMAPDP_AVX2_EXACT_FLOAT static void make_keys_avx2(const PointCloud& cloud, const KeyLayout& k,
+                                                      std::uint64_t* keys) {
+    REMAPDP_EXACT_FLOAT_BODY
+    const std::size_t n = cloud.size(), full = n / 4 * 4;
+    const __m256d voxel = _mm256_set1_pd(k.voxel);
+    const __m256d ax = _mm256_set1_pd(k.anchor.x()), ay = _mm256_set1_pd(k.anchor.y()),
+                  az = _mm256_set1_pd(k.anchor.z());
+    const __m128i x_shift = _mm_cvtsi32_si128(k.x_shift), y_shift = _mm_cvtsi32_si128(k.y_shift);
+    const __m128i index_shift = _mm_cvtsi32_si128(k.index_bits);
+    const __m256i step = _mm256_set1_epi64x(4);
+    __m256i index = _mm256_setr_epi64x(0, 1, 2, 3);
+    for (std::size_t i = 0; i < full; i += 4) {
+      __m256i key = _mm256_sll_epi64(axis_index(cloud.x.data() + i, ax, voxel), x_shift);
+      key = _mm256_or_si256(key, _mm256_sll_epi64(axis_index(cloud.y.data() + i, ay, voxel), y_shift));
+      key = _mm256_or_si256(key, axis_index(cloud.z.data() + i, az, voxel));
+      key = _mm256_or_si256(_mm256_sll_epi64(key, index_shift), index);
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(keys + i), key);
+      index = _mm256_add_epi64(index, step);
+    }
+    make_keys(cloud, k, full, n, keys);
+  }
+  __attribute__((target("avx2"))) static void bounds_avx2(const float* v, std::size_t n, float& lo, float& hi) {
+    __m256 a = _mm256_set1_ps(v[0]), b = a;
+    std::size_t i = 0;
+    for (; i + 8 <= n; i += 8) {
+      const __m256 x = _mm256_loadu_ps(v + i);
+      a = _mm256_min_ps(a, x), b = _mm256_max_ps(b, x);
+    }
+    alignas(32) float lanes_lo[8], lanes_hi[8];
+    _mm256_store_ps(lanes_lo, a), _mm256_store_ps(lanes_hi, b);
+    lo = *std::min_element(lanes_lo, lanes_lo + 8), hi = *std::max_element(lanes_hi, lanes_hi + 8);
+    for (; i < n; ++i) lo = std::min(lo, v[i]), hi = std::max(hi, v[i]);
+  }
+
   REMAPDP_AVX512_EXACT_FLOAT static __m512i axis_index(const float* p, __m512d anchor, __m512d voxel) {
     REMAPDP_EXACT_FLOAT_BODY
     const __m512d q = _mm512_div_pd(_mm512_sub_pd(_mm512_cvtps_pd(_mm256_loadu_ps(p)), anchor), voxel);
@@ -181,15 +223,19 @@ REMAPDP_AVX512_KERNELS_BEGIN
     lo = _mm512_reduce_min_ps(a), hi = _mm512_reduce_max_ps(b);
     for (; i < n; ++i) lo = std::min(lo, v[i]), hi = std::max(hi, v[i]);
   }
-REMAPDP_AVX512_KERNELS_END
+REMAPDP_X86_KERNELS_END
 #endif
 
   static void bounds(const PointCloud& cloud, float lo[3], float hi[3], Isa isa) {
     const float* axes[3] = {cloud.x.data(), cloud.y.data(), cloud.z.data()};
     for (int a = 0; a < 3; ++a) {
-#if REMAPDP_HAVE_AVX512_KERNELS
+#if REMAPDP_HAVE_X86_KERNELS
       if (isa == Isa::kAvx512) {
         bounds_avx512(axes[a], cloud.size(), lo[a], hi[a]);
+        continue;
+      }
+      if (isa == Isa::kAvx2) {
+        bounds_avx2(axes[a], cloud.size(), lo[a], hi[a]);
         continue;
       }
 #endif
