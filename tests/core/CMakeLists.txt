@@ -13,7 +13,8 @@ file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/headers_alone/main.cpp
 add_executable(core_every_header_compiles_alone ${CMAKE_CURRENT_BINARY_DIR}/headers_alone/main.cpp ${header_sources})
 target_link_libraries(core_every_header_compiles_alone PRIVATE remapdp::remapdp remapdp_build_flags)
 # Parsing is what is tested: skip optimisation, the slow part of building ~50 heavy translation units.
-target_compile_options(core_every_header_compiles_alone PRIVATE -O0)
+# A host stack may build with -Wpedantic -Werror: a header must not warn there.
+target_compile_options(core_every_header_compiles_alone PRIVATE -O0 -Wpedantic -Werror)
 add_test(NAME core_every_header_compiles_alone COMMAND core_every_header_compiles_alone)
 
 remapdp_add_test(core_aligned_buffer SOURCES test_aligned_buffer.cpp)
