@@ -118,9 +118,9 @@ REMAPDP_AVX2_EXACT_FLOAT inline __m128 world_coordinate_avx2(const double* m, __
   return _mm256_cvtpd_ps(_mm256_add_pd(w, _mm256_set1_pd(m[3])));
 }
 
-// One row, 8 pixels at a time; bit-identical to back_project_span. Each step stores 8 lanes at the
-// point count, which stays below the capacity: a row's pixels give at most one point each, and
-// the step's last pixel is not the row's last.
+// One row, 8 pixels at a time; bit-identical to back_project_span. Each step stores all 8 lanes
+// from the point count on, which stays within the capacity: every pixel up to the step's last,
+// never the row's last, could have given a point.
 REMAPDP_AVX2_EXACT_FLOAT inline std::size_t back_project_row_avx2(const BackProjection& k, const RgbdFrame& frame,
                                                                   int v, PointCloud& cloud, std::size_t n) {
   REMAPDP_EXACT_FLOAT_BODY
