@@ -8,6 +8,7 @@
 #include <opencv2/core.hpp>
 
 #include "../support/test_support.hpp"
+#include "remapdp/geometry/point_cloud.hpp"
 #include "remapdp/geometry/rgbd_frame.hpp"
 
 namespace remapdp::geometry::testing {
@@ -27,6 +28,18 @@ inline OwnedFrame constant_frame(int width, int height, std::uint16_t depth_unit
   owned.frame = RgbdFrame::from_mats("test", owned.color, ChannelOrder::kRgb, owned.depth, depth_scale, intrinsics,
                                      world_from_camera);
   return owned;
+}
+
+// Whether `actual` holds the points of `expected`, equal in order, position and colour.
+inline ::testing::AssertionResult same_points(const PointCloud& expected, const PointCloud& actual) {
+  if (actual.size() != expected.size())
+    return ::testing::AssertionFailure() << actual.size() << " points, expected " << expected.size();
+  for (std::size_t i = 0; i < expected.size(); ++i) {
+    if (actual.x[i] != expected.x[i] || actual.y[i] != expected.y[i] || actual.z[i] != expected.z[i] ||
+        actual.rgb[i] != expected.rgb[i])
+      return ::testing::AssertionFailure() << "point " << i << " differs";
+  }
+  return ::testing::AssertionSuccess();
 }
 
 }  // namespace remapdp::geometry::testing

@@ -134,13 +134,7 @@ void expect_every_isa_gives(const PointCloud& expected, const std::vector<RgbdFr
     SCOPED_TRACE(std::string(isa_name(isa)) + ", " + what);
     PointCloud cloud;
     fuse_frames(frames, bounds, cloud, isa);
-    ASSERT_EQ(cloud.size(), expected.size());
-    for (std::size_t i = 0; i < expected.size(); ++i) {
-      ASSERT_EQ(cloud.x[i], expected.x[i]) << i;
-      ASSERT_EQ(cloud.y[i], expected.y[i]) << i;
-      ASSERT_EQ(cloud.z[i], expected.z[i]) << i;
-      ASSERT_EQ(cloud.rgb[i], expected.rgb[i]) << i;
-    }
+    EXPECT_TRUE(testing::same_points(expected, cloud));
   }
 }
 

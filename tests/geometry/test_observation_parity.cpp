@@ -127,13 +127,7 @@ TEST(ObservationKernels, EveryIsaGivesTheSameCloudVoxelsAndViews) {
     SCOPED_TRACE(isa_name(isa));
     PointCloud cloud;
     fuse_frames(frame.cameras, rig.workspace, cloud, isa);
-    ASSERT_EQ(scalar_cloud.size(), cloud.size());
-    for (std::size_t i = 0; i < scalar_cloud.size(); ++i) {
-      ASSERT_EQ(scalar_cloud.x[i], cloud.x[i]) << i;
-      ASSERT_EQ(scalar_cloud.y[i], cloud.y[i]) << i;
-      ASSERT_EQ(scalar_cloud.z[i], cloud.z[i]) << i;
-      ASSERT_EQ(scalar_cloud.rgb[i], cloud.rgb[i]) << i;
-    }
+    EXPECT_TRUE(testing::same_points(scalar_cloud, cloud));
     VoxelCloud voxels;
     grid.down_sample(scalar_cloud, voxels, isa);
     ASSERT_EQ(scalar_voxels.size(), voxels.size());
