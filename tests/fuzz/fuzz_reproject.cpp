@@ -4,10 +4,10 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
-#include <vector>
 
 #include <opencv2/core.hpp>
 
+#include "../support/test_support.hpp"
 #include "remapdp/core/cpu_features.hpp"
 #include "remapdp/core/error.hpp"
 #include "remapdp/geometry/camera.hpp"
@@ -42,14 +42,6 @@ bool same_bits(const cv::Mat& a, const cv::Mat& b) {
          std::memcmp(a.data, b.data, a.total() * a.elemSize()) == 0;
 }
 
-// The SIMD kernels this CPU runs, each checked against the scalar references.
-std::vector<remapdp::Isa> simd_isas() {
-  std::vector<remapdp::Isa> isas;
-  if (remapdp::cpu_features().avx2_fma) isas.push_back(remapdp::Isa::kAvx2);
-  if (remapdp::cpu_features().avx512f) isas.push_back(remapdp::Isa::kAvx512);
-  return isas;
-}
-
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
@@ -81,7 +73,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     Reprojector reprojector(width, height);
     RenderedView scalar;
     reprojector.render(voxels_scalar, camera, options, scalar, remapdp::Isa::kScalar);
-    for (const remapdp::Isa isa : simd_isas()) {
+    for (const remapdp::Isa isa : remapdp::test::available_isas()) {
+      if (isa == remapdp::Isa::kScalar) continue;
       VoxelCloud voxels;
       grid.down_sample(cloud, voxels, isa);
       if (voxels.size() != voxels_scalar.size()) __builtin_trap();
