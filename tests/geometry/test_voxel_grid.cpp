@@ -107,6 +107,22 @@ TEST(VoxelGrid, APoolGivesTheSerialBits) {
   }
 }
 
+// Indices past 2^31 voxels along an axis: AVX2 converts doubles to 32-bit integers only, so it
+// must hand such clouds to the scalar keys; every ISA still gives the scalar voxels.
+TEST(VoxelGrid, EveryIsaGivesTheSameVoxelsPast32BitIndices) {
+  PointCloud cloud;
+  for (int i = 0; i < 203; ++i) cloud.push_back(float(i) * 11.0f, float(i % 3) * 1e-6f, 0.5f, i % 256, 1, 2);
+  VoxelGrid grid(1e-6);  // x spans 2.2e9 voxels
+  VoxelCloud scalar;
+  grid.down_sample(cloud, scalar, Isa::kScalar);
+  ASSERT_EQ(scalar.size(), cloud.size());
+  for (const Isa isa : test::available_isas()) {
+    VoxelCloud voxels;
+    grid.down_sample(cloud, voxels, isa);
+    expect_same_voxels(scalar, voxels, isa_name(isa));
+  }
+}
+
 TEST(VoxelGrid, RefusesNonPositiveVoxelSize) {
   EXPECT_THROW(VoxelGrid(0), Error);
   EXPECT_THROW(VoxelGrid(-0.1), Error);
