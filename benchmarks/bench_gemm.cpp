@@ -147,8 +147,10 @@ void report(benchmark::State& state, std::size_t k, std::size_t n, double cpu_se
 }
 
 // C (257 x N) = A (257 x K) W^T + b, as nn::Linear runs it; args K, N and the weight format
-// (0 f32, 1 bf16 widened, 2 bf16-dot: activations rounded to bf16, vdpbf16ps).
-void BM_Gemm(benchmark::State& state) {
+// (0 f32, 1 bf16 widened, 2 bf16-dot: activations rounded to bf16, vdpbf16ps). The iterations
+// cycle through `copies` packed copies of W: 1 keeps W in cache, more than the last-level cache
+// holds gives each call's panels cold, as a model's layers find them.
+void time_gemm(benchmark::State& state, std::size_t copies) {
   const std::size_t k = static_cast<std::size_t>(state.range(0));
   const std::size_t n = static_cast<std::size_t>(state.range(1));
   const nn::WeightFormat format = static_cast<nn::WeightFormat>(state.range(2));
@@ -157,19 +159,32 @@ void BM_Gemm(benchmark::State& state) {
   const auto w = bench::uniform_values(n * k, -1.0f, 1.0f, 7);
   const auto bias = bench::uniform_values(n, -1.0f, 1.0f, 7);
   std::vector<float> c(kTokens * n);
-  const nn::PackedMatrix b = nn::PackedMatrix::from_weight(nn::ConstMatrixRef(w.data(), n, k),
-                                                           cpu_features().best_isa(), format);
+  std::vector<nn::PackedMatrix> b;
+  for (std::size_t i = 0; i < copies; ++i) {
+    b.push_back(nn::PackedMatrix::from_weight(nn::ConstMatrixRef(w.data(), n, k), cpu_features().best_isa(), format));
+  }
   AlignedBuffer<std::uint16_t> rounded(kTokens * (k + 1));
+  std::size_t next = 0;
   const double start = thread_seconds();
   for (auto _ : state) {
-    nn::gemm(nn::ConstMatrixRef(a.data(), kTokens, k), b, bias.data(), nn::MatrixRef(c.data(), kTokens, n), nullptr,
-             false, &rounded);
+    nn::gemm(nn::ConstMatrixRef(a.data(), kTokens, k), b[next], bias.data(), nn::MatrixRef(c.data(), kTokens, n),
+             nullptr, false, &rounded);
     benchmark::DoNotOptimize(c.data());
+    next = (next + 1) % copies;
   }
   report(state, k, n, thread_seconds() - start);
   if (format == nn::WeightFormat::kBF16Dot)
     state.counters["of_bf16_dot_peak"] = state.counters["GFLOP/s"].value / bf16_dot_peak();
-  state.SetLabel(std::string(isa_name(b.isa())) + " " + nn::weight_format_name(format));
+  state.SetLabel(std::string(isa_name(b[0].isa())) + " " + nn::weight_format_name(format));
+}
+
+void BM_Gemm(benchmark::State& state) { time_gemm(state, 1); }
+
+// The same with W cold: copies enough for 128 MiB of packed weights, four times a Zen 5 CCD's L3.
+void BM_GemmColdWeights(benchmark::State& state) {
+  const std::size_t bytes = std::size_t(state.range(0)) * std::size_t(state.range(1)) *
+                            (state.range(2) == 0 ? sizeof(float) : sizeof(std::uint16_t));
+  time_gemm(state, std::max<std::size_t>(2, (std::size_t(128) << 20) / bytes));
 }
 
 #ifdef REMAPDP_HAVE_OPENBLAS
@@ -206,6 +221,13 @@ void transformer_shapes(benchmark::internal::Benchmark* b, bool with_format) {
 }
 
 BENCHMARK(BM_Gemm)->Apply([](auto* b) { transformer_shapes(b, true); })->ArgNames({"K", "N", "format"})
+    ->Unit(benchmark::kMicrosecond);
+// DINOv2's four layers (qkv, proj, fc1, fc2), float32 and bf16-dot.
+BENCHMARK(BM_GemmColdWeights)
+    ->ArgNames({"K", "N", "format"})
+    ->ArgsProduct({{384}, {1152, 384, 1536}, {0, 2}})
+    ->Args({1536, 384, 0})
+    ->Args({1536, 384, 2})
     ->Unit(benchmark::kMicrosecond);
 #ifdef REMAPDP_HAVE_OPENBLAS
 BENCHMARK(BM_OpenBlasSgemm)->Apply([](auto* b) { transformer_shapes(b, false); })->ArgNames({"K", "N"})
