@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <random>
 #include <string>
@@ -88,6 +89,25 @@ TEST(Layers, VectorRowsMatchTheScalarRowsAtEveryTailLength) {
         EXPECT_LE(remapdp::test::max_abs_difference(got[k].data(), want[k].data(), n), 2e-6f * scale)
             << isa_name(isa) << " row kernel " << k << " width " << n;
       }
+    }
+  }
+}
+
+// Attention's bf16 probabilities in one call are the bits of softmax_row then round_row_to_bf16,
+// odd widths' pad element zero included, at every tail length of the 32-value rounding pass.
+TEST(Layers, SoftmaxToBf16IsSoftmaxThenRounding) {
+  std::mt19937 rng(6);
+  std::uniform_real_distribution<float> dist(-30.0f, 30.0f);
+  for (std::size_t n : {1, 2, 15, 16, 17, 31, 32, 33, 63, 257, 512}) {
+    std::vector<float> x(n);
+    std::generate(x.begin(), x.end(), [&] { return dist(rng); });
+    for (Isa isa : remapdp::test::available_isas()) {
+      std::vector<float> soft = x, scratch = x;
+      std::vector<std::uint16_t> want(n + 1, 0xffff), got(n + 1, 0xffff);
+      kernels::softmax_row(isa, soft.data(), n, 0.125f);
+      kernels::round_row_to_bf16(soft.data(), n, want.data());
+      kernels::softmax_row_to_bf16(isa, scratch.data(), n, 0.125f, got.data());
+      EXPECT_EQ(got, want) << isa_name(isa) << " width " << n;
     }
   }
 }

@@ -176,13 +176,14 @@ inline std::size_t attention_row_block(Isa isa) { return 4 * static_cast<std::si
 struct AttentionWorkspace {
   AttentionWorkspace() = default;
   AttentionWorkspace(std::size_t max_tokens, std::size_t heads, std::size_t head_dim, const PackingOptions& packing)
-      : row_block(attention_row_block(packing.isa)),
+      : max_tokens(max_tokens),
+        row_block(attention_row_block(packing.isa)),
         // bf16 pairs must not straddle two heads.
         bf16_products(packing.format == WeightFormat::kBF16Dot && head_dim % 2 == 0) {
     const WeightFormat format = bf16_products ? WeightFormat::kBF16Dot : WeightFormat::kF32;
     const std::size_t block = std::min(row_block, max_tokens);
     for (std::size_t h = 0; h < heads; ++h) {
-      scores.emplace_back(std::vector<std::size_t>{block, max_tokens});
+      scores.emplace_back(std::vector<std::size_t>{block, score_stride(max_tokens)});
       keys.emplace_back(packing.isa, format);
       keys.back().reserve(head_dim, max_tokens);
       values.emplace_back(packing.isa, format);
@@ -191,6 +192,14 @@ struct AttentionWorkspace {
     }
     if (bf16_products) qkv_bf16.resize(max_tokens * 3 * heads * head_dim);
   }
+  // Rows of scores start 64-byte aligned: softmax on DINOv2's 257-token rows, 257 floats apart,
+  // took 0.42 ns a value against 0.38 on aligned rows (docs/benchmarks.md, "AVX-512 tails").
+  static std::size_t score_stride(std::size_t tokens) { return (tokens + 15) / 16 * 16; }
+  MatrixRef score_block(std::size_t h, std::size_t rows, std::size_t tokens) {
+    return MatrixRef(scores[h].data(), rows, tokens, score_stride(tokens));
+  }
+
+  std::size_t max_tokens = 0;
   std::size_t row_block = 0;
   bool bf16_products = false;  // the two products in bf16-dot (with bf16-dot weights)
   std::vector<Tensor> scores;
@@ -221,7 +230,7 @@ inline void attention_head(ConstMatrixRef qkv, std::size_t h, const HeadColumns&
   ws.keys[h].pack_transposed(qkv.block(0, tokens, c.k, c.width));
   ws.values[h].pack(qkv.block(0, tokens, c.v, c.width));
   for_each_query_block(tokens, ws.row_block, [&](std::size_t first, std::size_t rows) {
-    MatrixRef scores(ws.scores[h].data(), rows, tokens);
+    const MatrixRef scores = ws.score_block(h, rows, tokens);
     gemm(qkv.block(first, rows, c.q, c.width), ws.keys[h], nullptr, scores);
     for (std::size_t r = 0; r < rows; ++r) kernels::softmax_row(isa, scores.row(r), tokens, scale);
     gemm(scores, ws.values[h], nullptr, out.block(first, rows, c.q, c.width));
@@ -237,12 +246,9 @@ inline void attention_head_bf16(const std::uint16_t* qkv, std::size_t ld, std::s
   const std::size_t p_stride = tokens + tokens % 2;
   std::uint16_t* p = ws.probabilities[h].data();
   for_each_query_block(tokens, ws.row_block, [&](std::size_t first, std::size_t rows) {
-    MatrixRef scores(ws.scores[h].data(), rows, tokens);
+    const MatrixRef scores = ws.score_block(h, rows, tokens);
     gemm_bf16_dot(qkv + first * ld + c.q, ld, rows, ws.keys[h], nullptr, scores);
-    for (std::size_t r = 0; r < rows; ++r) {
-      kernels::softmax_row(isa, scores.row(r), tokens, scale);
-      kernels::round_row_to_bf16(scores.row(r), tokens, p + r * p_stride);
-    }
+    for (std::size_t r = 0; r < rows; ++r) kernels::softmax_row_to_bf16(isa, scores.row(r), tokens, scale, p + r * p_stride);
     gemm_bf16_dot(p, p_stride, rows, ws.values[h], nullptr, out.block(first, rows, c.q, c.width));
   });
 }
@@ -261,8 +267,8 @@ inline void multi_head_attention(ConstMatrixRef qkv, std::size_t heads, float sc
           " columns, not 3 x ", heads, " heads");
   require(out.rows == tokens && out.cols == width, "attention: output is ", out.rows, "x", out.cols, ", expected ",
           tokens, "x", width);
-  require(ws.scores.size() >= heads && ws.scores[0].dim(1) >= tokens, "attention: workspace holds ",
-          ws.scores.size(), " heads, needs ", heads, " for ", tokens, " tokens");
+  require(ws.scores.size() >= heads && ws.max_tokens >= tokens, "attention: workspace holds ", ws.scores.size(),
+          " heads of up to ", ws.max_tokens, " tokens, needs ", heads, " of ", tokens);
   if (!ws.bf16_products) {
     return for_each_row(ctx, heads, [&](std::size_t h) {
       detail::attention_head(qkv, h, detail::HeadColumns(h, width, head_dim), scale, out, ws, ctx.isa);

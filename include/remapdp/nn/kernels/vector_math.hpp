@@ -9,7 +9,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 
+#include "remapdp/core/bf16.hpp"
 #include "remapdp/core/cpu_features.hpp"
 #include "remapdp/nn/kernels/microkernels.hpp"
 
@@ -118,26 +120,64 @@ REMAPDP_TARGET_AVX512 inline __mmask16 tail_mask(std::size_t remaining) {
   return remaining >= 16 ? __mmask16(0xffff) : __mmask16((1u << remaining) - 1u);
 }
 
-REMAPDP_TARGET_AVX512 inline void softmax_row_avx512(float* x, std::size_t n, float scale) {
+// The lanes of x[i, i + 16) below n, as a mask and as a load that reads zeros past n. Only a
+// row's tail is masked: masked loads and stores on every vector made softmax about a quarter
+// slower on Zen 5 (docs/benchmarks.md, "AVX-512 tails"), as vmaskmovps stores do on AVX2 (below).
+struct Lanes {
+  __mmask16 mask;
+  __m512 values;
+};
+REMAPDP_TARGET_AVX512 inline Lanes load_lanes(const float* x, std::size_t i, std::size_t n) {
+  if (i + 16 <= n) return {__mmask16(0xffff), _mm512_loadu_ps(x + i)};
+  const __mmask16 m = tail_mask(n - i);
+  return {m, _mm512_maskz_loadu_ps(m, x + i)};
+}
+REMAPDP_TARGET_AVX512 inline void store_lanes(float* x, std::size_t i, std::size_t n, __mmask16 m, __m512 v) {
+  if (i + 16 <= n) _mm512_storeu_ps(x + i, v);
+  else _mm512_mask_storeu_ps(x + i, m, v);
+}
+
+// x = exp(scale * (x - max x)) over n values; returns 1 / their sum.
+REMAPDP_TARGET_AVX512 inline float softmax_exponentials_avx512(float* x, std::size_t n, float scale) {
   __m512 vmax = _mm512_set1_ps(-INFINITY);
   for (std::size_t i = 0; i < n; i += 16) {
-    const __mmask16 m = tail_mask(n - i);
-    vmax = _mm512_mask_max_ps(vmax, m, vmax, _mm512_maskz_loadu_ps(m, x + i));
+    const Lanes l = load_lanes(x, i, n);
+    vmax = _mm512_mask_max_ps(vmax, l.mask, vmax, l.values);
   }
   const __m512 max = _mm512_set1_ps(_mm512_reduce_max_ps(vmax));
   const __m512 vscale = _mm512_set1_ps(scale);
   __m512 vsum = _mm512_setzero_ps();
   for (std::size_t i = 0; i < n; i += 16) {
-    const __mmask16 m = tail_mask(n - i);
-    const __m512 e = exp_avx512(_mm512_mul_ps(_mm512_sub_ps(_mm512_maskz_loadu_ps(m, x + i), max), vscale));
-    vsum = _mm512_mask_add_ps(vsum, m, vsum, e);
-    _mm512_mask_storeu_ps(x + i, m, e);
+    const Lanes l = load_lanes(x, i, n);
+    const __m512 e = exp_avx512(_mm512_mul_ps(_mm512_sub_ps(l.values, max), vscale));
+    vsum = _mm512_mask_add_ps(vsum, l.mask, vsum, e);
+    store_lanes(x, i, n, l.mask, e);
   }
-  const __m512 inv = _mm512_set1_ps(1.0f / _mm512_reduce_add_ps(vsum));
+  return 1.0f / _mm512_reduce_add_ps(vsum);
+}
+
+REMAPDP_TARGET_AVX512 inline void softmax_row_avx512(float* x, std::size_t n, float scale) {
+  const __m512 inv = _mm512_set1_ps(softmax_exponentials_avx512(x, n, scale));
   for (std::size_t i = 0; i < n; i += 16) {
-    const __mmask16 m = tail_mask(n - i);
-    _mm512_mask_storeu_ps(x + i, m, _mm512_mul_ps(_mm512_maskz_loadu_ps(m, x + i), inv));
+    const Lanes l = load_lanes(x, i, n);
+    store_lanes(x, i, n, l.mask, _mm512_mul_ps(l.values, inv));
   }
+}
+
+// softmax_row_avx512 with its last pass writing the probabilities rounded to bf16 into dst
+// instead of x: the bits of softmax_row then round_row_to_bf16, one pass over the row fewer.
+REMAPDP_TARGET_AVX512_BF16 inline void softmax_row_to_bf16_avx512(float* x, std::size_t n, float scale,
+                                                                   std::uint16_t* dst) {
+  const float inv = softmax_exponentials_avx512(x, n, scale);
+  const __m512 vinv = _mm512_set1_ps(inv);
+  std::size_t i = 0;
+  for (; i + 32 <= n; i += 32) {
+    const __m512 lo = _mm512_mul_ps(_mm512_loadu_ps(x + i), vinv);
+    const __m512 hi = _mm512_mul_ps(_mm512_loadu_ps(x + i + 16), vinv);
+    _mm512_storeu_si512(dst + i, reinterpret_cast<__m512i>(_mm512_cvtne2ps_pbh(hi, lo)));
+  }
+  for (; i < n; ++i) dst[i] = float_to_bf16(x[i] * inv);
+  if (n % 2 != 0) dst[n] = 0;
 }
 
 REMAPDP_TARGET_AVX512 inline void gelu_row_avx512(float* x, std::size_t n) {
@@ -145,42 +185,42 @@ REMAPDP_TARGET_AVX512 inline void gelu_row_avx512(float* x, std::size_t n) {
   const __m512 one = _mm512_set1_ps(1.0f);
   const __m512 alpha = _mm512_set1_ps(static_cast<float>(M_SQRT1_2));
   for (std::size_t i = 0; i < n; i += 16) {
-    const __mmask16 m = tail_mask(n - i);
-    const __m512 v = _mm512_maskz_loadu_ps(m, x + i);
+    const Lanes l = load_lanes(x, i, n);
+    const __m512 v = l.values;
     const __m512 g = _mm512_mul_ps(_mm512_mul_ps(v, half), _mm512_add_ps(one, erf_avx512(_mm512_mul_ps(v, alpha))));
-    _mm512_mask_storeu_ps(x + i, m, g);
+    store_lanes(x, i, n, l.mask, g);
   }
 }
 
 REMAPDP_TARGET_AVX512 inline void layer_norm_row_avx512(const float* x, float* y, std::size_t n,
                                                         const float* gamma, const float* beta, float eps) {
   __m512 vsum = _mm512_setzero_ps();
-  for (std::size_t i = 0; i < n; i += 16) vsum = _mm512_add_ps(vsum, _mm512_maskz_loadu_ps(tail_mask(n - i), x + i));
+  for (std::size_t i = 0; i < n; i += 16) vsum = _mm512_add_ps(vsum, load_lanes(x, i, n).values);
   const float mean = _mm512_reduce_add_ps(vsum) / static_cast<float>(n);
   const __m512 vmean = _mm512_set1_ps(mean);
   __m512 vsq = _mm512_setzero_ps();
   for (std::size_t i = 0; i < n; i += 16) {
-    const __mmask16 m = tail_mask(n - i);
-    const __m512 d = _mm512_maskz_sub_ps(m, _mm512_maskz_loadu_ps(m, x + i), vmean);
+    const Lanes l = load_lanes(x, i, n);
+    const __m512 d = _mm512_maskz_sub_ps(l.mask, l.values, vmean);
     vsq = _mm512_fmadd_ps(d, d, vsq);
   }
   const float rstd = 1.0f / std::sqrt(_mm512_reduce_add_ps(vsq) / static_cast<float>(n) + eps);
   const __m512 vrstd = _mm512_set1_ps(rstd);
   for (std::size_t i = 0; i < n; i += 16) {
-    const __mmask16 m = tail_mask(n - i);
-    const __m512 d = _mm512_mul_ps(_mm512_sub_ps(_mm512_maskz_loadu_ps(m, x + i), vmean), vrstd);
-    const __m512 out = _mm512_fmadd_ps(d, _mm512_maskz_loadu_ps(m, gamma + i), _mm512_maskz_loadu_ps(m, beta + i));
-    _mm512_mask_storeu_ps(y + i, m, out);
+    const Lanes l = load_lanes(x, i, n);
+    const __m512 d = _mm512_mul_ps(_mm512_sub_ps(l.values, vmean), vrstd);
+    const __m512 out = _mm512_fmadd_ps(d, load_lanes(gamma, i, n).values, load_lanes(beta, i, n).values);
+    store_lanes(y, i, n, l.mask, out);
   }
 }
 
 REMAPDP_TARGET_AVX512 inline void residual_add_row_avx512(float* x, const float* y, const float* scale,
                                                           std::size_t n) {
   for (std::size_t i = 0; i < n; i += 16) {
-    const __mmask16 m = tail_mask(n - i);
-    __m512 term = _mm512_maskz_loadu_ps(m, y + i);
-    if (scale != nullptr) term = _mm512_mul_ps(term, _mm512_maskz_loadu_ps(m, scale + i));
-    _mm512_mask_storeu_ps(x + i, m, _mm512_add_ps(_mm512_maskz_loadu_ps(m, x + i), term));
+    const Lanes l = load_lanes(x, i, n);
+    __m512 term = load_lanes(y, i, n).values;
+    if (scale != nullptr) term = _mm512_mul_ps(term, load_lanes(scale, i, n).values);
+    store_lanes(x, i, n, l.mask, _mm512_add_ps(l.values, term));
   }
 }
 
@@ -347,6 +387,16 @@ inline void softmax_row(Isa isa, float* x, std::size_t n, float scale) {
 #endif
   (void)isa;
   softmax_row_scalar(x, n, scale);
+}
+
+// softmax_row, then the probabilities rounded to bf16 into dst (round_row_to_bf16's layout: a
+// zero completes an odd last pair). x is scratch: what it holds afterwards is unspecified.
+inline void softmax_row_to_bf16(Isa isa, float* x, std::size_t n, float scale, std::uint16_t* dst) {
+#ifdef REMAPDP_X86
+  if (isa == Isa::kAvx512 && cpu_features().avx512_bf16) return softmax_row_to_bf16_avx512(x, n, scale, dst);
+#endif
+  softmax_row(isa, x, n, scale);
+  round_row_to_bf16(x, n, dst);
 }
 
 inline void gelu_row(Isa isa, float* x, std::size_t n) {
