@@ -38,14 +38,6 @@ const io::Weights& published_encoder_weights() {
   return weights;
 }
 
-// Multiply-adds of one pre/post-norm transformer layer over t tokens, d wide, ff hidden, in FLOPs.
-double layer_flops(double t, double d, double ff) { return 2.0 * t * d * (3 * d + d + 2 * ff) + 4.0 * t * t * d; }
-
-double vit_flops(const nn::VitShape& s) {
-  const double t = double(s.patches() + 1);
-  return 2.0 * double(s.patches()) * 3 * s.patch * s.patch * s.width + s.depth * layer_flops(t, s.width, s.hidden);
-}
-
 void set_rates(benchmark::State& state, double flops_per_iteration) {
   state.SetItemsProcessed(state.iterations());
   state.counters["GFLOP/s"] =
@@ -77,7 +69,7 @@ void BM_DinoV2View(benchmark::State& state) {
   const auto pool = pool_for(state);
   const nn::Context ctx{pool.get(), cpu_features().best_isa(), &rounded};
   for (auto _ : state) dino.forward(image.data(), tokens.matrix(), ws, ctx);
-  set_rates(state, vit_flops(s));
+  set_rates(state, s.flops());
   state.SetLabel(nn::weight_format_name(packing.format));
 }
 BENCHMARK(BM_DinoV2View)->ArgsProduct({{1, 2}, {0, 2}})->ArgNames({"threads", "format"})
@@ -92,7 +84,7 @@ void BM_PointMapViTView(benchmark::State& state) {
   const auto pool = pool_for(state);
   const nn::Context ctx{pool.get()};
   for (auto _ : state) vit.forward(image.data(), tokens.matrix(), ws, ctx);
-  set_rates(state, vit_flops(s));
+  set_rates(state, s.flops());
 }
 BENCHMARK(BM_PointMapViTView)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 
@@ -172,10 +164,7 @@ void BM_FusionView(benchmark::State& state) {
   for (auto _ : state)
     fusion.forward(nn::ConstMatrixRef(rgb_tokens.data(), s.rgb_tokens, s.rgb_width),
                    nn::ConstMatrixRef(pmp_tokens.data(), s.pmp_tokens, s.pmp_width), feature.data(), ws, ctx);
-  const double t = double(s.block.tokens);
-  const double d = double(s.block.width);
-  set_rates(state, 2.0 * d * (s.rgb_tokens * s.rgb_width + s.pmp_tokens * s.pmp_width) +
-                       double(s.depth) * layer_flops(t, d, double(s.block.hidden)));
+  set_rates(state, s.flops());
   state.SetLabel(nn::weight_format_name(packing.format));
 }
 BENCHMARK(BM_FusionView)->ArgsProduct({{1, 2}, {0, 2}})->ArgNames({"threads", "format"})

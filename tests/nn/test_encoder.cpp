@@ -199,10 +199,11 @@ TEST(ObservationEncoder, FramesEncodedOnceWithCombinedDecisionsEqualTheBatch) {
   EXPECT_EQ(std::memcmp(one_by_one.data(), batch.data(), batch.numel() * sizeof(float)), 0);
 }
 
-TEST(ObservationEncoder, FeaturesAreBitIdenticalForOneTwoAndThreeThreads) {
+// 2 threads cut a view between them, 3 take a view each, 4 split every operation.
+TEST(ObservationEncoder, FeaturesAreBitIdenticalForOneToFourThreads) {
   const Case c("three_views");
   const Tensor one = encode_batch(c);
-  for (int threads : {2, 3}) {
+  for (int threads : {2, 3, 4}) {
     ThreadPool pool(threads);
     const Tensor many = encode_batch(c, &pool);
     EXPECT_EQ(std::memcmp(one.data(), many.data(), one.numel() * sizeof(float)), 0) << threads << " threads";

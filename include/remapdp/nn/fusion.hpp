@@ -26,6 +26,12 @@ struct FusionShape {
   BlockShape block;  // tokens = rgb_tokens + pmp_tokens
   std::size_t depth;
   float eps;
+
+  // Multiply-adds in FLOPs: both token projections and the blocks.
+  double flops() const {
+    const double d = double(block.width);
+    return 2.0 * d * double(rgb_tokens * rgb_width + pmp_tokens * pmp_width) + double(depth) * block.flops();
+  }
 };
 
 struct FusionWorkspace {

@@ -16,18 +16,27 @@
 // Weights are packed at construction and every workspace is allocated there: encode calls do not
 // touch the heap. One encoder runs one call at a time (its workspaces are its own).
 //
-// With a pool of T threads, encode_frame() runs the views in rounds of T, one whole view per
-// thread (one workspace lane each), and splits each operation of the views left over across the
-// pool. A whole view per thread has no dispatch or join inside it and reads nothing another core
-// wrote; the features are the same bits either way, since every kernel's results are
-// independent of the thread count.
+// With a pool of T <= V threads (V views), encode_frame() gives each thread an equal share of the
+// views' work, in steps that run on one thread with no dispatch or join inside them: a view is
+// the RGB chain and DINOv2's embedding, DINOv2's blocks one by one, then the rest (DINOv2's norm,
+// the PointMap ViT, the fusion), each step weighed by its FLOPs. The steps of all views, in view
+// order, are cut into T consecutive shares (McNaughton's wrap-around rule), so a view cut in two
+// starts at the front of one thread's share and ends at the back of the previous thread's, after
+// that thread's whole views: 3 views on 2 threads run as 1.5 views per thread where rounds of
+// whole views left the third split op by op (docs/benchmarks.md, "Encoder: views cut by steps").
+// With more threads than views, each operation is split across the pool instead. Every view has
+// its own workspace lane, and the features are the same bits on any schedule, since every
+// kernel's results are independent of the thread count.
 #pragma once
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "remapdp/core/aligned_buffer.hpp"
@@ -78,7 +87,7 @@ class ObservationEncoder {
     fusion_ = Fusion(w, Fusion::shape_from_config(model.at("fusion"), rgb.patches(), rgb.width, pmp.patches(),
                                                   pmp.width));
     pixels_ = rgb.image_height * rgb.image_width;
-    // One lane per view: a pool of any size finds a lane for each thread of a round.
+    plan_steps(rgb, pmp);
     lanes_.resize(views());
     for (ViewLane& lane : lanes_) lane.allocate(rgb, pmp, fusion_.shape(), packing);
     frame_statistics_.resize(views());
@@ -108,16 +117,15 @@ class ObservationEncoder {
                     const Context& ctx) {
     check(frame);
     const std::size_t threads = ctx.pool != nullptr ? std::size_t(ctx.pool->size()) : 1;
-    std::size_t view = 0;
-    if (threads > 1) {
-      for (; view + threads <= views(); view += threads) {
-        ctx.pool->for_each_thread([&](int t, int) {
-          const std::size_t lane = std::size_t(t);
-          encode_view(frame, decisions, view + lane, feature, lanes_[lane], Context{nullptr, ctx.isa});
-        });
-      }
+    if (threads == 1 || threads > views()) {
+      for (std::size_t view = 0; view < views(); ++view)
+        run_steps(frame, decisions, view, 0, steps_per_view(), feature, ctx);
+    } else {
+      for (std::size_t view = 0; view < views(); ++view) handoffs_[view].store(kPending, std::memory_order_relaxed);
+      ctx.pool->for_each_thread([&](int t, int n) {
+        run_share(frame, decisions, std::size_t(t), std::size_t(n), feature, Context{nullptr, ctx.isa});
+      });
     }
-    for (; view < views(); ++view) encode_view(frame, decisions, view, feature, lanes_[0], ctx);
     float* lowdim = feature + views() * fusion_.width();
     for (std::size_t k = 0; k < lowdim_keys_.size(); ++k) {
       lowdim_normalizers_[k].apply(frame.lowdim[k], lowdim);
@@ -167,17 +175,83 @@ class ObservationEncoder {
     AlignedBuffer<std::uint16_t> bf16_activations;
   };
 
-  // View i's fused feature into its columns of `feature`, on `lane` and the caller's context.
-  void encode_view(const FrameObservation& frame, const RgbDecisions* decisions, std::size_t i, float* feature,
-                   ViewLane& lane, const Context& caller) const {
+  // A view's steps: 0 the RGB chain and DINOv2's embedding, 1 .. depth DINOv2's blocks, then the
+  // rest. step_end_flops_[s]: the FLOPs of steps 0 .. s of a view (all views have the same shapes).
+  std::size_t steps_per_view() const { return step_end_flops_.size(); }
+  void plan_steps(const VitShape& rgb, const VitShape& pmp) {
+    double flops = rgb.embed_flops();
+    step_end_flops_.push_back(flops);
+    for (std::size_t b = 0; b < rgb.depth; ++b) step_end_flops_.push_back(flops += rgb.block().flops());
+    step_end_flops_.push_back(flops + pmp.flops() + fusion_.shape().flops());
+    handoffs_ = std::make_unique<std::atomic<int>[]>(views());
+  }
+
+  // Steps [first, end) of view i, its fused feature into its columns of `feature` with the last.
+  void run_steps(const FrameObservation& frame, const RgbDecisions* decisions, std::size_t i, std::size_t first,
+                 std::size_t end, float* feature, const Context& caller) {
+    ViewLane& lane = lanes_[i];
     Context ctx = caller;
     ctx.bf16_activations = &lane.bf16_activations;
-    chains_[i].apply(frame.rgb[i], pixels_, decisions[i], lane.image.data());
-    dino_[i].forward(lane.image.data(), lane.rgb_tokens.matrix(), lane.dino, ctx);
-    pointmap_normalizers_[i].apply_planes(frame.pointmaps[i], pixels_, lane.image.data());
-    pointmap_vit_[i].forward(lane.image.data(), lane.pointmap_tokens.matrix(), lane.pointmap, ctx);
-    fusion_.forward(lane.rgb_tokens.matrix(), lane.pointmap_tokens.matrix(), feature + i * fusion_.width(),
-                    lane.fusion_ws, ctx);
+    const std::size_t depth = steps_per_view() - 2;
+    if (first == 0) {
+      chains_[i].apply(frame.rgb[i], pixels_, decisions[i], lane.image.data());
+      dino_[i].embed(lane.image.data(), lane.dino, ctx);
+    }
+    dino_[i].run_blocks(std::clamp<std::size_t>(first, 1, depth + 1) - 1, std::min(end, depth + 1) - 1, lane.dino,
+                        ctx);
+    if (end == steps_per_view()) {
+      dino_[i].finish(lane.rgb_tokens.matrix(), lane.dino, ctx);
+      pointmap_normalizers_[i].apply_planes(frame.pointmaps[i], pixels_, lane.image.data());
+      pointmap_vit_[i].forward(lane.image.data(), lane.pointmap_tokens.matrix(), lane.pointmap, ctx);
+      fusion_.forward(lane.rgb_tokens.matrix(), lane.pointmap_tokens.matrix(), feature + i * fusion_.width(),
+                      lane.fusion_ws, ctx);
+    }
+  }
+
+  // Thread t of n's share (n <= views(), so a share holds at least one view boundary): the global
+  // steps (view * steps_per_view() + step) whose FLOP midpoints fall in [t, t + 1) / n of the
+  // total. It runs the first part of the view it shares with thread t + 1 first, its whole views,
+  // then the rest of the view whose first part thread t - 1 ran first: a view costs at most a
+  // share, so that part is done (or nearly) by the time it is needed.
+  void run_share(const FrameObservation& frame, const RgbDecisions* decisions, std::size_t t, std::size_t n,
+                 float* feature, const Context& ctx) {
+    const std::size_t steps = steps_per_view();
+    const std::size_t begin = share_start(t, n), end = share_start(t + 1, n);
+    const std::size_t first_whole = (begin + steps - 1) / steps, end_whole = end / steps;
+    if (end % steps != 0) {
+      try {
+        run_steps(frame, decisions, end_whole, 0, end % steps, feature, ctx);
+      } catch (...) {
+        handoffs_[end_whole].store(kFailed, std::memory_order_release);
+        throw;
+      }
+      handoffs_[end_whole].store(kReady, std::memory_order_release);
+    }
+    for (std::size_t view = first_whole; view < end_whole; ++view)
+      run_steps(frame, decisions, view, 0, steps, feature, ctx);
+    if (begin % steps != 0 && await_handoff(begin / steps))  // else its first part failed, and says why
+      run_steps(frame, decisions, begin / steps, begin % steps, steps, feature, ctx);
+  }
+
+  // The first global step of thread t's share (n threads).
+  std::size_t share_start(std::size_t t, std::size_t n) const {
+    const std::size_t steps = steps_per_view();
+    const double view_flops = step_end_flops_.back();
+    const double target = view_flops * double(views()) * double(t) / double(n);
+    std::size_t g = 0;
+    for (; g < views() * steps; ++g) {
+      const std::size_t s = g % steps;
+      const double start = double(g / steps) * view_flops + (s == 0 ? 0.0 : step_end_flops_[s - 1]);
+      const double mid = 0.5 * (start + double(g / steps) * view_flops + step_end_flops_[s]);
+      if (mid >= target) break;
+    }
+    return g;
+  }
+
+  bool await_handoff(std::size_t view) const {
+    int state;
+    while ((state = handoffs_[view].load(std::memory_order_acquire)) == kPending) std::this_thread::yield();
+    return state == kReady;
   }
 
   static std::vector<std::string> sorted(std::vector<std::string> keys) {
@@ -206,6 +280,10 @@ class ObservationEncoder {
   std::vector<Normalizer> lowdim_normalizers_;
   Fusion fusion_;
   std::size_t pixels_ = 0;
+  std::vector<double> step_end_flops_;
+  // Per view, whether the first part of a view cut between two threads is done.
+  static constexpr int kPending = 0, kReady = 1, kFailed = 2;
+  std::unique_ptr<std::atomic<int>[]> handoffs_;
   std::vector<ViewLane> lanes_;
   std::vector<RgbStatistics> frame_statistics_;
   std::vector<RgbStatistics> batch_statistics_;

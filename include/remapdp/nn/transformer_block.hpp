@@ -24,6 +24,12 @@ struct BlockShape {
   std::size_t width;
   std::size_t heads;
   std::size_t hidden;  // feed-forward width
+
+  // Multiply-adds of one block, in FLOPs: qkv, output projection, feed-forward, both attention products.
+  double flops() const {
+    const double t = double(tokens), d = double(width);
+    return 2.0 * t * d * (3 * d + d + 2 * double(hidden)) + 4.0 * t * t * d;
+  }
 };
 
 // Scratch of one block at a time; a model's blocks run in sequence and share it.

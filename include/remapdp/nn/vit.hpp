@@ -36,6 +36,9 @@ struct VitShape {
 
   std::size_t patches() const { return (image_height / patch) * (image_width / patch); }
   BlockShape block() const { return BlockShape{patches() + 1, width, heads, hidden}; }
+  // Multiply-adds in FLOPs: the patch embedding, and the whole forward.
+  double embed_flops() const { return 2.0 * double(patches()) * double(3 * patch * patch) * double(width); }
+  double flops() const { return embed_flops() + double(depth) * block().flops(); }
 
   // From a "dino" or "pointmap_vit" config block and the model's image_size [H, W].
   static VitShape from_config(const nlohmann::json& vit, const nlohmann::json& image_size) {
@@ -86,15 +89,28 @@ class VisionTransformer {
 
   // image: (3, H, W) float32 as the model sees it; tokens: patches x width.
   void forward(const float* image, MatrixRef tokens, VitWorkspace& ws, const Context& ctx) const {
-    require(tokens.rows == shape_.patches() && tokens.cols == shape_.width, "vit: output is ", tokens.rows, "x",
-            tokens.cols, ", expected ", shape_.patches(), "x", shape_.width);
+    embed(image, ws, ctx);
+    run_blocks(0, shape_.depth, ws, ctx);
+    finish(tokens, ws, ctx);
+  }
+
+  // forward() in three parts, for callers that run a forward's blocks on more than one thread in
+  // turn: the embedding into ws, blocks [first, end) on ws, and the final norm into tokens.
+  void embed(const float* image, VitWorkspace& ws, const Context& ctx) const {
     MatrixRef x = ws.x.matrix();
     std::memcpy(x.row(0), cls_token_.data(), shape_.width * sizeof(float));
     patch_embed_.forward(image, shape_.image_height, shape_.image_width, x.middle_rows(1, shape_.patches()),
                          ws.columns, ctx);
     residual_add(x, ConstMatrixRef(pos_embed_.data(), x.rows, x.cols), nullptr, ctx);
-    for (const Block& block : blocks_) block.forward(x, ws.blocks, ctx);
-    norm_.forward(x.middle_rows(1, shape_.patches()), tokens, ctx);  // row-wise, so the class row is skipped
+  }
+  void run_blocks(std::size_t first, std::size_t end, VitWorkspace& ws, const Context& ctx) const {
+    require(first <= end && end <= blocks_.size(), "vit: blocks [", first, ", ", end, ") of ", blocks_.size());
+    for (std::size_t b = first; b < end; ++b) blocks_[b].forward(ws.x.matrix(), ws.blocks, ctx);
+  }
+  void finish(MatrixRef tokens, VitWorkspace& ws, const Context& ctx) const {
+    require(tokens.rows == shape_.patches() && tokens.cols == shape_.width, "vit: output is ", tokens.rows, "x",
+            tokens.cols, ", expected ", shape_.patches(), "x", shape_.width);
+    norm_.forward(ws.x.matrix().middle_rows(1, shape_.patches()), tokens, ctx);  // row-wise: the class row is skipped
   }
 
  private:
