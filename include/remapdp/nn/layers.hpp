@@ -249,7 +249,8 @@ inline void attention_head_bf16(const std::uint16_t* qkv, std::size_t ld, std::s
   for_each_query_block(tokens, ws.row_block, [&](std::size_t first, std::size_t rows) {
     const MatrixRef scores = ws.score_block(h, rows, tokens);
     gemm_bf16_dot(qkv + first * ld + c.q, ld, rows, ws.keys[h], nullptr, scores);
-    for (std::size_t r = 0; r < rows; ++r) kernels::softmax_row_to_bf16(isa, scores.row(r), tokens, scale, p + r * p_stride);
+    for (std::size_t r = 0; r < rows; ++r)
+      kernels::softmax_row_to_bf16(isa, scores.row(r), tokens, scale, p + r * p_stride);
     gemm_bf16_dot(p, p_stride, rows, ws.values[h], nullptr, out.block(first, rows, c.q, c.width));
   });
 }
