@@ -194,18 +194,19 @@ class ObservationEncoder {
     Context ctx = caller;
     ctx.bf16_activations = &lane.bf16_activations;
     const std::size_t depth = steps_per_view() - 2;
-    if (first == 0) {
-      chains_[i].apply(frame.rgb[i], pixels_, decisions[i], lane.image.data());
-      dino_[i].embed(lane.image.data(), lane.dino, ctx);
-    }
-    dino_[i].run_blocks(std::clamp<std::size_t>(first, 1, depth + 1) - 1, std::min(end, depth + 1) - 1, lane.dino,
-                        ctx);
-    if (end == steps_per_view()) {
-      dino_[i].finish(lane.rgb_tokens.matrix(), lane.dino, ctx);
-      pointmap_normalizers_[i].apply_planes(frame.pointmaps[i], pixels_, lane.image.data());
-      pointmap_vit_[i].forward(lane.image.data(), lane.pointmap_tokens.matrix(), lane.pointmap, ctx);
-      fusion_.forward(lane.rgb_tokens.matrix(), lane.pointmap_tokens.matrix(), feature + i * fusion_.width(),
-                      lane.fusion_ws, ctx);
+    for (std::size_t s = first; s < end; ++s) {
+      if (s == 0) {
+        chains_[i].apply(frame.rgb[i], pixels_, decisions[i], lane.image.data());
+        dino_[i].embed(lane.image.data(), lane.dino, ctx);
+      } else if (s <= depth) {
+        dino_[i].run_blocks(s - 1, s, lane.dino, ctx);
+      } else {
+        dino_[i].finish(lane.rgb_tokens.matrix(), lane.dino, ctx);
+        pointmap_normalizers_[i].apply_planes(frame.pointmaps[i], pixels_, lane.image.data());
+        pointmap_vit_[i].forward(lane.image.data(), lane.pointmap_tokens.matrix(), lane.pointmap, ctx);
+        fusion_.forward(lane.rgb_tokens.matrix(), lane.pointmap_tokens.matrix(), feature + i * fusion_.width(),
+                        lane.fusion_ws, ctx);
+      }
     }
   }
 
