@@ -204,14 +204,36 @@ REMAPDP_TARGET_AVX512_BF16 void microkernel_avx512_bf16_dot(const MicroTile& t) 
   store_tile_avx512<M>(t, acc0, acc1, mask0, mask1);
 }
 
+// Lane masks of the first `count` (< 32) of 32 values, as two halves of 16.
+struct HalfMasks {
+  __mmask16 low, high;
+};
+inline HalfMasks first_lanes_of_32(std::size_t count) {
+  const auto first = [](std::size_t n) { return n >= 16 ? __mmask16(0xffff) : __mmask16((1u << n) - 1); };
+  return {first(count), first(count > 16 ? count - 16 : 0)};
+}
+
+// bf16 of the first `count` (< 32) values of [lo | hi] into dst, and the zero that completes an
+// odd last pair (lo and hi hold zeros past `count`). Rows' tails are rounded by the instruction
+// that rounds their bodies, so that every value is rounded alike wherever a row is cut
+// (vcvtne2ps2bf16 flushes denormals to zero, float_to_bf16 does not).
+REMAPDP_TARGET_AVX512_BF16 inline void store_bf16_head_avx512(__m512 lo, __m512 hi, std::size_t count,
+                                                              std::uint16_t* dst) {
+  const std::size_t written = count + count % 2;
+  _mm512_mask_storeu_epi16(dst, __mmask32((std::uint64_t{1} << written) - 1),
+                           reinterpret_cast<__m512i>(_mm512_cvtne2ps_pbh(hi, lo)));
+}
+
 REMAPDP_TARGET_AVX512_BF16 inline void round_row_to_bf16_avx512(const float* src, std::size_t n, std::uint16_t* dst) {
   std::size_t i = 0;
   for (; i + 32 <= n; i += 32) {
     const __m512bh packed = _mm512_cvtne2ps_pbh(_mm512_loadu_ps(src + i + 16), _mm512_loadu_ps(src + i));
     _mm512_storeu_si512(dst + i, reinterpret_cast<__m512i>(packed));
   }
-  for (; i < n; ++i) dst[i] = float_to_bf16(src[i]);
-  if (n % 2 != 0) dst[n] = 0;
+  if (i == n) return;
+  const HalfMasks m = first_lanes_of_32(n - i);
+  store_bf16_head_avx512(_mm512_maskz_loadu_ps(m.low, src + i), _mm512_maskz_loadu_ps(m.high, src + i + 16), n - i,
+                         dst + i);
 }
 
 // A 32-column bf16-dot panel from bf16 operands (bf16-dot implies AVX-512), zero past `width`

@@ -177,8 +177,10 @@ REMAPDP_TARGET_AVX512_BF16 inline void softmax_row_to_bf16_avx512(float* x, std:
     const __m512 hi = _mm512_mul_ps(_mm512_loadu_ps(x + i + 16), vinv);
     _mm512_storeu_si512(dst + i, reinterpret_cast<__m512i>(_mm512_cvtne2ps_pbh(hi, lo)));
   }
-  for (; i < n; ++i) dst[i] = float_to_bf16(x[i] * inv);
-  if (n % 2 != 0) dst[n] = 0;
+  if (i == n) return;
+  const HalfMasks m = first_lanes_of_32(n - i);
+  store_bf16_head_avx512(_mm512_mul_ps(_mm512_maskz_loadu_ps(m.low, x + i), vinv),
+                         _mm512_mul_ps(_mm512_maskz_loadu_ps(m.high, x + i + 16), vinv), n - i, dst + i);
 }
 
 REMAPDP_TARGET_AVX512 inline void gelu_row_avx512(float* x, std::size_t n) {
