@@ -202,23 +202,18 @@ BENCHMARK(BM_GroupNormMish)
     ->Unit(benchmark::kMicrosecond);
 
 void BM_ConvInputRows(benchmark::State& state) {
-  const std::size_t channels = std::size_t(state.range(0));
-  const int length = int(state.range(1)), pad = 2;
-  const bool pairs = state.range(2) == 2;
-  if (pairs && !nn::weight_format_supported(nn::WeightFormat::kBF16Dot, cpu_features().best_isa())) {
-    return state.SkipWithError("no AVX512-BF16");
-  }
-  const std::vector<float> x = activation(channels, length);
-  const std::size_t stride = std::size_t(length + 2 * pad);
-  AlignedBuffer<float> rows(channels * stride);
-  AlignedBuffer<std::uint32_t> pair_rows(channels / 2 * stride);
-  AlignedBuffer<std::uint16_t> staging(channels * std::size_t(length));
+  const int channels = int(state.range(0)), length = int(state.range(1));
+  const auto format = static_cast<nn::WeightFormat>(state.range(2));
+  if (!nn::weight_format_supported(format, cpu_features().best_isa())) return state.SkipWithError("no AVX512-BF16");
+  const std::vector<float> x = activation(std::size_t(channels), length);
+  const std::vector<float> w(std::size_t(channels) * 16 * 5, 0.0f), bias(16, 0.0f);
+  const nn::PackedConv1d conv =
+      nn::PackedConv1d::conv(w.data(), bias.data(), 16, channels, 5, nn::Conv1dKind::kSame, format, length);
+  nn::Conv1dWorkspace workspace;
+  workspace.reserve(conv, length);
+  const nn::Conv1dRows rows = workspace.open(conv, length);
   for (auto _ : state) {
-    if (pairs) {
-      nn::conv1d_detail::pad_input_pairs(x.data(), channels, length, pad, stride, staging.data(), pair_rows.data());
-    } else {
-      nn::conv1d_detail::pad_input(x.data(), channels, length, pad, stride, rows.data());
-    }
+    rows.write(x.data(), std::size_t(channels), 0, std::size_t(channels));
     benchmark::ClobberMemory();
   }
 }
@@ -233,9 +228,9 @@ BENCHMARK(BM_ConvInputRows)
 // interleaved with the steps (untimed) so both see the same machine; limit_ms = weight bytes / that
 // bandwidth; best_ms, the fastest step (the machine is shared); best_over_limit, their ratio. With
 // one thread, the cpu_ counters repeat this in thread CPU time (both sides as they ran when scheduled).
-// Per step, on average: convolve_ms, the convolutions from dispatch to join (convolve_GB_per_s, the
-// weights they stream); transpose_ms, the caller's transpositions of their inputs; between_ms, the
-// rest (GroupNorm, Mish, FiLM, residual adds, copies), all serial on the caller's thread.
+// Per step, on average: convolve_ms, the convolutions from dispatch to join, their threads'
+// epilogues (GroupNorm, Mish, FiLM, residual adds, the next inputs' rows) included
+// (convolve_GB_per_s, the weights they stream); between_ms, the rest, serial on the caller's thread.
 void BM_UnetStep(benchmark::State& state) {
   const auto format = static_cast<nn::WeightFormat>(state.range(0));
   if (!nn::weight_format_supported(format, cpu_features().best_isa())) return state.SkipWithError("no AVX512-BF16");
@@ -279,11 +274,9 @@ void BM_UnetStep(benchmark::State& state) {
   state.counters["best_over_limit"] = step.wall / limit;
   unet->time_convolutions(nullptr);
   const double steps = double(state.iterations());
-  const double alone = phases.transpose_seconds + phases.convolve_seconds;
   state.counters["convolve_ms"] = 1e3 * phases.convolve_seconds / steps;
   state.counters["convolve_GB_per_s"] = bytes * steps / phases.convolve_seconds / 1e9;
-  state.counters["transpose_ms"] = 1e3 * phases.transpose_seconds / steps;
-  state.counters["between_ms"] = 1e3 * (steps_seconds - alone) / steps;
+  state.counters["between_ms"] = 1e3 * (steps_seconds - phases.convolve_seconds) / steps;
   if (pool.size() == 1) {
     const double cpu_limit = bytes / (kReadPassBytes / read.cpu);
     state.counters["cpu_read_GB_per_s"] = kReadPassBytes / read.cpu / 1e9;

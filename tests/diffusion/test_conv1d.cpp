@@ -2,10 +2,13 @@
 // bit-identity across ISAs, weight formats and thread counts.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <mutex>
 #include <random>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "../support/test_support.hpp"
@@ -237,11 +240,126 @@ TEST(Conv1d, AWorkspaceTimesItsCallsOnlyWhenAsked) {
   for (int call = 0; call < 3; ++call) conv1d(conv, c.x.data(), c.length, y.data(), workspace, pool);
   EXPECT_EQ(times.calls, 3u);
   EXPECT_GT(times.convolve_seconds, 0.0);
-  EXPECT_GE(times.transpose_seconds, 0.0);
   EXPECT_EQ(y, run(conv, c, 2));
   workspace.time_phases(nullptr);
   conv1d(conv, c.x.data(), c.length, y.data(), workspace, pool);
   EXPECT_EQ(times.calls, 3u);
+}
+
+struct Share {
+  std::size_t first, end;
+  bool operator<(const Share& o) const { return first < o.first; }
+};
+
+// Runs conv on c.x with an epilogue that records each share and copies what y holds in it then.
+std::vector<Share> run_with_epilogue(const PackedConv1d& conv, const Case& c, int threads, std::size_t align,
+                                     std::vector<float>& y, std::vector<float>& seen) {
+  ThreadPool pool(threads);
+  Conv1dWorkspace workspace;
+  workspace.reserve(conv, c.length);
+  workspace.open(conv, c.length).write(c.x.data(), std::size_t(c.in), 0, std::size_t(c.in));
+  const std::size_t out = std::size_t(c.out), length = std::size_t(conv.output_length(c.length));
+  y.assign(length * out, 0.0f);
+  seen.assign(y.size(), 0.0f);
+  std::mutex mutex;
+  std::vector<Share> shares;
+  conv1d(conv, workspace, y.data(), pool, align, [&](std::size_t first, std::size_t end) {
+    for (std::size_t l = 0; l < length; ++l) {
+      std::copy(y.begin() + l * out + first, y.begin() + l * out + end, seen.begin() + l * out + first);
+    }
+    std::lock_guard<std::mutex> lock(mutex);
+    shares.push_back({first, end});
+  });
+  std::sort(shares.begin(), shares.end());
+  return shares;
+}
+
+// Each thread finishes its own channels before the join: its shares tile the output in whole
+// multiples of the alignment, and each sees its channels computed. Where the aligned units do not
+// split evenly (8 units of 64 channels for 3 threads; 48 channels, 11 units of 3 blocks of 16, for
+// 2), the caller gets the whole output after the join.
+TEST(Conv1d, EpiloguesGetComputedChannelsInAlignedSharesThatTileTheOutput) {
+  const Case c = random_case(Conv1dKind::kSame, 40, 512, 5, 16, 21);
+  const PackedConv1d conv = pack(c, WeightFormat::kF32);
+  const std::vector<float> expected = run(conv, c, 1);
+  std::vector<float> y, seen;
+  for (auto [threads, align, shares_wanted] : {std::tuple{1, 64, 1}, std::tuple{2, 64, 2}, std::tuple{4, 64, 4},
+                                               std::tuple{3, 64, 1}, std::tuple{2, 48, 1}}) {
+    const std::vector<Share> shares = run_with_epilogue(conv, c, threads, std::size_t(align), y, seen);
+    ASSERT_EQ(shares.size(), std::size_t(shares_wanted)) << threads << " threads, align " << align;
+    for (std::size_t s = 0; s < shares.size(); ++s) {
+      EXPECT_EQ(shares[s].first, s == 0 ? 0 : shares[s - 1].end);
+      EXPECT_EQ(shares[s].first % std::size_t(align), 0u);
+    }
+    EXPECT_EQ(shares.back().end, 512u);
+    EXPECT_EQ(y, expected) << threads << " threads, align " << align;
+    EXPECT_EQ(seen, expected) << threads << " threads, align " << align;
+  }
+}
+
+// The U-Net's producers write the next input in pieces: two sources side by side (the up levels'
+// concatenation), by channel ranges; and a 1x1 residual reads the rows written for a kernel-5 conv.
+TEST(Conv1d, RowsWrittenInPiecesAndReadWithLessPaddingGiveTheWholeInputsResult) {
+  std::vector<WeightFormat> formats = {WeightFormat::kF32, WeightFormat::kBF16};
+  if (weight_format_supported(WeightFormat::kBF16Dot, cpu_features().best_isa())) {
+    formats.push_back(WeightFormat::kBF16Dot);
+  }
+  const int half = 24, length = 8;
+  const Case wide = random_case(Conv1dKind::kSame, 2 * half, 32, 5, length, 31);
+  const Case narrow = random_case(Conv1dKind::kSame, 2 * half, 32, 1, length, 32);
+  std::vector<float> left(std::size_t(half) * length), right(left.size());
+  for (int l = 0; l < length; ++l) {
+    for (int i = 0; i < half; ++i) {
+      left[std::size_t(l * half + i)] = wide.x[std::size_t(l * 2 * half + i)];
+      right[std::size_t(l * half + i)] = wide.x[std::size_t(l * 2 * half + half + i)];
+    }
+  }
+  Case narrow_on_wide_x = narrow;
+  narrow_on_wide_x.x = wide.x;
+  ThreadPool pool(2);
+  for (WeightFormat format : formats) {
+    const PackedConv1d k5 = pack(wide, format), k1 = pack(narrow_on_wide_x, format);
+    Conv1dWorkspace workspace;
+    workspace.reserve(k5, length);
+    const Conv1dRows rows = workspace.open(k5, length);
+    for (std::size_t first : {0, 10}) {
+      const std::size_t end = first == 0 ? 10 : std::size_t(half);
+      rows.write(left.data(), std::size_t(half), first, end);
+      rows.write(right.data(), std::size_t(half), first, end, std::size_t(half));
+    }
+    std::vector<float> y(std::size_t(length) * 32);
+    conv1d(k5, workspace, y.data(), pool);
+    EXPECT_EQ(y, run(k5, wide, 2)) << weight_format_name(format);
+    conv1d(k1, workspace, y.data(), pool);
+    EXPECT_EQ(y, run(k1, narrow_on_wide_x, 2)) << weight_format_name(format);
+  }
+}
+
+TEST(Conv1d, RefusesRowsThatAreNotItsInput) {
+  const Case c = random_case(Conv1dKind::kSame, 40, 32, 5, 8, 41);
+  const PackedConv1d conv = pack(c, WeightFormat::kF32);
+  const PackedConv1d wider = pack(random_case(Conv1dKind::kSame, 48, 32, 5, 8, 42), WeightFormat::kF32);
+  const PackedConv1d k1 = pack(random_case(Conv1dKind::kSame, 40, 32, 1, 8, 43), WeightFormat::kF32);
+  ThreadPool pool(1);
+  Conv1dWorkspace workspace;
+  workspace.reserve(wider, 8);
+  std::vector<float> y(8 * 32);
+  workspace.open(wider, 8);
+  EXPECT_THROW(conv1d(conv, workspace, y.data(), pool), Error);  // rows of 48 channels, not 40
+  workspace.open(k1, 8);
+  EXPECT_THROW(conv1d(conv, workspace, y.data(), pool), Error);  // padded by 0, not 2
+  const Conv1dRows rows = workspace.open(conv, 8);
+  EXPECT_THROW(rows.write(c.x.data(), 40, 0, 40, 8), Error);  // channels 8..48 of 40
+  Conv1dWorkspace unreserved;
+  EXPECT_THROW(unreserved.open(conv, 8), Error);
+  if (weight_format_supported(WeightFormat::kBF16Dot, cpu_features().best_isa())) {
+    const PackedConv1d dot = pack(c, WeightFormat::kBF16Dot);
+    Conv1dWorkspace pairs;
+    pairs.reserve(dot, 8);
+    const Conv1dRows pair_rows = pairs.open(dot, 8);
+    EXPECT_THROW(pair_rows.write(c.x.data(), 40, 1, 11), Error);  // from the middle of a pair
+    EXPECT_THROW(conv1d(conv, pairs, y.data(), pool), Error);      // f32 weights on bf16 pairs
+  }
 }
 
 TEST(Conv1d, RejectsKernelSizesItHasNoMicrokernelFor) {

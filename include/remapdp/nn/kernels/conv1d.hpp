@@ -267,83 +267,37 @@ inline int first_input(const PackedConv1d& conv, int first) {
 
 }  // namespace conv1d_detail
 
-// What the conv1d calls on a workspace spent, when it is asked to time them (benchmarks): the
-// caller's transposition of each input, alone, and each convolution proper, from its dispatch to
-// its join. Two clock reads per call more, on the caller's thread.
+// What the conv1d calls on a workspace spent, when it is asked to time them (benchmarks): each
+// convolution from its dispatch to its join, its threads' epilogues included. Two clock reads per
+// call more, on the caller's thread.
 struct Conv1dPhaseTimes {
-  double transpose_seconds = 0;
   double convolve_seconds = 0;
   std::size_t calls = 0;
 };
 
-// Scratch of a conv1d call: the channel-major, zero-padded copy of its input (for kBF16Dot, in
-// bf16 pairs of channels, and the position-major rounded rows they are transposed from).
-class Conv1dWorkspace {
- public:
-  // The following calls add their phases to `times` (nullptr, the default: not timed).
-  void time_phases(Conv1dPhaseTimes* times) { phase_times_ = times; }
-  Conv1dPhaseTimes* phase_times() const { return phase_times_; }
-
-  void reserve(const PackedConv1d& conv, int length) {
-    padded_.resize(std::max(padded_.size(), std::size_t(conv.in_channels()) * padded_length(conv, length)));
-    if (conv.format() == WeightFormat::kBF16Dot) {
-      pairs_.resize(std::max(pairs_.size(), pairs_size(conv, length)));
-      staging_.resize(std::max(staging_.size(), staging_size(conv, length)));
-    }
-  }
-  static std::size_t padded_length(const PackedConv1d& conv, int length) {
-    return std::size_t(length) + 2 * conv.padding();
-  }
-  float* padded(const PackedConv1d& conv, int length) {
-    require(padded_.size() >= std::size_t(conv.in_channels()) * padded_length(conv, length),
-            "Conv1dWorkspace: not reserved for ", conv.in_channels(), " channels x length ", length);
-    return padded_.data();
-  }
-  std::uint32_t* pairs(const PackedConv1d& conv, int length) {
-    require(pairs_.size() >= pairs_size(conv, length), "Conv1dWorkspace: not reserved for bf16 pairs of ",
-            conv.in_channels(), " channels x length ", length);
-    return pairs_.data();
-  }
-  std::uint16_t* staging(const PackedConv1d& conv, int length) {
-    require(staging_.size() >= staging_size(conv, length), "Conv1dWorkspace: not reserved for bf16 rows of ",
-            conv.in_channels(), " channels x length ", length);
-    return staging_.data();
-  }
-
- private:
-  static std::size_t pairs_size(const PackedConv1d& conv, int length) {
-    return std::size_t(conv.stored_in_channels() / 2) * padded_length(conv, length);
-  }
-  static std::size_t staging_size(const PackedConv1d& conv, int length) {
-    return std::size_t(conv.stored_in_channels()) * std::size_t(length);
-  }
-
-  AlignedBuffer<float> padded_;
-  AlignedBuffer<std::uint32_t> pairs_;
-  AlignedBuffer<std::uint16_t> staging_;  // the rounded input, [length][stored_in_channels]
-  Conv1dPhaseTimes* phase_times_ = nullptr;
-};
-
 namespace conv1d_detail {
 
-// x [length][in] -> rows [in][pad | length | pad] of float, or of bf16 channel pairs for kBF16Dot.
-inline void pad_input(const float* x, std::size_t in, int length, int pad, std::size_t stride, float* rows) {
-  for (std::size_t i = 0; i < in; ++i) {
-    float* row = rows + i * stride;
+// Channels [first, end) of x ([length][x_channels]) as rows at + first, ... of [pad | length | pad].
+inline void write_float_rows(const float* x, std::size_t x_channels, int length, std::size_t first, std::size_t end,
+                             std::size_t at, int pad, std::size_t stride, float* rows) {
+  for (std::size_t i = first; i < end; ++i) {
+    float* row = rows + (at + i) * stride;
     for (int p = 0; p < pad; ++p) row[p] = row[stride - 1 - p] = 0.0f;
-    for (int l = 0; l < length; ++l) row[pad + l] = x[std::size_t(l) * in + i];
+    for (int l = 0; l < length; ++l) row[pad + l] = x[std::size_t(l) * x_channels + i];
   }
 }
-// Each position's channels are rounded in one vector pass into `staging` ([length][pairs], as
-// the GEMMs round their activations; a zero completes an odd last pair), then transposed: rounding
-// channel by channel down the strided columns of x took 15 us of a 2048-channel call.
-inline void pad_input_pairs(const float* x, std::size_t in, int length, int pad, std::size_t stride,
-                            std::uint16_t* staging, std::uint32_t* rows) {
-  const std::size_t pairs = (in + 1) / 2;
+// The same as rows of bf16 channel pairs. Each position's channels are rounded in one vector pass
+// into `staging` ([length][2 pairs], as the GEMMs round their activations; a zero completes an odd
+// last pair), then transposed: rounding channel by channel down the strided columns of x took 15 us
+// of a 2048-channel call.
+inline void write_pair_rows(const float* x, std::size_t x_channels, int length, std::size_t first, std::size_t end,
+                            std::size_t at, int pad, std::size_t stride, std::size_t pairs, std::uint16_t* staging,
+                            std::uint32_t* rows) {
   for (int l = 0; l < length; ++l) {
-    kernels::round_row_to_bf16(x + std::size_t(l) * in, in, staging + std::size_t(l) * 2 * pairs);
+    kernels::round_row_to_bf16(x + std::size_t(l) * x_channels + first, end - first,
+                               staging + std::size_t(l) * 2 * pairs + at + first);
   }
-  for (std::size_t j = 0; j < pairs; ++j) {
+  for (std::size_t j = (at + first) / 2; j < (at + end + 1) / 2; ++j) {
     std::uint32_t* row = rows + j * stride;
     for (int p = 0; p < pad; ++p) row[p] = row[stride - 1 - p] = 0;
     for (int l = 0; l < length; ++l) {
@@ -352,6 +306,103 @@ inline void pad_input_pairs(const float* x, std::size_t in, int length, int pad,
     }
   }
 }
+
+}  // namespace conv1d_detail
+
+// A convolution's input as its microkernels read it: one row per input channel of [pad | length |
+// pad] floats, or per pair of channels of bf16 pairs for kBF16Dot. A view into a workspace's
+// buffers (Conv1dWorkspace::open); threads may write disjoint channel ranges of it at once.
+class Conv1dRows {
+ public:
+  int length() const { return length_; }
+  int pad() const { return pad_; }
+  std::size_t channels() const { return channels_; }
+  bool pairs() const { return pair_rows_ != nullptr; }
+  std::size_t stride() const { return std::size_t(length_) + 2 * std::size_t(pad_); }
+
+  // Channels [first, end) of x, a [length][x_channels] activation, as input channels [at + first,
+  // at + end). Bf16 pairs are written whole: at + first even, and end - first too unless at + end
+  // is the last channel.
+  void write(const float* x, std::size_t x_channels, std::size_t first, std::size_t end, std::size_t at = 0) const {
+    require(first <= end && end <= x_channels && at + end <= channels_, "Conv1dRows: channels [", first, ", ", end,
+            ") of ", x_channels, " at ", at, " do not fit ", channels_, " input channels");
+    if (!pairs()) {
+      return conv1d_detail::write_float_rows(x, x_channels, length_, first, end, at, pad_, stride(), float_rows_);
+    }
+    require((at + first) % 2 == 0 && ((end - first) % 2 == 0 || at + end == channels_),
+            "Conv1dRows: bf16 channel pairs are written whole, from an even channel");
+    conv1d_detail::write_pair_rows(x, x_channels, length_, first, end, at, pad_, stride(), (channels_ + 1) / 2,
+                                   staging_, pair_rows_);
+  }
+
+  // Row 0 as a convolution padded by `padding` <= pad() reads it: from its first padding column.
+  const float* float_rows(int padding) const { return float_rows_ + (pad_ - padding); }
+  const std::uint32_t* pair_rows(int padding) const { return pair_rows_ + (pad_ - padding); }
+
+ private:
+  friend class Conv1dWorkspace;
+  int length_ = 0, pad_ = 0;
+  std::size_t channels_ = 0;
+  float* float_rows_ = nullptr;
+  std::uint32_t* pair_rows_ = nullptr;
+  std::uint16_t* staging_ = nullptr;  // the rounded input, [length][2 pairs]
+};
+
+// Scratch of conv1d calls: the rows of the input they read, sized by reserve() for every
+// convolution and length the workspace will serve.
+class Conv1dWorkspace {
+ public:
+  // The following calls add their phases to `times` (nullptr, the default: not timed).
+  void time_phases(Conv1dPhaseTimes* times) { phase_times_ = times; }
+  Conv1dPhaseTimes* phase_times() const { return phase_times_; }
+
+  void reserve(const PackedConv1d& conv, int length) {
+    if (conv.format() == WeightFormat::kBF16Dot) {
+      pairs_.resize(std::max(pairs_.size(), std::size_t(conv.stored_in_channels() / 2) * padded_length(conv, length)));
+      staging_.resize(std::max(staging_.size(), std::size_t(conv.stored_in_channels()) * std::size_t(length)));
+    } else {
+      padded_.resize(std::max(padded_.size(), std::size_t(conv.in_channels()) * padded_length(conv, length)));
+    }
+  }
+
+  // The rows of `conv`'s input at `length`, to be written before conv1d reads them from here.
+  // The previous rows' view no longer holds.
+  Conv1dRows open(const PackedConv1d& conv, int length) {
+    require(length >= 1, "Conv1dWorkspace: input length must be positive, got ", length);
+    const bool pairs = conv.format() == WeightFormat::kBF16Dot;
+    const std::size_t padded = padded_length(conv, length);
+    const bool reserved = pairs ? pairs_.size() >= std::size_t(conv.stored_in_channels() / 2) * padded &&
+                                      staging_.size() >= std::size_t(conv.stored_in_channels()) * std::size_t(length)
+                                : padded_.size() >= std::size_t(conv.in_channels()) * padded;
+    require(reserved, "Conv1dWorkspace: not reserved for ", conv.in_channels(), " channels x length ", length,
+            pairs ? " in bf16 pairs" : "");
+    rows_ = Conv1dRows();
+    rows_.length_ = length;
+    rows_.pad_ = conv.padding();
+    rows_.channels_ = std::size_t(conv.in_channels());
+    if (pairs) {
+      rows_.pair_rows_ = pairs_.data();
+      rows_.staging_ = staging_.data();
+    } else {
+      rows_.float_rows_ = padded_.data();
+    }
+    return rows_;
+  }
+  const Conv1dRows& rows() const { return rows_; }
+
+ private:
+  static std::size_t padded_length(const PackedConv1d& conv, int length) {
+    return std::size_t(length) + 2 * std::size_t(conv.padding());
+  }
+
+  AlignedBuffer<float> padded_;
+  AlignedBuffer<std::uint32_t> pairs_;
+  AlignedBuffer<std::uint16_t> staging_;
+  Conv1dRows rows_;
+  Conv1dPhaseTimes* phase_times_ = nullptr;
+};
+
+namespace conv1d_detail {
 
 // One dot microkernel call (the format is only constructed where AVX512-BF16 runs).
 inline void run_dot(const PackedConv1d& conv, int chunk, int count, int block, const std::uint32_t* x,
@@ -364,71 +415,115 @@ inline void run_dot(const PackedConv1d& conv, int chunk, int count, int block, c
 #endif
 }
 
-}  // namespace conv1d_detail
+// Groups a thread's share is counted in so that it holds whole multiples of `align` output
+// channels, or 0 where the epilogue had better run after the join: where no whole groups make
+// such a multiple, or where so coarse a unit leaves the threads' shares unequal (fused only when
+// the units split evenly or each thread gets 8 or more, within an eighth of each other).
+inline std::size_t epilogue_unit(const PackedConv1d& conv, std::size_t align, std::size_t threads) {
+  const std::size_t group_channels = std::size_t(conv.interleave()) * kLanes;
+  if (align <= group_channels) return group_channels % align == 0 ? 1 : 0;
+  if (align % group_channels != 0) return 0;
+  const std::size_t unit = align / group_channels;
+  const std::size_t units = (std::size_t(conv.groups()) + unit - 1) / unit;
+  return units % threads == 0 || units >= 8 * threads ? unit : 0;
+}
 
-// y[l][o] = bias[o] + conv(x)[l][o]; x is [length][in_channels], y [output_length][out_channels].
-// `isa` is for tests; every ISA gives the same bits.
-inline void conv1d(const PackedConv1d& conv, const float* x, int length, float* y, Conv1dWorkspace& workspace,
-                   ThreadPool& pool, Isa isa = cpu_features().best_isa()) {
-  using namespace conv1d_detail;
-  const std::size_t in = std::size_t(conv.in_channels());
-  const std::size_t out = std::size_t(conv.out_channels());
-  const std::size_t stride = Conv1dWorkspace::padded_length(conv, length);
-  const int pad = conv.padding();
+// Blocks [begin, end) of conv at every output position into y, each block's outputs + bias.
+inline void convolve_blocks(const PackedConv1d& conv, const Conv1dRows& rows, std::size_t begin, std::size_t end,
+                            float* y, Isa isa) {
   const bool dot = conv.format() == WeightFormat::kBF16Dot;
-  require(!dot || isa == Isa::kAvx512, "conv1d: bf16-dot weights run on the avx512 ISA only, not ", isa_name(isa));
-  float* padded = dot ? nullptr : workspace.padded(conv, length);
-  std::uint32_t* pairs = dot ? workspace.pairs(conv, length) : nullptr;
-  using Clock = std::chrono::steady_clock;
-  Conv1dPhaseTimes* times = workspace.phase_times();
-  const Clock::time_point start = times != nullptr ? Clock::now() : Clock::time_point{};
-  if (dot) {
-    pad_input_pairs(x, in, length, pad, stride, workspace.staging(conv, length), pairs);
-  } else {
-    pad_input(x, in, length, pad, stride, padded);
-  }
-  const std::size_t in_pairs = std::size_t(conv.stored_in_channels() / 2);
-  const int out_length = conv.output_length(length);
   const bool bf16 = conv.format() == WeightFormat::kBF16;
+  const std::size_t out = std::size_t(conv.out_channels());
   const std::size_t group = std::size_t(conv.interleave());
-  const std::size_t blocks = std::size_t(conv.blocks());
-  const Clock::time_point dispatch = times != nullptr ? Clock::now() : Clock::time_point{};
-  // Threads get whole groups; a call runs up to `group` blocks of one group side by side.
-  pool.parallel_for(std::size_t(conv.groups()), [&](std::size_t begin, std::size_t end) {
-    alignas(64) float acc[16 * kLanes];
-    for (int first = 0; first < out_length;) {
-      const int chunk = chunk_at(isa, first, out_length);
-      const std::size_t side = std::min<std::size_t>(std::size_t(blocks_per_call(isa, chunk)), group);
-      const std::size_t first_row = std::size_t(first_input(conv, first));
-      for (std::size_t b = begin * group; b < std::min(blocks, end * group);) {
-        const bool side_by_side = b + side <= std::min(blocks, end * group) && b % side == 0;
-        const std::size_t count = side_by_side ? side : 1;
-        if (dot) {
-          run_dot(conv, chunk, int(count), int(b), pairs + first_row, in_pairs, stride, acc);
-        } else {
-          const Microkernel kernel = bf16 ? pick<std::uint16_t>(conv, isa, chunk, int(count))
-                                          : pick<float>(conv, isa, chunk, int(count));
-          kernel(conv.block_weights(int(b)), group, padded + first_row, in, stride, acc);
-        }
-        for (std::size_t n = 0; n < count; ++n, ++b) {
-          const std::size_t o0 = b * kLanes;
-          const std::size_t lanes = std::min<std::size_t>(kLanes, out - o0);
-          for (int c = 0; c < chunk; ++c) {
-            float* row = y + std::size_t(first + c) * out + o0;
-            const float* sum = acc + (n * chunk + c) * kLanes;
-            for (std::size_t lane = 0; lane < lanes; ++lane) row[lane] = sum[lane] + conv.bias()[o0 + lane];
-          }
+  const std::size_t stride = rows.stride();
+  const std::size_t in_pairs = std::size_t(conv.stored_in_channels() / 2);
+  const int out_length = conv.output_length(rows.length());
+  alignas(64) float acc[16 * kLanes];
+  for (int first = 0; first < out_length;) {
+    const int chunk = chunk_at(isa, first, out_length);
+    const std::size_t side = std::min<std::size_t>(std::size_t(blocks_per_call(isa, chunk)), group);
+    const std::size_t first_row = std::size_t(first_input(conv, first));
+    for (std::size_t b = begin; b < end;) {
+      const bool side_by_side = b + side <= end && b % side == 0;
+      const std::size_t count = side_by_side ? side : 1;
+      if (dot) {
+        run_dot(conv, chunk, int(count), int(b), rows.pair_rows(conv.padding()) + first_row, in_pairs, stride, acc);
+      } else {
+        const Microkernel kernel =
+            bf16 ? pick<std::uint16_t>(conv, isa, chunk, int(count)) : pick<float>(conv, isa, chunk, int(count));
+        kernel(conv.block_weights(int(b)), group, rows.float_rows(conv.padding()) + first_row,
+               std::size_t(conv.in_channels()), stride, acc);
+      }
+      for (std::size_t n = 0; n < count; ++n, ++b) {
+        const std::size_t o0 = b * kLanes;
+        const std::size_t lanes = std::min<std::size_t>(kLanes, out - o0);
+        for (int c = 0; c < chunk; ++c) {
+          float* row = y + std::size_t(first + c) * out + o0;
+          const float* sum = acc + (n * chunk + c) * kLanes;
+          for (std::size_t lane = 0; lane < lanes; ++lane) row[lane] = sum[lane] + conv.bias()[o0 + lane];
         }
       }
-      first += chunk;
     }
+    first += chunk;
+  }
+}
+
+}  // namespace conv1d_detail
+
+// y[l][o] = bias[o] + conv(x)[l][o] for the x whose rows `input` holds (written into its open()
+// view); y is [output_length][out_channels]. Before the join, each thread calls epilogue(first,
+// end) on the output channels it computed: disjoint ranges covering [0, out_channels), each whole
+// multiples of `align` channels (the last may end at out_channels), so that a thread can normalise,
+// activate and lay out the next convolution's input from what its own cache holds. Where the
+// blocks do not split into such shares evenly enough (conv1d_detail::epilogue_unit), the caller
+// runs epilogue(0, out_channels) after the join instead. `isa` is for tests; every ISA gives the
+// same bits, as does every thread count.
+template <typename Epilogue>
+void conv1d(const PackedConv1d& conv, const Conv1dWorkspace& input, float* y, ThreadPool& pool, std::size_t align,
+            Epilogue&& epilogue, Isa isa = cpu_features().best_isa()) {
+  using namespace conv1d_detail;
+  const Conv1dRows& rows = input.rows();
+  const bool dot = conv.format() == WeightFormat::kBF16Dot;
+  require(!dot || isa == Isa::kAvx512, "conv1d: bf16-dot weights run on the avx512 ISA only, not ", isa_name(isa));
+  require(rows.channels() == std::size_t(conv.in_channels()) && rows.pairs() == dot && rows.pad() >= conv.padding(),
+          "conv1d: the workspace holds rows of ", rows.channels(), " channels", rows.pairs() ? " in bf16 pairs" : "",
+          " padded by ", rows.pad(), ", not this convolution's input (", conv.in_channels(), " channels",
+          dot ? " in bf16 pairs" : "", ", padding ", conv.padding(), ")");
+  require(align >= 1, "conv1d: epilogue channel alignment must be positive");
+  const std::size_t out = std::size_t(conv.out_channels());
+  const std::size_t group = std::size_t(conv.interleave());
+  const std::size_t blocks = std::size_t(conv.blocks()), groups = std::size_t(conv.groups());
+  const std::size_t fused_unit = epilogue_unit(conv, align, std::size_t(pool.size()));
+  const std::size_t unit = fused_unit != 0 ? fused_unit : 1;
+  using Clock = std::chrono::steady_clock;
+  Conv1dPhaseTimes* times = input.phase_times();
+  const Clock::time_point dispatch = times != nullptr ? Clock::now() : Clock::time_point{};
+  // Threads get whole units of groups; a microkernel call runs up to `group` blocks of one group
+  // side by side.
+  pool.parallel_for((groups + unit - 1) / unit, [&](std::size_t begin, std::size_t end) {
+    const std::size_t first_group = begin * unit, end_group = std::min(groups, end * unit);
+    convolve_blocks(conv, rows, first_group * group, std::min(blocks, end_group * group), y, isa);
+    if (fused_unit != 0) epilogue(first_group * group * kLanes, std::min(out, end_group * group * kLanes));
   });
+  if (fused_unit == 0) epilogue(std::size_t{0}, out);
   if (times != nullptr) {
-    const Clock::time_point joined = Clock::now();
-    times->transpose_seconds += std::chrono::duration<double>(dispatch - start).count();
-    times->convolve_seconds += std::chrono::duration<double>(joined - dispatch).count();
+    times->convolve_seconds += std::chrono::duration<double>(Clock::now() - dispatch).count();
     ++times->calls;
   }
+}
+
+// The same, nothing done before the join.
+inline void conv1d(const PackedConv1d& conv, const Conv1dWorkspace& input, float* y, ThreadPool& pool,
+                   Isa isa = cpu_features().best_isa()) {
+  conv1d(conv, input, y, pool, 1, [](std::size_t, std::size_t) {}, isa);
+}
+
+// y = conv(x), x [length][in_channels]: its rows written into `workspace` on the caller's thread.
+inline void conv1d(const PackedConv1d& conv, const float* x, int length, float* y, Conv1dWorkspace& workspace,
+                   ThreadPool& pool, Isa isa = cpu_features().best_isa()) {
+  const std::size_t in = std::size_t(conv.in_channels());
+  workspace.open(conv, length).write(x, in, 0, in);
+  conv1d(conv, workspace, y, pool, isa);
 }
 
 }  // namespace remapdp::nn

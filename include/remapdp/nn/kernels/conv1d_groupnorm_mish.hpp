@@ -84,21 +84,22 @@ REMAPDP_TARGET_AVX2 REMAPDP_CONV1D_INLINE __m256 mish_avx2(__m256 x) {
   return _mm256_mul_ps(x, _mm256_div_ps(n, _mm256_add_ps(n, _mm256_set1_ps(2.0f))));
 }
 
-// y = Mish(x * scale[c] + shift[c]) over rows of `channels` (a multiple of the vector width).
-REMAPDP_TARGET_AVX512 inline void scale_shift_mish_avx512(float* x, std::size_t rows, std::size_t channels,
-                                                          const float* scale, const float* shift) {
-  for (std::size_t r = 0; r < rows; ++r, x += channels) {
-    for (std::size_t c = 0; c < channels; c += 16) {
+// x[r][c] = Mish(x[r][c] * scale[c] + shift[c]) for the first `width` channels (a multiple of
+// the vector width) of `rows` rows, `stride` apart.
+REMAPDP_TARGET_AVX512 inline void scale_shift_mish_avx512(float* x, std::size_t rows, std::size_t stride,
+                                                          std::size_t width, const float* scale, const float* shift) {
+  for (std::size_t r = 0; r < rows; ++r, x += stride) {
+    for (std::size_t c = 0; c < width; c += 16) {
       const __m512 v = _mm512_add_ps(_mm512_mul_ps(_mm512_loadu_ps(x + c), _mm512_loadu_ps(scale + c)),
                                      _mm512_loadu_ps(shift + c));
       _mm512_storeu_ps(x + c, mish_avx512(v));
     }
   }
 }
-REMAPDP_TARGET_AVX2 inline void scale_shift_mish_avx2(float* x, std::size_t rows, std::size_t channels,
-                                                     const float* scale, const float* shift) {
-  for (std::size_t r = 0; r < rows; ++r, x += channels) {
-    for (std::size_t c = 0; c < channels; c += 8) {
+REMAPDP_TARGET_AVX2 inline void scale_shift_mish_avx2(float* x, std::size_t rows, std::size_t stride,
+                                                     std::size_t width, const float* scale, const float* shift) {
+  for (std::size_t r = 0; r < rows; ++r, x += stride) {
+    for (std::size_t c = 0; c < width; c += 8) {
       const __m256 v = _mm256_add_ps(_mm256_mul_ps(_mm256_loadu_ps(x + c), _mm256_loadu_ps(scale + c)),
                                      _mm256_loadu_ps(shift + c));
       _mm256_storeu_ps(x + c, mish_avx2(v));
@@ -108,10 +109,10 @@ REMAPDP_TARGET_AVX2 inline void scale_shift_mish_avx2(float* x, std::size_t rows
 
 #endif  // REMAPDP_X86
 
-inline void scale_shift_mish_scalar(float* x, std::size_t rows, std::size_t channels, const float* scale,
-                                    const float* shift) {
-  for (std::size_t r = 0; r < rows; ++r, x += channels) {
-    for (std::size_t c = 0; c < channels; ++c) {
+inline void scale_shift_mish_scalar(float* x, std::size_t rows, std::size_t stride, std::size_t width,
+                                    const float* scale, const float* shift) {
+  for (std::size_t r = 0; r < rows; ++r, x += stride) {
+    for (std::size_t c = 0; c < width; ++c) {
       const float v = x[c] * scale[c];
       x[c] = mish_scalar(v + shift[c]);
     }
@@ -125,18 +126,23 @@ inline void mish(float* x, std::size_t n) {
   for (std::size_t i = 0; i < n; ++i) x[i] = conv1d_detail::mish_scalar(x[i]);
 }
 
-// GroupNorm(groups, eps, affine gamma/beta) then Mish, in place on x [length][channels].
-// Statistics in double; the affine step as PyTorch's kernel does it: x * (rstd gamma) + (beta -
-// rstd gamma mean). `scale` and `shift` are caller-owned scratch of `channels` floats.
+// GroupNorm(groups, eps, affine gamma/beta) then Mish, in place on the channels [first, end) of x
+// [length][channels], whole groups. Statistics in double; the affine step as PyTorch's kernel does
+// it: x * (rstd gamma) + (beta - rstd gamma mean). `scale` and `shift` are caller-owned scratch of
+// `channels` floats, of which the call writes [first, end): threads may run disjoint ranges.
+// A range a multiple of 16 channels wide (as conv1d's epilogue ranges are where the row is) takes
+// the whole row's vector path, so its bits do not depend on how the row was cut.
 inline void group_norm_mish(float* x, std::size_t length, std::size_t channels, std::size_t groups, float eps,
-                            const float* gamma, const float* beta, float* scale, float* shift,
-                            Isa isa = cpu_features().best_isa()) {
+                            const float* gamma, const float* beta, float* scale, float* shift, std::size_t first,
+                            std::size_t end, Isa isa = cpu_features().best_isa()) {
   const std::size_t width = channels / groups;
+  require(first <= end && end <= channels && first % width == 0 && end % width == 0,
+          "group_norm_mish: channels [", first, ", ", end, ") are not whole groups of ", width);
   const double count = double(length * width);
-  for (std::size_t g = 0; g < groups; ++g) {
-    const float* first = x + g * width;
-    const double mean = conv1d_detail::group_sum(first, length, channels, width, [](double v) { return v; }) / count;
-    const double squares = conv1d_detail::group_sum(first, length, channels, width, [mean](double v) {
+  for (std::size_t g = first / width; g < end / width; ++g) {
+    const float* group = x + g * width;
+    const double mean = conv1d_detail::group_sum(group, length, channels, width, [](double v) { return v; }) / count;
+    const double squares = conv1d_detail::group_sum(group, length, channels, width, [mean](double v) {
       const double d = v - mean;
       return d * d;
     });
@@ -146,12 +152,25 @@ inline void group_norm_mish(float* x, std::size_t length, std::size_t channels, 
       shift[c] = beta[c] - scale[c] * float(mean);
     }
   }
-#if defined(REMAPDP_X86)
   using namespace conv1d_detail;
-  if (isa == Isa::kAvx512 && channels % 16 == 0) return scale_shift_mish_avx512(x, length, channels, scale, shift);
-  if (isa != Isa::kScalar && channels % 8 == 0) return scale_shift_mish_avx2(x, length, channels, scale, shift);
+  const std::size_t n = end - first;
+#if defined(REMAPDP_X86)
+  if (isa == Isa::kAvx512 && channels % 16 == 0 && n % 16 == 0) {
+    return scale_shift_mish_avx512(x + first, length, channels, n, scale + first, shift + first);
+  }
+  if (isa != Isa::kScalar && channels % 8 == 0 && n % 8 == 0) {
+    return scale_shift_mish_avx2(x + first, length, channels, n, scale + first, shift + first);
+  }
 #endif
-  conv1d_detail::scale_shift_mish_scalar(x, length, channels, scale, shift);
+  (void)isa;
+  scale_shift_mish_scalar(x + first, length, channels, n, scale + first, shift + first);
+}
+
+// The same over every channel.
+inline void group_norm_mish(float* x, std::size_t length, std::size_t channels, std::size_t groups, float eps,
+                            const float* gamma, const float* beta, float* scale, float* shift,
+                            Isa isa = cpu_features().best_isa()) {
+  group_norm_mish(x, length, channels, groups, eps, gamma, beta, scale, shift, 0, channels, isa);
 }
 
 }  // namespace remapdp::nn
