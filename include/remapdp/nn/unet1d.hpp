@@ -11,6 +11,11 @@
 // Activations are position-major [length][channels], the layout of the (horizon, action_dim) input.
 // Convolutions run in the requested WeightFormat: kBF16Dot rounds each conv's input to bf16 too,
 // which a step needs: widening bf16 weights costs as much arithmetic as the f32 multiply itself.
+//
+// Each convolution's threads finish the channels they computed before the join: GroupNorm + Mish,
+// FiLM, the residual add and the next convolution's input rows (conv1d's epilogue), so a step has
+// no serial work between its convolutions and no thread reads what another core just wrote. Two
+// workspaces alternate: one holds the rows a convolution reads while its threads write the next's.
 #pragma once
 
 #include <algorithm>
@@ -141,14 +146,16 @@ class ConditionalUnet1D {
     std::copy(cond, cond + config_.global_cond_dim, mish_cond_.begin());
     mish(mish_cond_.data(), mish_cond_.size());
     for_each_block([&](const ResidualBlock& b) {
-      conv1d(b.film_global, mish_cond_.data(), 1, film_global_.data() + b.film_offset, conv_ws_, pool_);
+      conv1d(b.film_global, mish_cond_.data(), 1, film_global_.data() + b.film_offset, conv_ws_[0], pool_);
     });
     has_condition_ = true;
   }
 
   // The convolutions of the following calls add their phases to `times` (nullptr: not timed);
   // for benchmarks.
-  void time_convolutions(Conv1dPhaseTimes* times) { conv_ws_.time_phases(times); }
+  void time_convolutions(Conv1dPhaseTimes* times) {
+    for (Conv1dWorkspace& ws : conv_ws_) ws.time_phases(times);
+  }
 
   // eps = U-Net(x, timestep); x and eps are [horizon][input_dim] row-major. Does not allocate.
   void predict_noise(const float* x, int timestep, float* eps) {
@@ -159,37 +166,35 @@ class ConditionalUnet1D {
     for (std::size_t j = 0; j < film_width_; ++j) film_now_[j] = step[j] + film_global_[j];
 
     int length = config_.horizon;
+    current_ = 0;
+    conv_ws_[0].open(down_.front().first.conv0, length).write(x, std::size_t(config_.input_dim), 0,
+                                                           std::size_t(config_.input_dim));
     float* cur = act_[0].data();
-    std::copy(x, x + std::size_t(length) * config_.input_dim, cur);
     for (std::size_t d = 0; d < down_.size(); ++d) {
-      run_block(down_[d].first, cur, length, act_[1].data());
-      run_block(down_[d].second, act_[1].data(), length, skips_[d].data());
-      if (d + 1 < down_.size()) {
-        conv1d(down_[d].resample, skips_[d].data(), length, cur, conv_ws_, pool_);
+      const bool last = d + 1 == down_.size();
+      run_block(down_[d].first, d == 0 ? x : cur, length, act_[1].data(), {&down_[d].second.conv0});
+      run_block(down_[d].second, act_[1].data(), length, skips_[d].data(),
+                {last ? &mid_[0].conv0 : &down_[d].resample});
+      if (!last) {
+        run_resample(down_[d].resample, length, cur, {&down_[d + 1].first.conv0});
         length /= 2;
-      } else {
-        std::copy(skips_[d].begin(), skips_[d].begin() + std::size_t(length) * down_[d].second.out, cur);
       }
     }
-    run_block(mid_[0], cur, length, act_[1].data());
-    run_block(mid_[1], act_[1].data(), length, cur);
+    run_block(mid_[0], skips_.back().data(), length, act_[1].data(), {&mid_[1].conv0});
+    run_block(mid_[1], act_[1].data(), length, cur, up_input(0));
     for (std::size_t u = 0; u < up_.size(); ++u) {
       const ResidualBlock& first = up_[u].first;
-      const float* skip = skips_[down_.size() - 1 - u].data();
-      const std::size_t half = std::size_t(first.in / 2);
-      for (int l = 0; l < length; ++l) {  // torch.cat((x, skip), dim=1): channels [x | skip]
-        std::copy(cur + l * half, cur + (l + 1) * half, act_[2].data() + 2 * half * l);
-        std::copy(skip + l * half, skip + (l + 1) * half, act_[2].data() + 2 * half * l + half);
-      }
-      run_block(first, act_[2].data(), length, act_[1].data());
-      run_block(up_[u].second, act_[1].data(), length, act_[3].data());
-      conv1d(up_[u].resample, act_[3].data(), length, cur, conv_ws_, pool_);
+      run_block(first, first.in == first.out ? concatenate(cur, skip_of(u), length, first.in / 2) : nullptr, length,
+                act_[1].data(), {&up_[u].second.conv0});
+      run_block(up_[u].second, act_[1].data(), length, act_[3].data(), {&up_[u].resample});
+      run_resample(up_[u].resample, length, cur, up_input(u + 1));
       length *= 2;
     }
-    conv1d(final_block_, cur, length, act_[1].data(), conv_ws_, pool_);
     // QUIRK (published): final_conv's Conv1dBlock keeps its default 8 groups, whatever n_groups says.
-    conv_group_norm_mish(act_[1].data(), length, final_norm_, kFinalConvGroups);
-    conv1d(final_conv_, act_[1].data(), length, eps, conv_ws_, pool_);
+    const Conv1dRows final_rows = conv_ws_[1 - current_].open(final_conv_, length);
+    convolve(final_block_, act_[1].data(), {&final_norm_, kFinalConvGroups, nullptr, nullptr, &final_rows, nullptr});
+    current_ = 1 - current_;
+    conv1d(final_conv_, conv_ws_[current_], eps, pool_);
   }
 
  private:
@@ -285,7 +290,9 @@ class ConditionalUnet1D {
     return b;
   }
 
-  void reserve(const PackedConv1d& conv, int length) { conv_ws_.reserve(conv, length); }
+  void reserve(const PackedConv1d& conv, int length) {
+    for (Conv1dWorkspace& ws : conv_ws_) ws.reserve(conv, length);
+  }
 
   template <typename Fn>
   void for_each_block(Fn&& fn) const {
@@ -364,34 +371,93 @@ class ConditionalUnet1D {
     return PackedConv1d::linear(w.data, b.data, out, in, load.format, length, 0, load.pool);
   }
 
-  void conv_group_norm_mish(float* h, int length, const GroupNorm& norm, int groups) {
-    group_norm_mish(h, std::size_t(length), norm.gamma.size(), std::size_t(groups), 1e-5f, norm.gamma.data(),
-                    norm.beta.data(), norm_scale_.data(), norm_shift_.data());
+  // The convolution a block's output feeds, and where that input's channels come from: [0, out)
+  // the output, then [out, 2 out) `skip` when set (the up levels' torch.cat((x, skip), dim=1)).
+  struct NextInput {
+    const PackedConv1d* conv;
+    const float* skip = nullptr;
+  };
+  // The input of up level u's first block (past the last: final_conv's first convolution).
+  NextInput up_input(std::size_t u) const {
+    if (u == up_.size()) return {&final_block_};
+    return {&up_[u].first.conv0, skip_of(u)};
+  }
+  const float* skip_of(std::size_t u) const { return skips_[down_.size() - 1 - u].data(); }
+
+  // torch.cat((x, skip), dim=1) in float into act_[2]: only an identity residual reads it (the
+  // convolutions read the rows their producers' epilogues wrote).
+  float* concatenate(const float* x, const float* skip, int length, int half) {
+    float* both = act_[2].data();
+    for (std::size_t l = 0; l < std::size_t(length); ++l) {
+      std::copy(x + l * half, x + (l + 1) * half, both + 2 * half * l);
+      std::copy(skip + l * half, skip + (l + 1) * half, both + 2 * half * l + half);
+    }
+    return both;
   }
 
-  // y = block(x); y must not alias x. Uses act_[4] and act_[5].
-  void run_block(const ResidualBlock& b, const float* x, int length, float* y) {
-    const std::size_t out = std::size_t(b.out);
-    const std::size_t n = std::size_t(length) * out;
-    float* h = act_[4].data();
-    conv1d(b.conv0, x, length, h, conv_ws_, pool_);
-    conv_group_norm_mish(h, length, b.norm0, config_.n_groups);
-    const float* film = film_now_.data() + b.film_offset;
-    for (float* row = h; row != h + n; row += out) {
-      if (config_.cond_predict_scale) {
-        for (std::size_t c = 0; c < out; ++c) row[c] = film[c] * row[c] + film[out + c];
-      } else {
-        for (std::size_t c = 0; c < out; ++c) row[c] += film[c];
+  // What a convolution's threads do to the channels they computed, in this order; each part is
+  // skipped when null.
+  struct Epilogue {
+    const GroupNorm* norm;
+    int groups;              // of norm
+    const float* film;       // [scale (out) |] shift (out)
+    const float* residual;   // added, [length][out]
+    const Conv1dRows* rows;  // the next convolution's input, written from the result
+    const float* skip;       // the rest of that input (NextInput::skip)
+  };
+
+  // y = conv(the current workspace's rows), then `e` on each thread's channels.
+  void convolve(const PackedConv1d& conv, float* y, const Epilogue& e) {
+    const Conv1dWorkspace& input = conv_ws_[current_];
+    const std::size_t out = std::size_t(conv.out_channels());
+    const std::size_t length = std::size_t(conv.output_length(input.rows().length()));
+    const std::size_t align = e.norm != nullptr ? out / std::size_t(e.groups) : 1;
+    conv1d(conv, input, y, pool_, align, [&](std::size_t first, std::size_t end) {
+      if (e.norm != nullptr) {
+        group_norm_mish(y, length, out, std::size_t(e.groups), 1e-5f, e.norm->gamma.data(), e.norm->beta.data(),
+                        norm_scale_.data(), norm_shift_.data(), first, end);
       }
-    }
-    conv1d(b.conv1, h, length, y, conv_ws_, pool_);
-    conv_group_norm_mish(y, length, b.norm1, config_.n_groups);
+      for (std::size_t l = 0; l < length; ++l) {
+        float* row = y + l * out;
+        if (e.film != nullptr && config_.cond_predict_scale) {
+          for (std::size_t c = first; c < end; ++c) row[c] = e.film[c] * row[c] + e.film[out + c];
+        } else if (e.film != nullptr) {
+          for (std::size_t c = first; c < end; ++c) row[c] += e.film[c];
+        }
+        if (e.residual != nullptr) {
+          for (std::size_t c = first; c < end; ++c) row[c] += e.residual[l * out + c];
+        }
+      }
+      if (e.rows != nullptr) {
+        e.rows->write(y, out, first, end);
+        if (e.skip != nullptr) e.rows->write(e.skip, out, first, end, out);
+      }
+    });
+  }
+
+  // y = block(x), from x's rows for b.conv0 in the current workspace, leaving next's input rows
+  // there; x itself is read only by an identity residual. y must not alias x. Uses act_[4], act_[5].
+  void run_block(const ResidualBlock& b, const float* x, int length, float* y, const NextInput& next) {
+    float* h = act_[4].data();
+    const Conv1dRows h_rows = conv_ws_[1 - current_].open(b.conv1, length);
+    convolve(b.conv0, h, {&b.norm0, config_.n_groups, film_now_.data() + b.film_offset, nullptr, &h_rows, nullptr});
     const float* residual = x;
     if (b.in != b.out) {
-      conv1d(b.residual, x, length, act_[5].data(), conv_ws_, pool_);
+      conv1d(b.residual, conv_ws_[current_], act_[5].data(), pool_);  // reads conv0's rows, padded more
       residual = act_[5].data();
     }
-    for (std::size_t j = 0; j < n; ++j) y[j] += residual[j];
+    const Conv1dRows next_rows = conv_ws_[current_].open(*next.conv, length);
+    current_ = 1 - current_;
+    convolve(b.conv1, y, {&b.norm1, config_.n_groups, nullptr, residual, &next_rows, next.skip});
+    current_ = 1 - current_;
+  }
+
+  // y = resample(x) from x's rows in the current workspace; then the other one, holding next's
+  // input rows, is current.
+  void run_resample(const PackedConv1d& conv, int length, float* y, const NextInput& next) {
+    const Conv1dRows rows = conv_ws_[1 - current_].open(*next.conv, conv.output_length(length));
+    convolve(conv, y, {nullptr, 0, nullptr, nullptr, &rows, next.skip});
+    current_ = 1 - current_;
   }
 
   UnetConfig config_;
@@ -410,7 +476,8 @@ class ConditionalUnet1D {
   AlignedBuffer<float> mish_cond_;
   bool has_condition_ = false;
 
-  Conv1dWorkspace conv_ws_;
+  Conv1dWorkspace conv_ws_[2];
+  int current_ = 0;  // the workspace holding the rows the next convolution reads
   AlignedBuffer<float> act_[6];
   std::vector<AlignedBuffer<float>> skips_;
   AlignedBuffer<float> norm_scale_, norm_shift_;
