@@ -112,6 +112,29 @@ TEST(Layers, SoftmaxToBf16IsSoftmaxThenRounding) {
   }
 }
 
+// A row is rounded alike wherever it is cut: each value's bits, denormals included, do not depend
+// on whether it falls in the 32-value pass or the tail, and nothing past the completing zero of
+// an odd row is written.
+TEST(Layers, RoundingARowToBf16DoesNotDependOnWhereTheRowIsCut) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> dist(-4.0f, 4.0f);
+  std::vector<float> x(70);
+  std::generate(x.begin(), x.end(), [&] { return dist(rng); });
+  for (std::size_t i = 3; i < x.size(); i += 7) x[i] = 1e-40f;  // denormal
+  std::vector<std::uint16_t> whole(x.size());
+  kernels::round_row_to_bf16(x.data(), x.size(), whole.data());
+  for (std::size_t first = 0; first < x.size(); ++first) {
+    for (std::size_t n = 1; first + n <= x.size(); ++n) {
+      std::vector<std::uint16_t> got(n + 2, 0xffff);
+      kernels::round_row_to_bf16(x.data() + first, n, got.data());
+      const std::vector<std::uint16_t> want(whole.begin() + first, whole.begin() + first + n);
+      EXPECT_EQ(std::vector<std::uint16_t>(got.begin(), got.begin() + n), want) << "from " << first << ", " << n;
+      EXPECT_EQ(got[n], n % 2 != 0 ? 0 : 0xffff) << "from " << first << ", " << n;
+      EXPECT_EQ(got[n + 1], 0xffff) << "from " << first << ", " << n;
+    }
+  }
+}
+
 // out = proj(attention(qkv(x))) through our layers.
 Tensor attend(const Golden& x, const Linear& qkv, const Linear& proj, std::size_t heads, ThreadPool* pool) {
   const std::size_t tokens = x.shape[0];
