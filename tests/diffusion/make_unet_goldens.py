@@ -25,6 +25,11 @@ SIZES = {
     # n_groups 4: the final Conv1dBlock keeps Diffusion Policy's default 8 groups regardless.
     "small_groups4": dict(horizon=16, unet=dict(input_dim=4, global_cond_dim=9, step_embed_dim=8, down_dims=[16, 24],
                                                 kernel_size=5, n_groups=4, cond_predict_scale=True)),
+    # Falling widths and input_dim == down_dims[0]: identity residuals on the network's input and
+    # on the up level's concatenation.
+    "small_identity": dict(horizon=8, unet=dict(input_dim=32, global_cond_dim=6, step_embed_dim=8,
+                                                down_dims=[32, 16], kernel_size=5, n_groups=8,
+                                                cond_predict_scale=True)),
     "published": dict(horizon=16, unet=dict(input_dim=14, global_cond_dim=1592, step_embed_dim=128,
                                             down_dims=[512, 1024, 2048], kernel_size=5, n_groups=8,
                                             cond_predict_scale=True)),

@@ -29,7 +29,7 @@ using namespace unet_golden;
 
 TEST(ConditionalUnet1D, SmallModelsMatchTorchInF32AndBf16Weights) {
   ThreadPool pool(2);
-  for (const char* name : {"small", "small_k3_bias", "small_groups4"}) {
+  for (const char* name : {"small", "small_k3_bias", "small_groups4", "small_identity"}) {
     const Golden g = load(name);
     ConditionalUnet1D f32(g.weights, WeightFormat::kF32, pool);
     expect_close(predict_all(f32, g), g.eps, 1e-5, std::string(name) + " f32");
@@ -48,15 +48,19 @@ TEST(ConditionalUnet1D, Bf16DotStaysNearTheTorchBf16WeightResult) {
   expect_close(predict_all(dot, g), g.eps_bf16, 3e-2, "small bf16-dot");
 }
 
-TEST(ConditionalUnet1D, OneTwoAndThreeThreadsGiveTheSameBits) {
-  const Golden g = load("small");
-  std::vector<float> reference;
-  for (int threads : {1, 2, 3}) {
-    ThreadPool pool(threads);
-    ConditionalUnet1D unet(g.weights, WeightFormat::kF32, pool);
-    const std::vector<float> eps = predict_all(unet, g);
-    if (reference.empty()) reference = eps;
-    EXPECT_EQ(eps, reference) << threads << " threads";
+// Each thread count splits the convolutions and their epilogues (GroupNorm, FiLM, residual, the
+// next input's rows) differently; every output is still computed by the same code in one place.
+TEST(ConditionalUnet1D, OneToFourThreadsGiveTheSameBits) {
+  for (const char* name : {"small", "small_identity"}) {
+    const Golden g = load(name);
+    std::vector<float> reference;
+    for (int threads : {1, 2, 3, 4}) {
+      ThreadPool pool(threads);
+      ConditionalUnet1D unet(g.weights, WeightFormat::kF32, pool);
+      const std::vector<float> eps = predict_all(unet, g);
+      if (reference.empty()) reference = eps;
+      EXPECT_EQ(eps, reference) << name << ", " << threads << " threads";
+    }
   }
 }
 
