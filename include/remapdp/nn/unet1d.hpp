@@ -192,7 +192,8 @@ class ConditionalUnet1D {
     }
     // QUIRK (published): final_conv's Conv1dBlock keeps its default 8 groups, whatever n_groups says.
     const Conv1dRows final_rows = conv_ws_[1 - current_].open(final_conv_, length);
-    convolve(final_block_, act_[1].data(), {&final_norm_, kFinalConvGroups, nullptr, nullptr, &final_rows, nullptr});
+    convolve(final_block_, conv_ws_[current_], act_[1].data(),
+             {&final_norm_, kFinalConvGroups, nullptr, nullptr, &final_rows, nullptr});
     current_ = 1 - current_;
     conv1d(final_conv_, conv_ws_[current_], eps, pool_);
   }
@@ -406,9 +407,8 @@ class ConditionalUnet1D {
     const float* skip;       // the rest of that input (NextInput::skip)
   };
 
-  // y = conv(the current workspace's rows), then `e` on each thread's channels.
-  void convolve(const PackedConv1d& conv, float* y, const Epilogue& e) {
-    const Conv1dWorkspace& input = conv_ws_[current_];
+  // y = conv(the rows in `input`), then `e` on each thread's channels.
+  void convolve(const PackedConv1d& conv, const Conv1dWorkspace& input, float* y, const Epilogue& e) {
     const std::size_t out = std::size_t(conv.out_channels());
     const std::size_t length = std::size_t(conv.output_length(input.rows().length()));
     const std::size_t align = e.norm != nullptr ? out / std::size_t(e.groups) : 1;
@@ -439,24 +439,25 @@ class ConditionalUnet1D {
   // there; x itself is read only by an identity residual. y must not alias x. Uses act_[4], act_[5].
   void run_block(const ResidualBlock& b, const float* x, int length, float* y, const NextInput& next) {
     float* h = act_[4].data();
-    const Conv1dRows h_rows = conv_ws_[1 - current_].open(b.conv1, length);
-    convolve(b.conv0, h, {&b.norm0, config_.n_groups, film_now_.data() + b.film_offset, nullptr, &h_rows, nullptr});
+    Conv1dWorkspace& input = conv_ws_[current_];
+    Conv1dWorkspace& hidden = conv_ws_[1 - current_];
+    const Conv1dRows h_rows = hidden.open(b.conv1, length);
+    convolve(b.conv0, input, h,
+             {&b.norm0, config_.n_groups, film_now_.data() + b.film_offset, nullptr, &h_rows, nullptr});
     const float* residual = x;
     if (b.in != b.out) {
-      conv1d(b.residual, conv_ws_[current_], act_[5].data(), pool_);  // reads conv0's rows, padded more
+      conv1d(b.residual, input, act_[5].data(), pool_);  // reads conv0's rows, padded more
       residual = act_[5].data();
     }
-    const Conv1dRows next_rows = conv_ws_[current_].open(*next.conv, length);
-    current_ = 1 - current_;
-    convolve(b.conv1, y, {&b.norm1, config_.n_groups, nullptr, residual, &next_rows, next.skip});
-    current_ = 1 - current_;
+    const Conv1dRows next_rows = input.open(*next.conv, length);
+    convolve(b.conv1, hidden, y, {&b.norm1, config_.n_groups, nullptr, residual, &next_rows, next.skip});
   }
 
   // y = resample(x) from x's rows in the current workspace; then the other one, holding next's
   // input rows, is current.
   void run_resample(const PackedConv1d& conv, int length, float* y, const NextInput& next) {
     const Conv1dRows rows = conv_ws_[1 - current_].open(*next.conv, conv.output_length(length));
-    convolve(conv, y, {nullptr, 0, nullptr, nullptr, &rows, next.skip});
+    convolve(conv, conv_ws_[current_], y, {nullptr, 0, nullptr, nullptr, &rows, next.skip});
     current_ = 1 - current_;
   }
 

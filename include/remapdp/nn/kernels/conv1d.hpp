@@ -357,12 +357,10 @@ class Conv1dWorkspace {
   Conv1dPhaseTimes* phase_times() const { return phase_times_; }
 
   void reserve(const PackedConv1d& conv, int length) {
-    if (conv.format() == WeightFormat::kBF16Dot) {
-      pairs_.resize(std::max(pairs_.size(), std::size_t(conv.stored_in_channels() / 2) * padded_length(conv, length)));
-      staging_.resize(std::max(staging_.size(), std::size_t(conv.stored_in_channels()) * std::size_t(length)));
-    } else {
-      padded_.resize(std::max(padded_.size(), std::size_t(conv.in_channels()) * padded_length(conv, length)));
-    }
+    const Sizes sizes = sizes_for(conv, length);
+    padded_.resize(std::max(padded_.size(), sizes.floats));
+    pairs_.resize(std::max(pairs_.size(), sizes.pairs));
+    staging_.resize(std::max(staging_.size(), sizes.staging));
   }
 
   // The rows of `conv`'s input at `length`, to be written before conv1d reads them from here.
@@ -370,11 +368,9 @@ class Conv1dWorkspace {
   Conv1dRows open(const PackedConv1d& conv, int length) {
     require(length >= 1, "Conv1dWorkspace: input length must be positive, got ", length);
     const bool pairs = conv.format() == WeightFormat::kBF16Dot;
-    const std::size_t padded = padded_length(conv, length);
-    const bool reserved = pairs ? pairs_.size() >= std::size_t(conv.stored_in_channels() / 2) * padded &&
-                                      staging_.size() >= std::size_t(conv.stored_in_channels()) * std::size_t(length)
-                                : padded_.size() >= std::size_t(conv.in_channels()) * padded;
-    require(reserved, "Conv1dWorkspace: not reserved for ", conv.in_channels(), " channels x length ", length,
+    const Sizes sizes = sizes_for(conv, length);
+    require(padded_.size() >= sizes.floats && pairs_.size() >= sizes.pairs && staging_.size() >= sizes.staging,
+            "Conv1dWorkspace: not reserved for ", conv.in_channels(), " channels x length ", length,
             pairs ? " in bf16 pairs" : "");
     rows_ = Conv1dRows();
     rows_.length_ = length;
@@ -391,8 +387,16 @@ class Conv1dWorkspace {
   const Conv1dRows& rows() const { return rows_; }
 
  private:
-  static std::size_t padded_length(const PackedConv1d& conv, int length) {
-    return std::size_t(length) + 2 * std::size_t(conv.padding());
+  // Elements of each buffer the rows of conv's input at `length` take (0: a buffer the format
+  // does not use).
+  struct Sizes {
+    std::size_t floats, pairs, staging;
+  };
+  static Sizes sizes_for(const PackedConv1d& conv, int length) {
+    const std::size_t padded = std::size_t(length) + 2 * std::size_t(conv.padding());
+    const std::size_t stored = std::size_t(conv.stored_in_channels());
+    if (conv.format() != WeightFormat::kBF16Dot) return {std::size_t(conv.in_channels()) * padded, 0, 0};
+    return {0, stored / 2 * padded, stored * std::size_t(length)};
   }
 
   AlignedBuffer<float> padded_;
