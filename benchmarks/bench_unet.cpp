@@ -230,7 +230,8 @@ BENCHMARK(BM_ConvInputRows)
 // one thread, the cpu_ counters repeat this in thread CPU time (both sides as they ran when scheduled).
 // Per step, on average: convolve_ms, the convolutions from dispatch to join, their threads'
 // epilogues (GroupNorm, Mish, FiLM, residual adds, the next inputs' rows) included
-// (convolve_GB_per_s, the weights they stream); between_ms, the rest, serial on the caller's thread.
+// (convolve_GB_per_s, the weights they stream); between_ms, the rest, serial on the caller's thread;
+// L<n>_ms and L<n>_GB_per_s, the same for the convolutions that run at input length n.
 void BM_UnetStep(benchmark::State& state) {
   const auto format = static_cast<nn::WeightFormat>(state.range(0));
   if (!nn::weight_format_supported(format, cpu_features().best_isa())) return state.SkipWithError("no AVX512-BF16");
@@ -277,6 +278,11 @@ void BM_UnetStep(benchmark::State& state) {
   state.counters["convolve_ms"] = 1e3 * phases.convolve_seconds / steps;
   state.counters["convolve_GB_per_s"] = bytes * steps / phases.convolve_seconds / 1e9;
   state.counters["between_ms"] = 1e3 * (steps_seconds - phases.convolve_seconds) / steps;
+  for (const auto& [length, share] : phases.by_length) {
+    const std::string level = "L" + std::to_string(length);
+    state.counters[level + "_ms"] = 1e3 * share.seconds / steps;
+    state.counters[level + "_GB_per_s"] = share.weight_bytes / share.seconds / 1e9;
+  }
   if (pool.size() == 1) {
     const double cpu_limit = bytes / (kReadPassBytes / read.cpu);
     state.counters["cpu_read_GB_per_s"] = kReadPassBytes / read.cpu / 1e9;

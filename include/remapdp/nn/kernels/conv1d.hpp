@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
+#include <map>
 #include <string>
 
 #include "remapdp/core/aligned_buffer.hpp"
@@ -268,11 +269,27 @@ inline int first_input(const PackedConv1d& conv, int first) {
 }  // namespace conv1d_detail
 
 // What the conv1d calls on a workspace spent, when it is asked to time them (benchmarks): each
-// convolution from its dispatch to its join, its threads' epilogues included. Two clock reads per
-// call more, on the caller's thread.
+// convolution from its dispatch to its join, its threads' epilogues included, in all and by the
+// input length it ran at (a U-Net level: how fast each level streams its weights). Two clock reads
+// per call more, on the caller's thread; a length's first call allocates its entry.
 struct Conv1dPhaseTimes {
+  struct Share {
+    double seconds = 0;
+    double weight_bytes = 0;
+    std::size_t calls = 0;
+  };
   double convolve_seconds = 0;
   std::size_t calls = 0;
+  std::map<int, Share> by_length;
+
+  void add(int length, std::size_t weight_bytes, double seconds) {
+    convolve_seconds += seconds;
+    ++calls;
+    Share& share = by_length[length];
+    share.seconds += seconds;
+    share.weight_bytes += double(weight_bytes);
+    ++share.calls;
+  }
 };
 
 namespace conv1d_detail {
@@ -510,10 +527,8 @@ void conv1d(const PackedConv1d& conv, const Conv1dWorkspace& input, float* y, Th
     if (fused_unit != 0) epilogue(first_group * group * kLanes, std::min(out, end_group * group * kLanes));
   });
   if (fused_unit == 0) epilogue(std::size_t{0}, out);
-  if (times != nullptr) {
-    times->convolve_seconds += std::chrono::duration<double>(Clock::now() - dispatch).count();
-    ++times->calls;
-  }
+  if (times != nullptr)
+    times->add(rows.length(), conv.weight_bytes(), std::chrono::duration<double>(Clock::now() - dispatch).count());
 }
 
 // The same, nothing done before the join.
