@@ -76,17 +76,23 @@ BENCHMARK(BM_DinoV2View)->ArgsProduct({{1, 2}, {0, 2}})->ArgNames({"threads", "f
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_PointMapViTView(benchmark::State& state) {
-  const nn::PointMapViT vit = nn::load_pointmap_vit(nn::WeightLoader(published_encoder_weights(), {}), "pmp_xy_plane");
+  const nn::PackingOptions packing = packing_for(state, 1);
+  if (state.error_occurred()) return;
+  const nn::PointMapViT vit =
+      nn::load_pointmap_vit(nn::WeightLoader(published_encoder_weights(), packing), "pmp_xy_plane");
   const nn::VitShape& s = vit.shape();
-  nn::VitWorkspace ws(s, nn::PackingOptions{});
+  nn::VitWorkspace ws(s, packing);
   const auto image = bench::uniform_values(3 * s.image_height * s.image_width, -1.0f, 1.0f, 3);
   nn::Tensor tokens{s.patches(), s.width};
+  AlignedBuffer<std::uint16_t> rounded((s.patches() + 1) * (s.hidden + 1));
   const auto pool = pool_for(state);
-  const nn::Context ctx{pool.get()};
+  const nn::Context ctx{pool.get(), cpu_features().best_isa(), &rounded};
   for (auto _ : state) vit.forward(image.data(), tokens.matrix(), ws, ctx);
   set_rates(state, s.flops());
+  state.SetLabel(nn::weight_format_name(packing.format));
 }
-BENCHMARK(BM_PointMapViTView)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_PointMapViTView)->ArgsProduct({{1, 2}, {0, 2}})->ArgNames({"threads", "format"})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // One layer's multi-head attention (both products and the softmax, qkv given), DINOv2's 257
 // tokens x 6 heads and the fusion stage's 512 x 4 (head width 64); f32 or bf16-dot products.

@@ -204,7 +204,7 @@ def main():
     fast, fast_index = BF16_DOT if dot_peak is not None else BF16
     unet = run_json(bench("bench_unet"), f"--benchmark_filter=BM_UnetStep/format:[0{fast_index}]/threads:{n}/")
     vit = run_json(bench("bench_vit"), f"--benchmark_filter=(BM_DinoV2View/threads:{n}/format:0|"
-                                       f"BM_PointMapViTView/threads:{n}|BM_FusionView/threads:{n}/format:0)/")
+                                       f"BM_PointMapViTView/threads:{n}/format:0|BM_FusionView/threads:{n}/format:0)/")
     env = dict(os.environ, REMAPDP_POLICY_MODEL=model_path, REMAPDP_POLICY_EPISODE=EPISODE)
     pol = run_json(bench("bench_policy"),
                    f"--benchmark_filter=^BM_(PolicyLoad|Observe|Predict|Call)/(f32|{fast})/threads:{n}/", env=env)
@@ -225,7 +225,7 @@ def main():
     dino_f, pmp_f = 3 * vit_flops(cfg["dino"]), 3 * vit_flops(cfg["pointmap_vit"])
     fus_f = 3 * fusion_flops(cfg["fusion"], cfg["dino"]["embed_dim"], cfg["pointmap_vit"]["embed_dim"])
     dino = 3 * vit[f"BM_DinoV2View/threads:{n}/format:0"]["real_time"]
-    pmp = 3 * vit[f"BM_PointMapViTView/threads:{n}"]["real_time"]
+    pmp = 3 * vit[f"BM_PointMapViTView/threads:{n}/format:0"]["real_time"]
     fusion = 3 * vit[f"BM_FusionView/threads:{n}/format:0"]["real_time"]
     rows = []
 
