@@ -57,32 +57,13 @@ nn::PackingOptions packing_for(benchmark::State& state, int arg) {
   return nn::PackingOptions{cpu_features().best_isa(), format};
 }
 
-void BM_DinoV2View(benchmark::State& state) {
-  const nn::PackingOptions packing = packing_for(state, 1);
-  if (state.error_occurred()) return;
-  const nn::DinoV2 dino = nn::load_dinov2(nn::WeightLoader(published_encoder_weights(), packing), "xy_plane");
-  const nn::VitShape& s = dino.shape();
-  nn::VitWorkspace ws(s, packing);
-  const auto image = bench::uniform_values(3 * s.image_height * s.image_width, -2.0f, 2.0f, 3);
-  nn::Tensor tokens{s.patches(), s.width};
-  AlignedBuffer<std::uint16_t> rounded((s.patches() + 1) * (s.hidden + 1));
-  const auto pool = pool_for(state);
-  const nn::Context ctx{pool.get(), cpu_features().best_isa(), &rounded};
-  for (auto _ : state) dino.forward(image.data(), tokens.matrix(), ws, ctx);
-  set_rates(state, s.flops());
-  state.SetLabel(nn::weight_format_name(packing.format));
-}
-BENCHMARK(BM_DinoV2View)->ArgsProduct({{1, 2}, {0, 2}})->ArgNames({"threads", "format"})
-    ->Unit(benchmark::kMillisecond)->UseRealTime();
-
-void BM_PointMapViTView(benchmark::State& state) {
-  const nn::PackingOptions packing = packing_for(state, 1);
-  if (state.error_occurred()) return;
-  const nn::PointMapViT vit =
-      nn::load_pointmap_vit(nn::WeightLoader(published_encoder_weights(), packing), "pmp_xy_plane");
+// Forward passes of one view's transformer (DINOv2 or the PointMap ViT) on an image of values in
+// [lo, hi].
+template <typename Vit>
+void run_view(benchmark::State& state, const Vit& vit, const nn::PackingOptions& packing, float lo, float hi) {
   const nn::VitShape& s = vit.shape();
   nn::VitWorkspace ws(s, packing);
-  const auto image = bench::uniform_values(3 * s.image_height * s.image_width, -1.0f, 1.0f, 3);
+  const auto image = bench::uniform_values(3 * s.image_height * s.image_width, lo, hi, 3);
   nn::Tensor tokens{s.patches(), s.width};
   AlignedBuffer<std::uint16_t> rounded((s.patches() + 1) * (s.hidden + 1));
   const auto pool = pool_for(state);
@@ -90,6 +71,22 @@ void BM_PointMapViTView(benchmark::State& state) {
   for (auto _ : state) vit.forward(image.data(), tokens.matrix(), ws, ctx);
   set_rates(state, s.flops());
   state.SetLabel(nn::weight_format_name(packing.format));
+}
+
+void BM_DinoV2View(benchmark::State& state) {
+  const nn::PackingOptions packing = packing_for(state, 1);
+  if (state.error_occurred()) return;
+  run_view(state, nn::load_dinov2(nn::WeightLoader(published_encoder_weights(), packing), "xy_plane"), packing,
+           -2.0f, 2.0f);
+}
+BENCHMARK(BM_DinoV2View)->ArgsProduct({{1, 2}, {0, 2}})->ArgNames({"threads", "format"})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_PointMapViTView(benchmark::State& state) {
+  const nn::PackingOptions packing = packing_for(state, 1);
+  if (state.error_occurred()) return;
+  run_view(state, nn::load_pointmap_vit(nn::WeightLoader(published_encoder_weights(), packing), "pmp_xy_plane"),
+           packing, -1.0f, 1.0f);
 }
 BENCHMARK(BM_PointMapViTView)->ArgsProduct({{1, 2}, {0, 2}})->ArgNames({"threads", "format"})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
