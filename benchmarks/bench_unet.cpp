@@ -275,9 +275,10 @@ void BM_UnetStep(benchmark::State& state) {
   state.counters["best_over_limit"] = step.wall / limit;
   unet->time_convolutions(nullptr);
   const double steps = double(state.iterations());
-  state.counters["convolve_ms"] = 1e3 * phases.convolve_seconds / steps;
-  state.counters["convolve_GB_per_s"] = bytes * steps / phases.convolve_seconds / 1e9;
-  state.counters["between_ms"] = 1e3 * (steps_seconds - phases.convolve_seconds) / steps;
+  const double convolve_seconds = phases.convolve_seconds();
+  state.counters["convolve_ms"] = 1e3 * convolve_seconds / steps;
+  state.counters["convolve_GB_per_s"] = bytes * steps / convolve_seconds / 1e9;
+  state.counters["between_ms"] = 1e3 * (steps_seconds - convolve_seconds) / steps;
   for (const auto& [length, share] : phases.by_length) {
     const std::string level = "L" + std::to_string(length);
     state.counters[level + "_ms"] = 1e3 * share.seconds / steps;

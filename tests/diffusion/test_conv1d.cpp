@@ -241,8 +241,8 @@ TEST(Conv1d, AWorkspaceTimesItsCallsOnlyWhenAsked) {
   for (int call = 0; call < 3; ++call) conv1d(conv, c.x.data(), c.length, y.data(), workspace, pool);
   const std::vector<float> x_half(c.x.begin(), c.x.begin() + std::ptrdiff_t(c.x.size() / 2));
   conv1d(conv, x_half.data(), c.length / 2, y.data(), workspace, pool);
-  EXPECT_EQ(times.calls, 4u);
-  EXPECT_GT(times.convolve_seconds, 0.0);
+  EXPECT_EQ(times.calls(), 4u);
+  EXPECT_GT(times.convolve_seconds(), 0.0);
   ASSERT_EQ(times.by_length.size(), 2u);
   const Conv1dPhaseTimes::Share& full = times.by_length.at(c.length);
   const Conv1dPhaseTimes::Share& half = times.by_length.at(c.length / 2);
@@ -250,12 +250,13 @@ TEST(Conv1d, AWorkspaceTimesItsCallsOnlyWhenAsked) {
   EXPECT_EQ(half.calls, 1u);
   EXPECT_EQ(full.weight_bytes, 3.0 * double(conv.weight_bytes()));
   EXPECT_EQ(half.weight_bytes, double(conv.weight_bytes()));
-  EXPECT_DOUBLE_EQ(full.seconds + half.seconds, times.convolve_seconds);
+  EXPECT_GT(full.seconds, 0.0);
+  EXPECT_GT(half.seconds, 0.0);
   conv1d(conv, c.x.data(), c.length, y.data(), workspace, pool);
   EXPECT_EQ(y, run(conv, c, 2));
   workspace.time_phases(nullptr);
   conv1d(conv, c.x.data(), c.length, y.data(), workspace, pool);
-  EXPECT_EQ(times.calls, 5u);
+  EXPECT_EQ(times.calls(), 5u);
 }
 
 struct Share {

@@ -278,17 +278,24 @@ struct Conv1dPhaseTimes {
     double weight_bytes = 0;
     std::size_t calls = 0;
   };
-  double convolve_seconds = 0;
-  std::size_t calls = 0;
   std::map<int, Share> by_length;
 
   void add(int length, std::size_t weight_bytes, double seconds) {
-    convolve_seconds += seconds;
-    ++calls;
     Share& share = by_length[length];
     share.seconds += seconds;
     share.weight_bytes += double(weight_bytes);
     ++share.calls;
+  }
+  // All lengths together.
+  double convolve_seconds() const {
+    double seconds = 0;
+    for (const auto& entry : by_length) seconds += entry.second.seconds;
+    return seconds;
+  }
+  std::size_t calls() const {
+    std::size_t calls = 0;
+    for (const auto& entry : by_length) calls += entry.second.calls;
+    return calls;
   }
 };
 
