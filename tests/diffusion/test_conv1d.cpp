@@ -41,11 +41,13 @@ Case random_case(Conv1dKind kind, int in, int out, int kernel, int length, unsig
   return c;
 }
 
-PackedConv1d pack(const Case& c, WeightFormat format, ThreadPool* pool = nullptr) {
+PackedConv1d pack(const Case& c, WeightFormat format, ThreadPool* pool = nullptr,
+                  Bf16Layout layout = Bf16Layout::kCompact) {
   if (c.kind == Conv1dKind::kUpsample) {
-    return PackedConv1d::conv_transpose(c.weight.data(), c.bias.data(), c.in, c.out, format, c.length, pool);
+    return PackedConv1d::conv_transpose(c.weight.data(), c.bias.data(), c.in, c.out, format, c.length, pool, layout);
   }
-  return PackedConv1d::conv(c.weight.data(), c.bias.data(), c.out, c.in, c.kernel, c.kind, format, c.length, pool);
+  return PackedConv1d::conv(c.weight.data(), c.bias.data(), c.out, c.in, c.kernel, c.kind, format, c.length, pool,
+                            layout);
 }
 
 std::vector<float> run(const PackedConv1d& conv, const Case& c, int threads, Isa isa = cpu_features().best_isa()) {
@@ -223,6 +225,84 @@ TEST(Conv1d, PackingOnAPoolGivesTheSameWeights) {
       EXPECT_EQ(std::memcmp(parallel.block_weights(0), serial.block_weights(0), serial.weight_bytes()), 0)
           << weight_format_name(format) << " in " << c.in << " out " << c.out;
     }
+  }
+}
+
+// Cases whose groups are 4 blocks (planned for 4 outputs), which kBF16Dot codes where it can: each
+// kind and kernel size, a last group of 3 blocks (100 outputs), odd input channels.
+std::vector<Case> coded_cases() {
+  return {random_case(Conv1dKind::kSame, 70, 100, 5, 4, 51), random_case(Conv1dKind::kSame, 17, 80, 1, 4, 52),
+          random_case(Conv1dKind::kSame, 64, 64, 3, 4, 53), random_case(Conv1dKind::kDownsample, 33, 64, 3, 8, 54),
+          random_case(Conv1dKind::kUpsample, 24, 64, 4, 2, 55)};
+}
+
+// Weights over 60 octaves, zeros of both signs and the largest finite bf16: most units hold
+// high bytes outside their group's table.
+Case wide_range_case() {
+  Case c = random_case(Conv1dKind::kSame, 96, 64, 5, 4, 56);
+  std::mt19937 rng(57);
+  std::uniform_int_distribution<int> octave(-50, 10);
+  for (std::size_t i = 0; i < c.weight.size(); ++i) c.weight[i] = std::ldexp(c.weight[i], octave(rng));
+  c.weight[0] = 0.0f;
+  c.weight[1] = -0.0f;
+  c.weight[2] = 3.38e38f;
+  return c;
+}
+
+std::vector<float> run_at_length(const PackedConv1d& conv, Case c, int length, int threads) {
+  c.x = random_case(c.kind, c.in, c.out, c.kernel, length, 60 + unsigned(length)).x;
+  c.length = length;
+  return run(conv, c, threads);
+}
+
+// The coded layout decodes to the plain layout's vectors, so every output has the plain bits: at
+// the planned length and others (chunks of 4, 2 and 1 outputs, several chunks), on 1-3 threads,
+// whether or not a group's weights need exceptions.
+TEST(Conv1d, CompactBf16DotWeightsGiveThePlainLayoutsBits) {
+  if (!cpu_features().avx512_bf16 || !cpu_features().avx512_vbmi2) GTEST_SKIP() << "no AVX512-BF16 and VBMI2";
+  std::vector<Case> cases = coded_cases();
+  cases.push_back(wide_range_case());
+  for (const Case& c : cases) {
+    const PackedConv1d plain = pack(c, WeightFormat::kBF16Dot, nullptr, Bf16Layout::kPlain);
+    const PackedConv1d compact = pack(c, WeightFormat::kBF16Dot);
+    ASSERT_FALSE(plain.coded());
+    ASSERT_TRUE(compact.coded()) << "in " << c.in << " out " << c.out;
+    for (int length : {1, 2, 3, 4, 5, 9}) {
+      const std::vector<float> expected = run_at_length(plain, c, length, 1);
+      for (int threads : {1, 2, 3}) {
+        EXPECT_EQ(run_at_length(compact, c, length, threads), expected)
+            << "in " << c.in << " out " << c.out << " length " << length << ", " << threads << " threads";
+      }
+    }
+  }
+  EXPECT_GT(pack(wide_range_case(), WeightFormat::kBF16Dot).coded_weights().exception_count(), 10000u);
+}
+
+// Weights of one scale, as a layer's are: 12 bits a weight and next to no exceptions. Groups of
+// other sizes, and the formats read as floats, stay plain.
+TEST(Conv1d, CompactBf16DotStreamsThreeQuartersOfThePlainBytes) {
+  if (!cpu_features().avx512_bf16 || !cpu_features().avx512_vbmi2) GTEST_SKIP() << "no AVX512-BF16 and VBMI2";
+  const Case c = random_case(Conv1dKind::kSame, 256, 256, 5, 4, 58);
+  const PackedConv1d compact = pack(c, WeightFormat::kBF16Dot);
+  const PackedConv1d plain = pack(c, WeightFormat::kBF16Dot, nullptr, Bf16Layout::kPlain);
+  ASSERT_TRUE(compact.coded());
+  EXPECT_LE(double(compact.weight_bytes()), 0.751 * double(plain.weight_bytes()));
+  EXPECT_LE(double(compact.coded_weights().exception_count()), 1e-3 * double(c.weight.size()));
+  EXPECT_FALSE(pack(random_case(Conv1dKind::kSame, 256, 256, 5, 8, 59), WeightFormat::kBF16Dot).coded());
+  EXPECT_FALSE(pack(c, WeightFormat::kBF16).coded());
+  EXPECT_THROW(compact.block_weights(0), Error);
+}
+
+// Groups are coded in parallel when packing on a pool; their exception streams join in order.
+TEST(Conv1d, CompactBf16DotPackedOnAPoolGivesTheSameResults) {
+  if (!cpu_features().avx512_bf16 || !cpu_features().avx512_vbmi2) GTEST_SKIP() << "no AVX512-BF16 and VBMI2";
+  ThreadPool pool(3);
+  for (const Case& c : {coded_cases()[0], wide_range_case()}) {
+    const PackedConv1d serial = pack(c, WeightFormat::kBF16Dot);
+    const PackedConv1d parallel = pack(c, WeightFormat::kBF16Dot, &pool);
+    EXPECT_EQ(parallel.weight_bytes(), serial.weight_bytes());
+    EXPECT_EQ(parallel.coded_weights().exception_count(), serial.coded_weights().exception_count());
+    EXPECT_EQ(run(parallel, c, 2), run(serial, c, 2)) << "in " << c.in;
   }
 }
 

@@ -21,6 +21,7 @@ struct CpuFeatures {
   bool avx2_fma = false;
   bool avx512f = false;   // with BW, DQ and VL, which our AVX-512 kernels also use
   bool avx512_bf16 = false;
+  bool avx512_vbmi2 = false;  // with VBMI: byte permutes and expands
 
   static CpuFeatures detect() {
     CpuFeatures f;
@@ -30,6 +31,8 @@ struct CpuFeatures {
     f.avx512f = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
                 __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl");
     f.avx512_bf16 = f.avx512f && __builtin_cpu_supports("avx512bf16");
+    f.avx512_vbmi2 =
+        f.avx512f && __builtin_cpu_supports("avx512vbmi") && __builtin_cpu_supports("avx512vbmi2");
 #endif
     return f;
   }

@@ -18,6 +18,7 @@
 #include "remapdp/core/cpu_features.hpp"
 #include "remapdp/core/error.hpp"
 #include "remapdp/core/thread_pool.hpp"
+#include "remapdp/nn/kernels/conv1d_coded_weights.hpp"
 #include "remapdp/nn/kernels/conv1d_microkernels.hpp"
 #include "remapdp/nn/kernels/microkernels.hpp"
 #include "remapdp/nn/kernels/packed_matrix.hpp"
@@ -29,6 +30,12 @@ enum class Conv1dKind {
   kDownsample,    // Conv1d(kernel 3, stride 2, padding 1): length halved
   kUpsample,      // ConvTranspose1d(kernel 4, stride 2, padding 1): length doubled
 };
+
+// How kBF16Dot weights are kept. kCompact: with each weight's high byte in a 4-bit code
+// (conv1d_coded_weights.hpp) wherever the CPU decodes it (AVX512-VBMI2) and a group's 4 blocks
+// run side by side (the U-Net's 4-position level), else as kPlain: every weight's 16 bits.
+// Both give the same bits; kCompact streams 0.75 of the bytes.
+enum class Bf16Layout { kCompact, kPlain };
 
 namespace conv1d_detail {
 
@@ -54,31 +61,33 @@ class PackedConv1d {
 
   // `length` is the input length the convolution will mostly run on: it sets how many blocks are
   // interleaved (any length runs, the planned one fastest). `pool` (optional) packs the groups in
-  // parallel.
+  // parallel; `layout` applies to kBF16Dot.
 
   // PyTorch Conv1d weight (out, in, K) row-major and bias (out); kind kSame or kDownsample.
   static PackedConv1d conv(const float* weight, const float* bias, int out_channels, int in_channels, int kernel,
-                           Conv1dKind kind, WeightFormat format, int length, ThreadPool* pool = nullptr) {
+                           Conv1dKind kind, WeightFormat format, int length, ThreadPool* pool = nullptr,
+                           Bf16Layout layout = Bf16Layout::kCompact) {
     require(kind != Conv1dKind::kUpsample, "PackedConv1d::conv: use conv_transpose for upsampling");
     require(kind == Conv1dKind::kSame ? (kernel == 1 || kernel == 3 || kernel == 5) : kernel == 3,
             "PackedConv1d: kernel size ", kernel, " is not supported (same: 1, 3 or 5; downsample: 3)");
-    PackedConv1d c(kind, out_channels, in_channels, kernel, format, length);
+    PackedConv1d c(kind, out_channels, in_channels, kernel, format, length, layout);
     c.pack(weight, bias, pool, [&](int o, int i, int k) { return (std::size_t(o) * in_channels + i) * kernel + k; });
     return c;
   }
   // PyTorch Linear weight (out, in), rows `row_stride` apart (0: in), and bias: a kernel-1 convolution.
   static PackedConv1d linear(const float* weight, const float* bias, int out_features, int in_features,
                              WeightFormat format, int length, std::size_t row_stride = 0,
-                             ThreadPool* pool = nullptr) {
-    PackedConv1d c(Conv1dKind::kSame, out_features, in_features, 1, format, length);
+                             ThreadPool* pool = nullptr, Bf16Layout layout = Bf16Layout::kCompact) {
+    PackedConv1d c(Conv1dKind::kSame, out_features, in_features, 1, format, length, layout);
     const std::size_t stride = row_stride ? row_stride : std::size_t(in_features);
     c.pack(weight, bias, pool, [&](int o, int i, int) { return std::size_t(o) * stride + i; });
     return c;
   }
   // PyTorch ConvTranspose1d(kernel 4, stride 2, padding 1) weight (in, out, 4) and bias (out).
   static PackedConv1d conv_transpose(const float* weight, const float* bias, int in_channels, int out_channels,
-                                     WeightFormat format, int length, ThreadPool* pool = nullptr) {
-    PackedConv1d c(Conv1dKind::kUpsample, out_channels, in_channels, 4, format, length);
+                                     WeightFormat format, int length, ThreadPool* pool = nullptr,
+                                     Bf16Layout layout = Bf16Layout::kCompact) {
+    PackedConv1d c(Conv1dKind::kUpsample, out_channels, in_channels, 4, format, length, layout);
     c.pack(weight, bias, pool, [&](int o, int i, int k) { return (std::size_t(i) * out_channels + o) * 4 + k; });
     return c;
   }
@@ -98,9 +107,15 @@ class PackedConv1d {
   int interleave() const { return interleave_; }
   int groups() const { return (blocks() + interleave_ - 1) / interleave_; }
   // Bytes streamed per call (padding included): the figure that bounds the call's time.
-  std::size_t weight_bytes() const { return group_elements() * groups() * (is_bf16() ? 2 : 4); }
-  // Block `block` of the group that holds it, at its first row.
+  std::size_t weight_bytes() const {
+    return coded_ ? coded_weights_.bytes() : group_elements() * groups() * (is_bf16() ? 2 : 4);
+  }
+  // kBF16Dot weights kept as 4-bit codes of their high bytes (Bf16Layout::kCompact).
+  bool coded() const { return coded_; }
+  const conv1d_detail::CodedConv1dWeights& coded_weights() const { return coded_weights_; }
+  // Block `block` of the group that holds it, at its first row (weights not coded).
   const void* block_weights(int block) const {
+    require(!coded_, "PackedConv1d: coded weights have no plain rows");
     const std::size_t offset = group_elements() * std::size_t(block / interleave_) +
                                std::size_t(block % interleave_) * lane_elements();
     return is_bf16() ? static_cast<const void*>(bf16_.data() + offset)
@@ -111,7 +126,7 @@ class PackedConv1d {
   const float* bias() const { return bias_.data(); }
 
  private:
-  PackedConv1d(Conv1dKind kind, int out, int in, int kernel, WeightFormat format, int length)
+  PackedConv1d(Conv1dKind kind, int out, int in, int kernel, WeightFormat format, int length, Bf16Layout layout)
       : kind_(kind), out_(out), in_(in), kernel_(kernel), format_(format) {
     require(out >= 1 && in >= 1, "PackedConv1d: channel counts must be positive, got ", out, " x ", in);
     const Isa isa = cpu_features().best_isa();
@@ -121,6 +136,8 @@ class PackedConv1d {
     const int per_call = conv1d_detail::blocks_per_call(isa, conv1d_detail::chunk_at(isa, 0, output_length(length)));
     interleave_ = std::min(per_call, blocks());
     while (interleave_ & (interleave_ - 1)) interleave_ &= interleave_ - 1;  // a power of two
+    coded_ = layout == Bf16Layout::kCompact && format == WeightFormat::kBF16Dot &&
+             interleave_ == conv1d_detail::kCodedBlocks && cpu_features().avx512_vbmi2;
   }
 
   bool is_bf16() const { return format_ != WeightFormat::kF32; }
@@ -134,49 +151,67 @@ class PackedConv1d {
 
   // Per group: zero it (its padding lanes and channels stay zero), then walk the source in
   // (o, i, k) order and scatter into the blocks: a block being filled stays in cache, while
-  // gathering 16 rows at once would touch 16 pages per packed vector.
+  // gathering 16 rows at once would touch 16 pages per packed vector. Coded groups are packed
+  // plain into a scratch group first.
   template <typename Index>
   void pack(const float* weight, const float* bias, ThreadPool* pool, Index index) {
-    const std::size_t total = group_elements() * groups();
-    const bool bf16 = is_bf16();
+    const std::size_t group_size = group_elements();
     // Not zeroed here: each group's thread zeroes it below, so the packing threads share the
     // kernel's clearing of the freshly faulted pages.
-    if (bf16) bf16_.resize(total);
-    else f32_.resize(total);
-    // Channels per lane (2 for kBF16Dot: channel i at half i % 2 of row i / 2).
-    const int per_lane = int(lane_elements()) / conv1d_detail::kLanes;
-    const std::size_t tap_step = std::size_t(interleave_) * lane_elements();
-    const int outputs_per_group = interleave_ * conv1d_detail::kLanes;
+    if (coded_) coded_weights_.resize(std::size_t(groups()), std::size_t(stored_in_channels() / 2 * kernel_));
+    else if (is_bf16()) bf16_.resize(group_size * groups());
+    else f32_.resize(group_size * groups());
+    std::vector<std::vector<std::uint8_t>> exceptions(coded_ ? std::size_t(groups()) : 0);
     auto fill = [&](std::size_t first_group, std::size_t end_group) {
-      const std::size_t begin = group_elements() * first_group, end = group_elements() * end_group;
-      if (bf16) std::fill(bf16_.data() + begin, bf16_.data() + end, std::uint16_t{0});
-      else std::fill(f32_.data() + begin, f32_.data() + end, 0.0f);
-      const int end_output = std::min(out_, int(end_group) * outputs_per_group);
-      for (int o = int(first_group) * outputs_per_group; o < end_output; ++o) {
-        const int block = o / conv1d_detail::kLanes;
-        const std::size_t base = group_elements() * std::size_t(block / interleave_) +
-                                 std::size_t(block % interleave_) * lane_elements() +
-                                 std::size_t(o % conv1d_detail::kLanes) * per_lane;
-        for (int i = 0; i < in_; ++i) {
-          for (int k = 0; k < kernel_; ++k) {
-            const std::size_t at = base + (std::size_t(i / per_lane) * kernel_ + k) * tap_step + i % per_lane;
-            const float w = weight[index(o, i, k)];
-            if (bf16) bf16_[at] = float_to_bf16(w); else f32_[at] = w;
-          }
+      std::vector<std::uint16_t> scratch(coded_ ? group_size : 0);
+      for (std::size_t g = first_group; g < end_group; ++g) {
+        if (coded_) {
+          fill_group(scratch.data(), g, weight, index);
+          exceptions[g] = coded_weights_.code_group(g, scratch.data());
+        } else if (is_bf16()) {
+          fill_group(bf16_.data() + g * group_size, g, weight, index);
+        } else {
+          fill_group(f32_.data() + g * group_size, g, weight, index);
         }
       }
     };
     if (pool != nullptr) pool->parallel_for(std::size_t(groups()), fill);
     else fill(0, std::size_t(groups()));
+    if (coded_) coded_weights_.set_exceptions(exceptions);
     bias_.resize(std::size_t(out_));
     std::copy(bias, bias + out_, bias_.begin());
+  }
+
+  static void store(float& packed, float w) { packed = w; }
+  static void store(std::uint16_t& packed, float w) { packed = float_to_bf16(w); }
+
+  // Group g's weights into `group` (group_elements() values, float or bf16 bits).
+  template <typename T, typename Index>
+  void fill_group(T* group, std::size_t g, const float* weight, Index index) const {
+    std::fill(group, group + group_elements(), T{0});
+    // Channels per lane (2 for kBF16Dot: channel i at half i % 2 of row i / 2).
+    const int per_lane = int(lane_elements()) / conv1d_detail::kLanes;
+    const std::size_t tap_step = std::size_t(interleave_) * lane_elements();
+    const int outputs_per_group = interleave_ * conv1d_detail::kLanes;
+    const int end_output = std::min(out_, int(g + 1) * outputs_per_group);
+    for (int o = int(g) * outputs_per_group; o < end_output; ++o) {
+      const std::size_t base = std::size_t(o / conv1d_detail::kLanes % interleave_) * lane_elements() +
+                               std::size_t(o % conv1d_detail::kLanes) * per_lane;
+      for (int i = 0; i < in_; ++i) {
+        for (int k = 0; k < kernel_; ++k) {
+          store(group[base + (std::size_t(i / per_lane) * kernel_ + k) * tap_step + i % per_lane], weight[index(o, i, k)]);
+        }
+      }
+    }
   }
 
   Conv1dKind kind_ = Conv1dKind::kSame;
   int out_ = 0, in_ = 0, kernel_ = 1, interleave_ = 1;
   WeightFormat format_ = WeightFormat::kF32;
+  bool coded_ = false;
   AlignedBuffer<float> f32_;
   AlignedBuffer<std::uint16_t> bf16_;
+  conv1d_detail::CodedConv1dWeights coded_weights_;
   AlignedBuffer<float> bias_;
 };
 
@@ -257,6 +292,24 @@ inline DotMicrokernel pick_dot(const PackedConv1d& conv, int chunk, int nb) {
   if (conv.kernel() == 5) return pick_dot<ConvTaps<5, 1>>(chunk, nb);
   if (conv.kernel() == 3) return pick_dot<ConvTaps<3, 1>>(chunk, nb);
   return pick_dot<ConvTaps<1, 1>>(chunk, nb);
+}
+
+template <typename Taps>
+CodedMicrokernel pick_coded(int chunk) {
+  static_assert(kCodedMaxChunk == 4, "chunks of 4, 2 and 1");
+  if (chunk == 4) return &microkernel_avx512_coded<Taps, 4>;
+  return chunk == 2 ? &microkernel_avx512_coded<Taps, 2> : &microkernel_avx512_coded<Taps, 1>;
+}
+
+inline CodedMicrokernel pick_coded(const PackedConv1d& conv, int chunk) {
+  switch (conv.kind()) {
+    case Conv1dKind::kUpsample: return pick_coded<UpsampleTaps>(chunk);
+    case Conv1dKind::kDownsample: return pick_coded<ConvTaps<3, 2>>(chunk);
+    case Conv1dKind::kSame: break;
+  }
+  if (conv.kernel() == 5) return pick_coded<ConvTaps<5, 1>>(chunk);
+  if (conv.kernel() == 3) return pick_coded<ConvTaps<3, 1>>(chunk);
+  return pick_coded<ConvTaps<1, 1>>(chunk);
 }
 #endif
 
@@ -432,10 +485,16 @@ class Conv1dWorkspace {
 
 namespace conv1d_detail {
 
-// One dot microkernel call (the format is only constructed where AVX512-BF16 runs).
+// One dot microkernel call, over `count` blocks from `block` on (the format is only constructed
+// where AVX512-BF16 runs; a coded group, all of its blocks).
 inline void run_dot(const PackedConv1d& conv, int chunk, int count, int block, const std::uint32_t* x,
                     std::size_t in_pairs, std::size_t stride, float* acc) {
 #if defined(REMAPDP_X86)
+  if (conv.coded()) {
+    const std::size_t g = std::size_t(block / conv.interleave());
+    const CodedConv1dWeights& w = conv.coded_weights();
+    return pick_coded(conv, chunk)(w.units(g), w.table(g), w.exceptions(g), x, in_pairs, stride, acc);
+  }
   pick_dot(conv, chunk, count)(conv.block_weights(block), std::size_t(conv.interleave()), x, in_pairs, stride, acc);
 #else
   (void)conv, (void)chunk, (void)count, (void)block, (void)x, (void)in_pairs, (void)stride, (void)acc;
@@ -468,11 +527,13 @@ inline void convolve_blocks(const PackedConv1d& conv, const Conv1dRows& rows, st
   const int out_length = conv.output_length(rows.length());
   alignas(64) float acc[16 * kLanes];
   for (int first = 0; first < out_length;) {
-    const int chunk = chunk_at(isa, first, out_length);
+    // A coded group's blocks run side by side, whatever the chunk: threads get whole groups.
+    const int chunk = conv.coded() ? std::min(kCodedMaxChunk, chunk_at(isa, first, out_length))
+                                   : chunk_at(isa, first, out_length);
     const std::size_t side = std::min<std::size_t>(std::size_t(blocks_per_call(isa, chunk)), group);
     const std::size_t first_row = std::size_t(first_input(conv, first));
     for (std::size_t b = begin; b < end;) {
-      const bool side_by_side = b + side <= end && b % side == 0;
+      const bool side_by_side = conv.coded() || (b + side <= end && b % side == 0);
       const std::size_t count = side_by_side ? side : 1;
       if (dot) {
         run_dot(conv, chunk, int(count), int(b), rows.pair_rows(conv.padding()) + first_row, in_pairs, stride, acc);
@@ -482,7 +543,7 @@ inline void convolve_blocks(const PackedConv1d& conv, const Conv1dRows& rows, st
         kernel(conv.block_weights(int(b)), group, rows.float_rows(conv.padding()) + first_row,
                std::size_t(conv.in_channels()), stride, acc);
       }
-      for (std::size_t n = 0; n < count; ++n, ++b) {
+      for (std::size_t n = 0, stored = std::min(count, end - b); n < stored; ++n, ++b) {
         const std::size_t o0 = b * kLanes;
         const std::size_t lanes = std::min<std::size_t>(kLanes, out - o0);
         for (int c = 0; c < chunk; ++c) {
