@@ -37,9 +37,6 @@ inline constexpr int kCodedBlocks = 4;           // blocks of a coded group, all
 inline constexpr int kCodedMaxChunk = 16 / kCodedBlocks;  // 16 accumulators
 inline constexpr std::size_t kCodedUnitBytes = 192;
 inline constexpr std::uint8_t kExceptionCode = 15;
-// Coded units carry 0.75 of the plain bytes, so the same prefetch distance in time is further in
-// bytes' terms (measured: 6 KiB streamed about 8% faster than 4 KiB, docs/benchmarks.md).
-inline constexpr int kCodedPrefetchBytes = 6144;
 
 // Byte of element e of vector v (0 or 1) in a unit's 64 bytes.
 constexpr int coded_position(int v, int e) { return 16 * (e / 8) + 8 * v + e % 8; }
@@ -180,9 +177,8 @@ REMAPDP_TARGET_AVX512_BF16_VBMI REMAPDP_CONV1D_INLINE void tap_coded(__m512* acc
                                                                      const std::uint32_t* x,
                                                                      std::integer_sequence<int, Cs...>) {
   const std::uint8_t* unit = units + K * kCodedUnitBytes;
-  for (std::size_t line = 0; line < kCodedUnitBytes; line += 64) {
-    _mm_prefetch(reinterpret_cast<const char*>(unit) + kCodedPrefetchBytes + line, _MM_HINT_NTA);
-  }
+  // The plain layout's distance: 6 and 8 KiB were no faster in a whole call (docs/benchmarks.md).
+  for (std::size_t line = 0; line < kCodedUnitBytes; line += 64) prefetch_ahead(unit + line);
   __m512bh wk[kCodedBlocks];
   decode_unit(unit, table, exception_mark, exceptions, wk);
   (position_dot<Chunk, input_of<Taps, Chunk>(Cs, K), Cs>(acc, wk, x, std::make_integer_sequence<int, kCodedBlocks>()),
