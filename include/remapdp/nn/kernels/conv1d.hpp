@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <map>
 #include <string>
+#include <vector>
 
 #include "remapdp/core/aligned_buffer.hpp"
 #include "remapdp/core/bf16.hpp"
