@@ -55,14 +55,14 @@ class CodedConv1dWeights {
   // Codes group g from its plain bf16 vectors (units x 4 x 32 values); returns its exception
   // bytes, for set_exceptions() once every group is coded (groups may be coded in parallel).
   std::vector<std::uint8_t> code_group(std::size_t g, const std::uint16_t* plain) {
-    const std::array<std::uint8_t, 16> table = frequent_high_bytes(plain, units_per_group_ * kVectorsPerUnit * 32);
+    const std::array<std::uint8_t, 16> table = frequent_high_bytes(plain, units_per_group_ * kCodedBlocks * 32);
     std::array<std::uint8_t, 256> code;
     code.fill(kExceptionCode);
     for (std::uint8_t c = 0; c < kExceptionCode; ++c) code[table[c]] = c;
     for (int i = 0; i < 64; ++i) tables_[g * 64 + std::size_t(i)] = table[std::size_t(i % 16)];  // for vpermb
     std::vector<std::uint8_t> exceptions;
     for (std::size_t u = 0; u < units_per_group_; ++u) {
-      code_unit(plain + u * kVectorsPerUnit * 32, code, units_.data() + (g * units_per_group_ + u) * kCodedUnitBytes,
+      code_unit(plain + u * kCodedBlocks * 32, code, units_.data() + (g * units_per_group_ + u) * kCodedUnitBytes,
                 exceptions);
     }
     return exceptions;
@@ -91,8 +91,6 @@ class CodedConv1dWeights {
   std::size_t bytes() const { return units_.size() + tables_.size() + exception_count(); }
 
  private:
-  static constexpr std::size_t kVectorsPerUnit = kCodedBlocks;
-
   // The 15 most frequent high bytes, then one that is none of them (so that code 15 decodes to
   // a byte the decoder can tell from every coded one).
   static std::array<std::uint8_t, 16> frequent_high_bytes(const std::uint16_t* w, std::size_t n) {
@@ -106,25 +104,23 @@ class CodedConv1dWeights {
     return table;
   }
 
+  // One unit: its low bytes as they are, its codes two to a byte, its exceptions' high bytes in
+  // the order the decoder reads them.
   static void code_unit(const std::uint16_t* w, const std::array<std::uint8_t, 256>& code, std::uint8_t* unit,
                         std::vector<std::uint8_t>& exceptions) {
-    std::array<std::uint8_t, 128> high{};  // by (half, position): the order exceptions are read in
-    std::array<bool, 128> is_exception{};
+    std::array<std::uint8_t, 128> high, codes;  // by byte of the unit's low bytes
     for (int vector = 0; vector < kCodedBlocks; ++vector) {
-      const int half = vector / 2;
       for (int e = 0; e < 32; ++e) {
         const std::uint16_t bits = w[vector * 32 + e];
-        const int at = coded_position(vector % 2, e);
-        const std::uint8_t c = code[bits >> 8];
-        unit[half * 64 + at] = std::uint8_t(bits & 0xff);
-        std::uint8_t& codes = unit[128 + at];
-        codes = half == 0 ? std::uint8_t((codes & 0xf0) | c) : std::uint8_t((codes & 0x0f) | (c << 4));
-        high[std::size_t(half * 64 + at)] = std::uint8_t(bits >> 8);
-        is_exception[std::size_t(half * 64 + at)] = c == kExceptionCode;
+        const std::size_t at = std::size_t(vector / 2 * 64 + coded_position(vector % 2, e));
+        unit[at] = std::uint8_t(bits & 0xff);
+        high[at] = std::uint8_t(bits >> 8);
+        codes[at] = code[high[at]];
       }
     }
-    for (std::size_t i = 0; i < high.size(); ++i) {
-      if (is_exception[i]) exceptions.push_back(high[i]);
+    for (std::size_t at = 0; at < 64; ++at) unit[128 + at] = std::uint8_t(codes[at] | codes[64 + at] << 4);
+    for (std::size_t at = 0; at < 128; ++at) {
+      if (codes[at] == kExceptionCode) exceptions.push_back(high[at]);
     }
   }
 
