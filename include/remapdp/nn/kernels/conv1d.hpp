@@ -200,7 +200,8 @@ class PackedConv1d {
                                std::size_t(o % conv1d_detail::kLanes) * per_lane;
       for (int i = 0; i < in_; ++i) {
         for (int k = 0; k < kernel_; ++k) {
-          store(group[base + (std::size_t(i / per_lane) * kernel_ + k) * tap_step + i % per_lane], weight[index(o, i, k)]);
+          const std::size_t at = base + (std::size_t(i / per_lane) * kernel_ + k) * tap_step + i % per_lane;
+          store(group[at], weight[index(o, i, k)]);
         }
       }
     }

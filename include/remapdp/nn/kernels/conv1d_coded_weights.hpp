@@ -4,8 +4,8 @@
 // 4-position level are 82% of a step's bytes. A bf16 weight is [sign | exponent 8 | mantissa 7]:
 // its low byte (the exponent's last bit and the mantissa) carries nearly 8 bits of information,
 // its high byte (the sign and the exponent's first 7 bits) little: in a layer of weights of one
-// scale it takes about 20 values, and the 15 most frequent of a group hold all but about 1e-4 of
-// its weights. So each group (4 blocks of 16 output channels) keeps a table of its 15 most
+// scale it takes about 20 values, and the 15 most frequent of a group hold all but 1e-4 to 4e-4
+// of its weights (uniform and normal draws). So each group (4 blocks of 16 output channels) keeps a table of its 15 most
 // frequent high bytes and codes each weight's high byte as its index, 4 bits; code 15 marks an
 // exception, whose high byte is the next one of the group's exception stream. The decoded vectors
 // are the plain layout's (conv1d_microkernels.hpp), so the products, and the results, are too.
@@ -14,7 +14,7 @@
 //   bytes   0- 63  the low bytes of vectors 0 and 1
 //   bytes  64-127  the low bytes of vectors 2 and 3
 //   bytes 128-191  codes: the low nibble for vectors 0-1, the high nibble for vectors 2-3
-// Within each 64 bytes, element e of vector v (0 or 1 of the pair) is at byte position(v, e), the
+// Within each 64 bytes, element e of vector v (0 or 1 of the pair) is at coded_position(v, e), the
 // order in which vpunpcklbw / vpunpckhbw interleave a low and a high byte into 16-bit lanes.
 // A unit's exceptions follow each other in the stream in byte order, vectors 0-1's first.
 #pragma once
@@ -98,7 +98,8 @@ class CodedConv1dWeights {
     for (std::size_t i = 0; i < n; ++i) ++count[w[i] >> 8];
     std::array<int, 256> order;
     std::iota(order.begin(), order.end(), 0);
-    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return count[std::size_t(a)] > count[std::size_t(b)]; });
+    std::stable_sort(order.begin(), order.end(),
+                     [&](int a, int b) { return count[std::size_t(a)] > count[std::size_t(b)]; });
     std::array<std::uint8_t, 16> table;
     for (std::size_t c = 0; c < 16; ++c) table[c] = std::uint8_t(order[c]);
     return table;
