@@ -98,8 +98,11 @@ class CodedConv1dWeights {
     for (std::size_t i = 0; i < n; ++i) ++count[w[i] >> 8];
     std::array<int, 256> order;
     std::iota(order.begin(), order.end(), 0);
-    std::stable_sort(order.begin(), order.end(),
-                     [&](int a, int b) { return count[std::size_t(a)] > count[std::size_t(b)]; });
+    // Ties by value, with std::sort: std::stable_sort's buffer pairs a nothrow new with a sized
+    // delete, which programs that replace operator new (the U-Net tests) can mismatch.
+    std::sort(order.begin(), order.end(), [&](int a, int b) {
+      return count[std::size_t(a)] != count[std::size_t(b)] ? count[std::size_t(a)] > count[std::size_t(b)] : a < b;
+    });
     std::array<std::uint8_t, 16> table;
     for (std::size_t c = 0; c < 16; ++c) table[c] = std::uint8_t(order[c]);
     return table;
