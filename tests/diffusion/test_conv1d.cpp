@@ -210,7 +210,8 @@ TEST(Conv1d, OneTwoAndThreeThreadsGiveTheSameBits) {
   EXPECT_EQ(run(conv, c, 3), one);
 }
 
-// Packing on a pool splits the groups between threads, each zeroing its own padding first.
+// Packing on a pool splits the groups between threads, each zeroing its own padding first (the
+// plain layouts, byte for byte; the coded one below).
 TEST(Conv1d, PackingOnAPoolGivesTheSameWeights) {
   ThreadPool pool(3);
   std::vector<WeightFormat> formats = {WeightFormat::kF32, WeightFormat::kBF16};
@@ -219,8 +220,8 @@ TEST(Conv1d, PackingOnAPoolGivesTheSameWeights) {
   }
   for (const Case& c : random_cases()) {
     for (WeightFormat format : formats) {
-      const PackedConv1d serial = pack(c, format);
-      const PackedConv1d parallel = pack(c, format, &pool);
+      const PackedConv1d serial = pack(c, format, nullptr, Bf16Layout::kPlain);
+      const PackedConv1d parallel = pack(c, format, &pool, Bf16Layout::kPlain);
       ASSERT_EQ(parallel.weight_bytes(), serial.weight_bytes());
       EXPECT_EQ(std::memcmp(parallel.block_weights(0), serial.block_weights(0), serial.weight_bytes()), 0)
           << weight_format_name(format) << " in " << c.in << " out " << c.out;
@@ -228,18 +229,26 @@ TEST(Conv1d, PackingOnAPoolGivesTheSameWeights) {
   }
 }
 
-// Cases whose groups are 4 blocks (planned for 4 outputs), which kBF16Dot codes where it can: each
-// kind and kernel size, a last group of 3 blocks (100 outputs), odd input channels.
+// Cases whose groups are 4 or 2 blocks (planned for 4 or 8 outputs), which kBF16Dot codes where it
+// can: each kind and kernel size, last groups of fewer blocks (100 and 40 outputs), odd input
+// channels.
 std::vector<Case> coded_cases() {
-  return {random_case(Conv1dKind::kSame, 70, 100, 5, 4, 51), random_case(Conv1dKind::kSame, 17, 80, 1, 4, 52),
-          random_case(Conv1dKind::kSame, 64, 64, 3, 4, 53), random_case(Conv1dKind::kDownsample, 33, 64, 3, 8, 54),
-          random_case(Conv1dKind::kUpsample, 24, 64, 4, 2, 55)};
+  return {random_case(Conv1dKind::kSame, 70, 100, 5, 4, 51),
+          random_case(Conv1dKind::kSame, 17, 80, 1, 4, 52),
+          random_case(Conv1dKind::kSame, 64, 64, 3, 4, 53),
+          random_case(Conv1dKind::kDownsample, 33, 64, 3, 8, 54),
+          random_case(Conv1dKind::kUpsample, 24, 64, 4, 2, 55),
+          random_case(Conv1dKind::kSame, 70, 50, 5, 8, 61),
+          random_case(Conv1dKind::kSame, 17, 40, 1, 8, 62),
+          random_case(Conv1dKind::kSame, 40, 40, 3, 8, 63),
+          random_case(Conv1dKind::kDownsample, 33, 40, 3, 16, 64),
+          random_case(Conv1dKind::kUpsample, 24, 40, 4, 4, 65)};
 }
 
 // Weights over 60 octaves, zeros of both signs and the largest finite bf16: most units hold
-// high bytes outside their group's table.
-Case wide_range_case() {
-  Case c = random_case(Conv1dKind::kSame, 96, 64, 5, 4, 56);
+// high bytes outside their group's table (groups of 4 blocks at length 4, of 2 at 8).
+Case wide_range_case(int length) {
+  Case c = random_case(Conv1dKind::kSame, 96, 64, 5, length, 56);
   std::mt19937 rng(57);
   std::uniform_int_distribution<int> octave(-50, 10);
   for (std::size_t i = 0; i < c.weight.size(); ++i) c.weight[i] = std::ldexp(c.weight[i], octave(rng));
@@ -256,18 +265,19 @@ std::vector<float> run_at_length(const PackedConv1d& conv, Case c, int length, i
 }
 
 // The coded layout decodes to the plain layout's vectors, so every output has the plain bits: at
-// the planned length and others (chunks of 4, 2 and 1 outputs, several chunks), on 1-3 threads,
-// whether or not a group's weights need exceptions.
+// the planned length and others (chunks of 8, 4, 2 and 1 outputs, several chunks), on 1-3
+// threads, whether or not a group's weights need exceptions.
 TEST(Conv1d, CompactBf16DotWeightsGiveThePlainLayoutsBits) {
   if (!cpu_features().avx512_bf16 || !cpu_features().avx512_vbmi2) GTEST_SKIP() << "no AVX512-BF16 and VBMI2";
   std::vector<Case> cases = coded_cases();
-  cases.push_back(wide_range_case());
+  cases.push_back(wide_range_case(4));
+  cases.push_back(wide_range_case(8));
   for (const Case& c : cases) {
     const PackedConv1d plain = pack(c, WeightFormat::kBF16Dot, nullptr, Bf16Layout::kPlain);
     const PackedConv1d compact = pack(c, WeightFormat::kBF16Dot);
     ASSERT_FALSE(plain.coded());
     ASSERT_TRUE(compact.coded()) << "in " << c.in << " out " << c.out;
-    for (int length : {1, 2, 3, 4, 5, 9}) {
+    for (int length : {1, 2, 3, 4, 5, 8, 9, 17}) {
       const std::vector<float> expected = run_at_length(plain, c, length, 1);
       for (int threads : {1, 2, 3}) {
         EXPECT_EQ(run_at_length(compact, c, length, threads), expected)
@@ -275,29 +285,34 @@ TEST(Conv1d, CompactBf16DotWeightsGiveThePlainLayoutsBits) {
       }
     }
   }
-  EXPECT_GT(pack(wide_range_case(), WeightFormat::kBF16Dot).coded_weights().exception_count(), 10000u);
+  for (int length : {4, 8}) {
+    EXPECT_GT(pack(wide_range_case(length), WeightFormat::kBF16Dot).coded_weights().exception_count(), 10000u);
+  }
 }
 
-// Weights of one scale, as a layer's are: 12 bits a weight and next to no exceptions. Groups of
-// other sizes, and the formats read as floats, stay plain.
+// Weights of one scale, as a layer's are: 12 bits a weight and next to no exceptions, in groups of
+// 4 and of 2 blocks. Groups of other sizes, and the formats read as floats, stay plain.
 TEST(Conv1d, CompactBf16DotStreamsThreeQuartersOfThePlainBytes) {
   if (!cpu_features().avx512_bf16 || !cpu_features().avx512_vbmi2) GTEST_SKIP() << "no AVX512-BF16 and VBMI2";
-  const Case c = random_case(Conv1dKind::kSame, 256, 256, 5, 4, 58);
-  const PackedConv1d compact = pack(c, WeightFormat::kBF16Dot);
-  const PackedConv1d plain = pack(c, WeightFormat::kBF16Dot, nullptr, Bf16Layout::kPlain);
-  ASSERT_TRUE(compact.coded());
-  EXPECT_LE(double(compact.weight_bytes()), 0.751 * double(plain.weight_bytes()));
-  EXPECT_LE(double(compact.coded_weights().exception_count()), 1e-3 * double(c.weight.size()));
-  EXPECT_FALSE(pack(random_case(Conv1dKind::kSame, 256, 256, 5, 8, 59), WeightFormat::kBF16Dot).coded());
-  EXPECT_FALSE(pack(c, WeightFormat::kBF16).coded());
-  EXPECT_THROW(compact.block_weights(0), Error);
+  for (int length : {4, 8}) {
+    const Case c = random_case(Conv1dKind::kSame, 256, 256, 5, length, 58);
+    const PackedConv1d compact = pack(c, WeightFormat::kBF16Dot);
+    const PackedConv1d plain = pack(c, WeightFormat::kBF16Dot, nullptr, Bf16Layout::kPlain);
+    ASSERT_TRUE(compact.coded()) << "length " << length;
+    EXPECT_EQ(compact.coded_weights().blocks(), 16 / length);
+    EXPECT_LE(double(compact.weight_bytes()), 0.751 * double(plain.weight_bytes())) << "length " << length;
+    EXPECT_LE(double(compact.coded_weights().exception_count()), 1e-3 * double(c.weight.size()));
+    EXPECT_FALSE(pack(c, WeightFormat::kBF16).coded());
+    EXPECT_THROW(compact.block_weights(0), Error);
+  }
+  EXPECT_FALSE(pack(random_case(Conv1dKind::kSame, 256, 256, 5, 16, 59), WeightFormat::kBF16Dot).coded());
 }
 
 // Groups are coded in parallel when packing on a pool; their exception streams join in order.
 TEST(Conv1d, CompactBf16DotPackedOnAPoolGivesTheSameResults) {
   if (!cpu_features().avx512_bf16 || !cpu_features().avx512_vbmi2) GTEST_SKIP() << "no AVX512-BF16 and VBMI2";
   ThreadPool pool(3);
-  for (const Case& c : {coded_cases()[0], wide_range_case()}) {
+  for (const Case& c : {coded_cases()[0], coded_cases()[5], wide_range_case(4), wide_range_case(8)}) {
     const PackedConv1d serial = pack(c, WeightFormat::kBF16Dot);
     const PackedConv1d parallel = pack(c, WeightFormat::kBF16Dot, &pool);
     EXPECT_EQ(parallel.weight_bytes(), serial.weight_bytes());

@@ -33,9 +33,9 @@ enum class Conv1dKind {
 };
 
 // How kBF16Dot weights are kept. kCompact: with each weight's high byte in a 4-bit code
-// (conv1d_coded_weights.hpp) wherever the CPU decodes it (AVX512-VBMI2) and a group's 4 blocks
-// run side by side (the U-Net's 4-position level), else as kPlain: every weight's 16 bits.
-// Both give the same bits; kCompact streams 0.75 of the bytes.
+// (conv1d_coded_weights.hpp) wherever the CPU decodes it (AVX512-VBMI2) and a group's 2 or 4
+// blocks run side by side (the U-Net's 8- and 4-position levels), else as kPlain: every weight's
+// 16 bits. Both give the same bits; kCompact streams 0.75 of the bytes.
 enum class Bf16Layout { kCompact, kPlain };
 
 namespace conv1d_detail {
@@ -138,7 +138,7 @@ class PackedConv1d {
     interleave_ = std::min(per_call, blocks());
     while (interleave_ & (interleave_ - 1)) interleave_ &= interleave_ - 1;  // a power of two
     coded_ = layout == Bf16Layout::kCompact && format == WeightFormat::kBF16Dot &&
-             interleave_ == conv1d_detail::kCodedBlocks && cpu_features().avx512_vbmi2;
+             conv1d_detail::codable_group(interleave_) && cpu_features().avx512_vbmi2;
   }
 
   bool is_bf16() const { return format_ != WeightFormat::kF32; }
@@ -159,7 +159,9 @@ class PackedConv1d {
     const std::size_t group_size = group_elements();
     // Not zeroed here: each group's thread zeroes it below, so the packing threads share the
     // kernel's clearing of the freshly faulted pages.
-    if (coded_) coded_weights_.resize(std::size_t(groups()), std::size_t(stored_in_channels() / 2 * kernel_));
+    if (coded_) {
+      coded_weights_.resize(std::size_t(groups()), std::size_t(stored_in_channels() / 2 * kernel_), interleave_);
+    }
     else if (is_bf16()) bf16_.resize(group_size * groups());
     else f32_.resize(group_size * groups());
     std::vector<std::vector<std::uint8_t>> exceptions(coded_ ? std::size_t(groups()) : 0);
@@ -296,22 +298,29 @@ inline DotMicrokernel pick_dot(const PackedConv1d& conv, int chunk, int nb) {
   return pick_dot<ConvTaps<1, 1>>(chunk, nb);
 }
 
-template <typename Taps>
+// Chunks of up to coded_max_chunk(G) outputs, powers of two.
+template <typename Taps, int G>
 CodedMicrokernel pick_coded(int chunk) {
-  static_assert(kCodedMaxChunk == 4, "chunks of 4, 2 and 1");
-  if (chunk == 4) return &microkernel_avx512_coded<Taps, 4>;
-  return chunk == 2 ? &microkernel_avx512_coded<Taps, 2> : &microkernel_avx512_coded<Taps, 1>;
+  if constexpr (coded_max_chunk(G) >= 8) if (chunk == 8) return &microkernel_avx512_coded<Taps, 8, G>;
+  if (chunk == 4) return &microkernel_avx512_coded<Taps, 4, G>;
+  return chunk == 2 ? &microkernel_avx512_coded<Taps, 2, G> : &microkernel_avx512_coded<Taps, 1, G>;
+}
+
+template <typename Taps>
+CodedMicrokernel pick_coded(int group, int chunk) {
+  return group == 2 ? pick_coded<Taps, 2>(chunk) : pick_coded<Taps, 4>(chunk);
 }
 
 inline CodedMicrokernel pick_coded(const PackedConv1d& conv, int chunk) {
+  const int group = conv.interleave();
   switch (conv.kind()) {
-    case Conv1dKind::kUpsample: return pick_coded<UpsampleTaps>(chunk);
-    case Conv1dKind::kDownsample: return pick_coded<ConvTaps<3, 2>>(chunk);
+    case Conv1dKind::kUpsample: return pick_coded<UpsampleTaps>(group, chunk);
+    case Conv1dKind::kDownsample: return pick_coded<ConvTaps<3, 2>>(group, chunk);
     case Conv1dKind::kSame: break;
   }
-  if (conv.kernel() == 5) return pick_coded<ConvTaps<5, 1>>(chunk);
-  if (conv.kernel() == 3) return pick_coded<ConvTaps<3, 1>>(chunk);
-  return pick_coded<ConvTaps<1, 1>>(chunk);
+  if (conv.kernel() == 5) return pick_coded<ConvTaps<5, 1>>(group, chunk);
+  if (conv.kernel() == 3) return pick_coded<ConvTaps<3, 1>>(group, chunk);
+  return pick_coded<ConvTaps<1, 1>>(group, chunk);
 }
 #endif
 
@@ -530,7 +539,7 @@ inline void convolve_blocks(const PackedConv1d& conv, const Conv1dRows& rows, st
   alignas(64) float acc[16 * kLanes];
   for (int first = 0; first < out_length;) {
     // A coded group's blocks run side by side, whatever the chunk: threads get whole groups.
-    const int chunk = conv.coded() ? std::min(kCodedMaxChunk, chunk_at(isa, first, out_length))
+    const int chunk = conv.coded() ? std::min(coded_max_chunk(int(group)), chunk_at(isa, first, out_length))
                                    : chunk_at(isa, first, out_length);
     const std::size_t side = std::min<std::size_t>(std::size_t(blocks_per_call(isa, chunk)), group);
     const std::size_t first_row = std::size_t(first_input(conv, first));

@@ -1,22 +1,22 @@
 // Conv1d bf16-dot weights in 12 bits each instead of 16, decoded bit for bit in the microkernel.
 //
 // At batch 1 the U-Net's convolutions are bound by reading their weights, and those of its
-// 4-position level are 82% of a step's bytes. A bf16 weight is [sign | exponent 8 | mantissa 7]:
-// its low byte (the exponent's last bit and the mantissa) carries nearly 8 bits of information,
-// its high byte (the sign and the exponent's first 7 bits) little: in a layer of weights of one
-// scale it takes about 20 values, and the 15 most frequent of a group hold all but 1e-4 to 4e-4
-// of its weights (uniform and normal draws). So each group (4 blocks of 16 output channels) keeps a table of its 15 most
-// frequent high bytes and codes each weight's high byte as its index, 4 bits; code 15 marks an
-// exception, whose high byte is the next one of the group's exception stream. The decoded vectors
-// are the plain layout's (conv1d_microkernels.hpp), so the products, and the results, are too.
+// 4- and 8-position levels are 96% of a step's bytes. A bf16 weight is [sign | exponent 8 |
+// mantissa 7]: its low byte (the exponent's last bit and the mantissa) carries nearly 8 bits of
+// information, its high byte (the sign and the exponent's first 7 bits) little: in a layer of
+// weights of one scale it takes about 20 values, and the 15 most frequent of a group hold all but
+// 1e-4 to 4e-4 of its weights (uniform and normal draws). So each group (2 or 4 blocks of 16
+// output channels) keeps a table of its 15 most frequent high bytes and codes each weight's high
+// byte as its index, 4 bits; code 15 marks an exception, whose high byte is the next one of the
+// group's exception stream. The decoded vectors are the plain layout's (conv1d_microkernels.hpp),
+// so the products, and the results, are too.
 //
-// A group is [input pair][tap] units of its 4 weight vectors (32 bf16 each), 192 bytes a unit:
-//   bytes   0- 63  the low bytes of vectors 0 and 1
-//   bytes  64-127  the low bytes of vectors 2 and 3
-//   bytes 128-191  codes: the low nibble for vectors 0-1, the high nibble for vectors 2-3
-// Within each 64 bytes, element e of vector v (0 or 1 of the pair) is at coded_position(v, e), the
-// order in which vpunpcklbw / vpunpckhbw interleave a low and a high byte into 16-bit lanes.
-// A unit's exceptions follow each other in the stream in byte order, vectors 0-1's first.
+// A group of G blocks is [input pair][tap] units of its G weight vectors (32 bf16 each), 48 G
+// bytes a unit: first the 32 G low bytes, 64 for each pair of vectors, then 16 G bytes of codes,
+// byte p holding the codes of low bytes p (low nibble) and p + 16 G (high nibble). Within each
+// 64 low bytes, element e of vector v (0 or 1 of the pair) is at coded_position(v, e), the order
+// in which vpunpcklbw / vpunpckhbw interleave a low and a high byte into 16-bit lanes. A unit's
+// exceptions follow each other in the stream in the order of their low bytes.
 #pragma once
 
 #include <algorithm>
@@ -33,9 +33,11 @@
 
 namespace remapdp::nn::conv1d_detail {
 
-inline constexpr int kCodedBlocks = 4;           // blocks of a coded group, all run side by side
-inline constexpr int kCodedMaxChunk = 16 / kCodedBlocks;  // 16 accumulators
-inline constexpr std::size_t kCodedUnitBytes = 192;
+// Groups of 2 or 4 blocks are coded (the convolutions planned for 8 or 4 outputs); a call runs
+// all of a group's blocks side by side, for up to 16 / G outputs (16 accumulators).
+constexpr bool codable_group(int blocks) { return blocks == 2 || blocks == 4; }
+constexpr int coded_max_chunk(int blocks) { return 16 / blocks; }
+constexpr std::size_t coded_unit_bytes(int blocks) { return std::size_t(48 * blocks); }
 inline constexpr std::uint8_t kExceptionCode = 15;
 
 // Byte of element e of vector v (0 or 1) in a unit's 64 bytes.
@@ -44,26 +46,28 @@ constexpr int coded_position(int v, int e) { return 16 * (e / 8) + 8 * v + e % 8
 // The coded weights of a convolution's groups.
 class CodedConv1dWeights {
  public:
-  // `units` per group: input pairs x taps.
-  void resize(std::size_t groups, std::size_t units) {
+  // `units` per group (input pairs x taps) of `blocks` vectors each.
+  void resize(std::size_t groups, std::size_t units, int blocks) {
+    require(codable_group(blocks), "CodedConv1dWeights: groups of ", blocks, " blocks are not coded");
+    blocks_ = blocks;
     units_per_group_ = units;
-    units_.resize(groups * units * kCodedUnitBytes);
+    units_.resize(groups * units * coded_unit_bytes(blocks));
     tables_.resize(groups * 64);
     exception_starts_.assign(groups + 1, 0);
   }
 
-  // Codes group g from its plain bf16 vectors (units x 4 x 32 values); returns its exception
+  // Codes group g from its plain bf16 vectors (units x blocks x 32 values); returns its exception
   // bytes, for set_exceptions() once every group is coded (groups may be coded in parallel).
   std::vector<std::uint8_t> code_group(std::size_t g, const std::uint16_t* plain) {
-    const std::array<std::uint8_t, 16> table = frequent_high_bytes(plain, units_per_group_ * kCodedBlocks * 32);
+    const std::size_t unit_values = std::size_t(blocks_) * 32;
+    const std::array<std::uint8_t, 16> table = frequent_high_bytes(plain, units_per_group_ * unit_values);
     std::array<std::uint8_t, 256> code;
     code.fill(kExceptionCode);
     for (std::uint8_t c = 0; c < kExceptionCode; ++c) code[table[c]] = c;
     for (int i = 0; i < 64; ++i) tables_[g * 64 + std::size_t(i)] = table[std::size_t(i % 16)];  // for vpermb
     std::vector<std::uint8_t> exceptions;
     for (std::size_t u = 0; u < units_per_group_; ++u) {
-      code_unit(plain + u * kCodedBlocks * 32, code, units_.data() + (g * units_per_group_ + u) * kCodedUnitBytes,
-                exceptions);
+      code_unit(plain + u * unit_values, code, blocks_, units(g) + u * coded_unit_bytes(blocks_), exceptions);
     }
     return exceptions;
   }
@@ -83,7 +87,8 @@ class CodedConv1dWeights {
     }
   }
 
-  const std::uint8_t* units(std::size_t g) const { return units_.data() + g * units_per_group_ * kCodedUnitBytes; }
+  int blocks() const { return blocks_; }
+  const std::uint8_t* units(std::size_t g) const { return units_.data() + g * group_bytes(); }
   const std::uint8_t* table(std::size_t g) const { return tables_.data() + g * 64; }
   const std::uint8_t* exceptions(std::size_t g) const { return exceptions_.data() + exception_starts_[g]; }
   std::size_t exception_count() const { return exception_starts_.back(); }
@@ -110,10 +115,11 @@ class CodedConv1dWeights {
 
   // One unit: its low bytes as they are, its codes two to a byte, its exceptions' high bytes in
   // the order the decoder reads them.
-  static void code_unit(const std::uint16_t* w, const std::array<std::uint8_t, 256>& code, std::uint8_t* unit,
-                        std::vector<std::uint8_t>& exceptions) {
-    std::array<std::uint8_t, 128> high, codes;  // by byte of the unit's low bytes
-    for (int vector = 0; vector < kCodedBlocks; ++vector) {
+  static void code_unit(const std::uint16_t* w, const std::array<std::uint8_t, 256>& code, int blocks,
+                        std::uint8_t* unit, std::vector<std::uint8_t>& exceptions) {
+    const std::size_t lows = std::size_t(blocks) * 32;
+    std::array<std::uint8_t, 128> high, codes;  // by low byte
+    for (int vector = 0; vector < blocks; ++vector) {
       for (int e = 0; e < 32; ++e) {
         const std::uint16_t bits = w[vector * 32 + e];
         const std::size_t at = std::size_t(vector / 2 * 64 + coded_position(vector % 2, e));
@@ -122,12 +128,18 @@ class CodedConv1dWeights {
         codes[at] = code[high[at]];
       }
     }
-    for (std::size_t at = 0; at < 64; ++at) unit[128 + at] = std::uint8_t(codes[at] | codes[64 + at] << 4);
-    for (std::size_t at = 0; at < 128; ++at) {
+    for (std::size_t at = 0; at < lows / 2; ++at) {
+      unit[lows + at] = std::uint8_t(codes[at] | codes[lows / 2 + at] << 4);
+    }
+    for (std::size_t at = 0; at < lows; ++at) {
       if (codes[at] == kExceptionCode) exceptions.push_back(high[at]);
     }
   }
 
+  std::uint8_t* units(std::size_t g) { return units_.data() + g * group_bytes(); }
+  std::size_t group_bytes() const { return units_per_group_ * coded_unit_bytes(blocks_); }
+
+  int blocks_ = 4;
   std::size_t units_per_group_ = 0;
   AlignedBuffer<std::uint8_t> units_;
   AlignedBuffer<std::uint8_t> tables_;  // per group its 16 bytes, 4 times over
@@ -135,7 +147,7 @@ class CodedConv1dWeights {
   AlignedBuffer<std::uint8_t> exceptions_;
 };
 
-// A coded group's 4 blocks x Chunk outputs (the DotMicrokernel's contract, with the weights as
+// A coded group's G blocks x Chunk outputs (the DotMicrokernel's contract, with the weights as
 // units, the group's table and its exception stream).
 using CodedMicrokernel = void (*)(const std::uint8_t* units, const std::uint8_t* table,
                                   const std::uint8_t* exceptions, const std::uint32_t* x, std::size_t in_pairs,
@@ -143,72 +155,94 @@ using CodedMicrokernel = void (*)(const std::uint8_t* units, const std::uint8_t*
 
 #if defined(REMAPDP_X86)
 
-// One unit's 4 vectors, from its low bytes and the table's high bytes, exceptions merged in.
+// vpermb reads 6 index bits and the table repeats every 16 bytes, so a code's byte needs no
+// masking (the maskz form: GCC 12 warns about the undefined source operand of the unmasked one).
+REMAPDP_TARGET_AVX512_BF16_VBMI REMAPDP_CONV1D_INLINE __m512i look_up(__m512i codes, __m512i table) {
+  return _mm512_maskz_permutexvar_epi8(~__mmask64{0}, codes, table);
+}
+// The register form: the memory form of vpexpandb made a unit with exceptions 3x slower on Zen 5.
+REMAPDP_TARGET_AVX512_BF16_VBMI REMAPDP_CONV1D_INLINE __m512i merge_exceptions(__m512i high, __mmask64 marked,
+                                                                              const std::uint8_t*& exceptions) {
+  high = _mm512_mask_expand_epi8(high, marked, _mm512_loadu_si512(exceptions));
+  exceptions += __builtin_popcountll(marked);
+  return high;
+}
+REMAPDP_TARGET_AVX512_BF16_VBMI REMAPDP_CONV1D_INLINE void interleave(__m512i low, __m512i high, __m512bh* w) {
+  w[0] = reinterpret_cast<__m512bh>(_mm512_unpacklo_epi8(low, high));
+  w[1] = reinterpret_cast<__m512bh>(_mm512_unpackhi_epi8(low, high));
+}
+
+// One unit's G vectors, from its low bytes and the table's high bytes, exceptions merged in.
+template <int G>
 REMAPDP_TARGET_AVX512_BF16_VBMI REMAPDP_CONV1D_INLINE void decode_unit(const std::uint8_t* unit, __m512i table,
                                                                        __m512i exception_mark,
                                                                        const std::uint8_t*& exceptions,
                                                                        __m512bh* w) {
-  const __m512i low01 = _mm512_loadu_si512(unit), low23 = _mm512_loadu_si512(unit + 64);
-  const __m512i codes = _mm512_loadu_si512(unit + 128);
-  // vpermb reads 6 index bits and the table repeats every 16 bytes, so neither nibble needs masking
-  // (the maskz form: GCC 12 warns about the undefined source operand of the unmasked one).
-  constexpr __mmask64 kAll = ~__mmask64{0};
-  __m512i high01 = _mm512_maskz_permutexvar_epi8(kAll, codes, table);
-  __m512i high23 = _mm512_maskz_permutexvar_epi8(kAll, _mm512_srli_epi16(codes, 4), table);
-  const __mmask64 marked01 = _mm512_cmpeq_epi8_mask(high01, exception_mark);
-  const __mmask64 marked23 = _mm512_cmpeq_epi8_mask(high23, exception_mark);
-  if (__builtin_expect((marked01 | marked23) != 0, 0)) {
-    // The register form: the memory form of vpexpandb made a unit with exceptions 3x slower on Zen 5.
-    high01 = _mm512_mask_expand_epi8(high01, marked01, _mm512_loadu_si512(exceptions));
-    exceptions += __builtin_popcountll(marked01);
-    high23 = _mm512_mask_expand_epi8(high23, marked23, _mm512_loadu_si512(exceptions));
-    exceptions += __builtin_popcountll(marked23);
+  const __m512i low01 = _mm512_loadu_si512(unit);
+  if constexpr (G == 4) {
+    const __m512i low23 = _mm512_loadu_si512(unit + 64);
+    const __m512i codes = _mm512_loadu_si512(unit + 128);
+    __m512i high01 = look_up(codes, table);
+    __m512i high23 = look_up(_mm512_srli_epi16(codes, 4), table);
+    const __mmask64 marked01 = _mm512_cmpeq_epi8_mask(high01, exception_mark);
+    const __mmask64 marked23 = _mm512_cmpeq_epi8_mask(high23, exception_mark);
+    if (__builtin_expect((marked01 | marked23) != 0, 0)) {
+      high01 = merge_exceptions(high01, marked01, exceptions);
+      high23 = merge_exceptions(high23, marked23, exceptions);
+    }
+    interleave(low01, high01, w);
+    interleave(low23, high23, w + 2);
+  } else {
+    static_assert(G == 2, "groups of 2 or 4 blocks");
+    // The 32 code bytes in both halves (maskz: as for vpermb); the upper half's words shifted by 4
+    // bring in the high nibbles (a masked immediate shift: vpsrlvw made the unit 3x slower on Zen 5).
+    const __m512i codes =
+        _mm512_maskz_broadcast_i64x4(__mmask8{0xff}, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(unit + 64)));
+    __m512i high01 = look_up(_mm512_mask_srli_epi16(codes, __mmask32{0xffff0000u}, codes, 4), table);
+    const __mmask64 marked = _mm512_cmpeq_epi8_mask(high01, exception_mark);
+    if (__builtin_expect(marked != 0, 0)) high01 = merge_exceptions(high01, marked, exceptions);
+    interleave(low01, high01, w);
   }
-  w[0] = reinterpret_cast<__m512bh>(_mm512_unpacklo_epi8(low01, high01));
-  w[1] = reinterpret_cast<__m512bh>(_mm512_unpackhi_epi8(low01, high01));
-  w[2] = reinterpret_cast<__m512bh>(_mm512_unpacklo_epi8(low23, high23));
-  w[3] = reinterpret_cast<__m512bh>(_mm512_unpackhi_epi8(low23, high23));
 }
 
-template <typename Taps, int Chunk, int K, int... Cs>
+template <typename Taps, int Chunk, int G, int K, int... Cs>
 REMAPDP_TARGET_AVX512_BF16_VBMI REMAPDP_CONV1D_INLINE void tap_coded(__m512* acc, const std::uint8_t* units,
                                                                      __m512i table, __m512i exception_mark,
                                                                      const std::uint8_t*& exceptions,
                                                                      const std::uint32_t* x,
                                                                      std::integer_sequence<int, Cs...>) {
-  const std::uint8_t* unit = units + K * kCodedUnitBytes;
+  const std::uint8_t* unit = units + K * coded_unit_bytes(G);
   // The plain layout's distance: 6 and 8 KiB were no faster in a whole call (docs/benchmarks.md).
-  for (std::size_t line = 0; line < kCodedUnitBytes; line += 64) prefetch_ahead(unit + line);
-  __m512bh wk[kCodedBlocks];
-  decode_unit(unit, table, exception_mark, exceptions, wk);
-  (position_dot<Chunk, input_of<Taps, Chunk>(Cs, K), Cs>(acc, wk, x, std::make_integer_sequence<int, kCodedBlocks>()),
-   ...);
+  for (std::size_t line = 0; line < coded_unit_bytes(G); line += 64) prefetch_ahead(unit + line);
+  __m512bh wk[G];
+  decode_unit<G>(unit, table, exception_mark, exceptions, wk);
+  (position_dot<Chunk, input_of<Taps, Chunk>(Cs, K), Cs>(acc, wk, x, std::make_integer_sequence<int, G>()), ...);
 }
 
-template <typename Taps, int Chunk, int... Ks>
+template <typename Taps, int Chunk, int G, int... Ks>
 REMAPDP_TARGET_AVX512_BF16_VBMI REMAPDP_CONV1D_INLINE void channels_coded(
     __m512* acc, const std::uint8_t* units, __m512i table, __m512i exception_mark, const std::uint8_t* exceptions,
     const std::uint32_t* x, std::size_t in_pairs, std::size_t x_stride, std::integer_sequence<int, Ks...>) {
-  for (std::size_t j = 0; j < in_pairs; ++j, units += sizeof...(Ks) * kCodedUnitBytes, x += x_stride) {
-    (tap_coded<Taps, Chunk, Ks>(acc, units, table, exception_mark, exceptions, x,
-                                std::make_integer_sequence<int, Chunk>()),
+  for (std::size_t j = 0; j < in_pairs; ++j, units += sizeof...(Ks) * coded_unit_bytes(G), x += x_stride) {
+    (tap_coded<Taps, Chunk, G, Ks>(acc, units, table, exception_mark, exceptions, x,
+                                   std::make_integer_sequence<int, Chunk>()),
      ...);
   }
 }
 
-template <typename Taps, int Chunk>
+template <typename Taps, int Chunk, int G>
 REMAPDP_TARGET_AVX512_BF16_VBMI void microkernel_avx512_coded(const std::uint8_t* units, const std::uint8_t* table,
                                                               const std::uint8_t* exceptions, const std::uint32_t* x,
                                                               std::size_t in_pairs, std::size_t x_stride,
                                                               float* out) {
-  static_assert(kCodedBlocks * Chunk <= 16, "16 accumulators at most");
-  __m512 acc[kCodedBlocks * Chunk];
-  for (int c = 0; c < kCodedBlocks * Chunk; ++c) acc[c] = _mm512_setzero_ps();
+  static_assert(Chunk <= coded_max_chunk(G), "16 accumulators at most");
+  __m512 acc[G * Chunk];
+  for (int c = 0; c < G * Chunk; ++c) acc[c] = _mm512_setzero_ps();
   const __m512i table_bytes = _mm512_loadu_si512(table);
   const __m512i exception_mark = _mm512_set1_epi8(char(table[kExceptionCode]));
-  channels_coded<Taps, Chunk>(acc, units, table_bytes, exception_mark, exceptions, x, in_pairs, x_stride,
-                              std::make_integer_sequence<int, Taps::kTaps>());
-  for (int c = 0; c < kCodedBlocks * Chunk; ++c) _mm512_storeu_ps(out + c * kLanes, acc[c]);
+  channels_coded<Taps, Chunk, G>(acc, units, table_bytes, exception_mark, exceptions, x, in_pairs, x_stride,
+                                 std::make_integer_sequence<int, Taps::kTaps>());
+  for (int c = 0; c < G * Chunk; ++c) _mm512_storeu_ps(out + c * kLanes, acc[c]);
 }
 
 #endif  // REMAPDP_X86
