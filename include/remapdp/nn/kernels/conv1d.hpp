@@ -254,16 +254,23 @@ Microkernel pick(Isa isa, int chunk, int nb) {
   }
 }
 
-template <typename W>
-Microkernel pick(const PackedConv1d& conv, Isa isa, int chunk, int nb) {
+// fn(Taps{}) with the taps of conv's kind and kernel size: the one place every family of
+// microkernels is picked by them.
+template <typename Fn>
+auto with_taps(const PackedConv1d& conv, Fn&& fn) {
   switch (conv.kind()) {
-    case Conv1dKind::kUpsample: return pick<UpsampleTaps, W>(isa, chunk, nb);
-    case Conv1dKind::kDownsample: return pick<ConvTaps<3, 2>, W>(isa, chunk, nb);
+    case Conv1dKind::kUpsample: return fn(UpsampleTaps{});
+    case Conv1dKind::kDownsample: return fn(ConvTaps<3, 2>{});
     case Conv1dKind::kSame: break;
   }
-  if (conv.kernel() == 5) return pick<ConvTaps<5, 1>, W>(isa, chunk, nb);
-  if (conv.kernel() == 3) return pick<ConvTaps<3, 1>, W>(isa, chunk, nb);
-  return pick<ConvTaps<1, 1>, W>(isa, chunk, nb);
+  if (conv.kernel() == 5) return fn(ConvTaps<5, 1>{});
+  if (conv.kernel() == 3) return fn(ConvTaps<3, 1>{});
+  return fn(ConvTaps<1, 1>{});
+}
+
+template <typename W>
+Microkernel pick(const PackedConv1d& conv, Isa isa, int chunk, int nb) {
+  return with_taps(conv, [&](auto taps) { return pick<decltype(taps), W>(isa, chunk, nb); });
 }
 
 #if defined(REMAPDP_X86)
@@ -288,14 +295,7 @@ DotMicrokernel pick_dot(int chunk, int nb) {
 }
 
 inline DotMicrokernel pick_dot(const PackedConv1d& conv, int chunk, int nb) {
-  switch (conv.kind()) {
-    case Conv1dKind::kUpsample: return pick_dot<UpsampleTaps>(chunk, nb);
-    case Conv1dKind::kDownsample: return pick_dot<ConvTaps<3, 2>>(chunk, nb);
-    case Conv1dKind::kSame: break;
-  }
-  if (conv.kernel() == 5) return pick_dot<ConvTaps<5, 1>>(chunk, nb);
-  if (conv.kernel() == 3) return pick_dot<ConvTaps<3, 1>>(chunk, nb);
-  return pick_dot<ConvTaps<1, 1>>(chunk, nb);
+  return with_taps(conv, [&](auto taps) { return pick_dot<decltype(taps)>(chunk, nb); });
 }
 
 // Chunks of up to coded_max_chunk(G) outputs, powers of two.
@@ -312,15 +312,7 @@ CodedMicrokernel pick_coded(int group, int chunk) {
 }
 
 inline CodedMicrokernel pick_coded(const PackedConv1d& conv, int chunk) {
-  const int group = conv.interleave();
-  switch (conv.kind()) {
-    case Conv1dKind::kUpsample: return pick_coded<UpsampleTaps>(group, chunk);
-    case Conv1dKind::kDownsample: return pick_coded<ConvTaps<3, 2>>(group, chunk);
-    case Conv1dKind::kSame: break;
-  }
-  if (conv.kernel() == 5) return pick_coded<ConvTaps<5, 1>>(group, chunk);
-  if (conv.kernel() == 3) return pick_coded<ConvTaps<3, 1>>(group, chunk);
-  return pick_coded<ConvTaps<1, 1>>(group, chunk);
+  return with_taps(conv, [&](auto taps) { return pick_coded<decltype(taps)>(conv.interleave(), chunk); });
 }
 #endif
 
