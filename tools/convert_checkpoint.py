@@ -4,15 +4,20 @@
     remapdp-convert CHECKPOINT OUT.rmap [--rig RIG.json] [--dtype f32|bf16] [--weights ema|model]
                     [--config CFG.yaml]
 
-CHECKPOINT is a training-workspace checkpoint (torch.save + dill: cfg, state_dicts, pickles) or a
-plain state dict (then --config gives the training cfg, YAML or JSON). Every tensor is checked
-against the reference model the configuration describes; unknown, missing or mis-shaped tensors
-are refused by name. Loading a checkpoint unpickles it: convert only checkpoints you trust.
+CHECKPOINT is what the published training workspace saves (torch.save + dill of cfg, state_dicts,
+pickles; the weights are state_dicts['ema_model'] when cfg.training.use_ema, else ['model']) or a
+plain state dict (then --config gives the training cfg, YAML or JSON). The optimizer state, the
+pickles, the empty `_dummy_variable`s and the published modules' unused tensors are ignored; every
+other tensor is checked against the reference model the cfg describes, and unknown, missing or
+mis-shaped tensors are refused by name. Loading a checkpoint unpickles it: convert only checkpoints
+you trust.
 """
 
 import argparse
 import ast
+import contextlib
 import copy
+import datetime
 import json
 import math
 import operator
@@ -25,15 +30,8 @@ for candidate in (os.path.join(HERE, "reference"), os.path.join(HERE, "..", "sha
     if os.path.isdir(os.path.join(candidate, "remapdp_reference")):
         sys.path.insert(0, os.path.abspath(candidate))
         break
-
-import dill  # noqa: E402
-import torch  # noqa: E402
-from omegaconf import DictConfig, OmegaConf  # noqa: E402
-from tqdm import tqdm  # noqa: E402
-
-from remapdp_reference.checkpoint import is_unused_published  # noqa: E402
-from remapdp_reference.encoder import resize_pos_embed  # noqa: E402
-from remapdp_reference.rmap import storage_dtype, write_rmap  # noqa: E402
+# torch, dill, omegaconf and the reference are imported where used, after the arguments are read:
+# --help and refusals of missing files work without them.
 
 # The published RoboTwin rig (REFERENCE.md 1.4-1.5), used when neither --rig nor the installed
 # robotwin_rig.json is found.
@@ -47,20 +45,39 @@ PUBLISHED_RIG = {
 RIG_FILES = [os.path.normpath(os.path.join(HERE, "..", "examples", "data", "robotwin_rig.json")),
              os.path.normpath(os.path.join(HERE, "..", "share", "remapdp", "robotwin_rig.json"))]
 
-# Sizes the published code takes from torch.hub's dinov2_vits14 and hard-codes in SpatialEncoder.
+# Sizes the published code builds without reading them from the cfg: torch.hub's dinov2_vits14
+# (its width reaches SpatialEncoder as `rgb_dim`), SpatialEncoder's fusion transformer, and the
+# PointMapViT defaults SpatialEncoder starts its kwargs from.
 DINO_DEFAULTS = {"embed_dim": 384, "depth": 12, "num_heads": 6, "mlp_dim": 1536, "patch_size": 14}
 DINO_LN_EPS = 1e-6
 DINO_INTERPOLATE_OFFSET = 0.1
-FUSION_DEFAULTS = {"d_model": 256, "nhead": 4, "dim_feedforward": 1024, "num_layers": 2}
+FUSION = {"d_model": 256, "depth": 2, "num_heads": 4, "ff_dim": 1024}
+POINTMAP_VIT_DEFAULTS = {"patch_size": 8, "embed_dim": 128, "depth": 4, "num_heads": 4, "mlp_ratio": 4.0}
 TORCH_LN_EPS = 1e-5
+# ModuleAttrMixin's empty parameter, held by the policy and by its mask generator.
+DUMMY_VARIABLE = "_dummy_variable"
 
 
 class ConversionError(Exception):
-    pass
+    """A refusal: one line naming the problem; `file` is the input it concerns."""
+
+    def __init__(self, message, file=None):
+        super().__init__(message)
+        self.file = file
 
 
 def fail(message):
     raise ConversionError(message)
+
+
+@contextlib.contextmanager
+def about(file):
+    """Refusals raised inside name `file` unless they already name one."""
+    try:
+        yield
+    except ConversionError as e:
+        e.file = e.file or file
+        raise
 
 
 # ----- the training cfg -----
@@ -79,15 +96,38 @@ def safe_eval(text):
         if isinstance(node, ast.UnaryOp) and type(node.op) in _ARITHMETIC:
             return _ARITHMETIC[type(node.op)](value(node.operand))
         fail(f"cfg: ${{eval:...}} may only hold arithmetic, got '{text}'")
-    return value(ast.parse(str(text), mode="eval").body)
+    try:
+        tree = ast.parse(str(text), mode="eval")
+    except SyntaxError:
+        fail(f"cfg: ${{eval:...}} may only hold arithmetic, got '{text}'")
+    return value(tree.body)
 
 
 def resolve_cfg(cfg):
-    if not OmegaConf.has_resolver("eval"):
-        OmegaConf.register_new_resolver("eval", safe_eval)
-    if not isinstance(cfg, DictConfig):
-        cfg = OmegaConf.create(cfg)
-    return OmegaConf.to_container(cfg, resolve=True)
+    """The cfg as a plain dict with every interpolation resolved: the DictConfig train.py saves
+    (already resolved), a plain dict, or the YAML/JSON of --config (${eval:...} and ${now:...} allowed)."""
+    from omegaconf import DictConfig, OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+    if not isinstance(cfg, (DictConfig, dict)):
+        fail(f"cfg is a {type(cfg).__name__}, not an OmegaConf DictConfig or a dict")
+    for name, resolver in (("eval", safe_eval), ("now", lambda fmt: datetime.datetime.now().strftime(fmt))):
+        if not OmegaConf.has_resolver(name):
+            OmegaConf.register_new_resolver(name, resolver)
+    try:
+        return OmegaConf.to_container(OmegaConf.create(cfg), resolve=True)
+    except OmegaConfBaseException as e:
+        fail(f"cfg: {str(e).splitlines()[0]}")
+
+
+def load_cfg_file(path):
+    from omegaconf import OmegaConf
+    with about(path):
+        try:
+            return resolve_cfg(OmegaConf.load(path))
+        except ConversionError:
+            raise
+        except Exception as e:  # a YAML parser's error: the file is not a cfg
+            fail(f"not a YAML or JSON training cfg ({type(e).__name__}: {str(e).splitlines()[0]})")
 
 
 def need(tree, dotted):
@@ -118,6 +158,18 @@ def image_hw(key, shape):
     fail(f"cfg: shape_meta.obs.{key}.shape {shape} is not [H, W, 3] or [3, H, W]")
 
 
+def pointmap_vit_config(encoder, h):
+    """The PointMapViT SpatialEncoder builds: its defaults, img_size from the observation's height,
+    then pointmap_cfg over both."""
+    pm = dict(POINTMAP_VIT_DEFAULTS, img_size=h)
+    pm.update({k: v for k, v in need(encoder, "pointmap_cfg").items() if v is not None})
+    if int(pm["img_size"]) != h:
+        fail(f"cfg: policy.obs_encoder.pointmap_cfg.img_size {pm['img_size']} differs from the observations' height {h}")
+    embed = int(pm["embed_dim"])
+    return {"embed_dim": embed, "depth": int(pm["depth"]), "num_heads": int(pm["num_heads"]),
+            "ff_dim": int(embed * float(pm["mlp_ratio"])), "patch_size": int(pm["patch_size"]), "ln_eps": TORCH_LN_EPS}
+
+
 def model_config_from_cfg(cfg, state, rig):
     """The model config of docs/model-config.md from the training cfg, the state dict and the rig."""
     obs = need(cfg, "shape_meta.obs")
@@ -140,20 +192,17 @@ def model_config_from_cfg(cfg, state, rig):
             and "dinov2" in str(get(encoder, "rgb_model.name", "")) and not get(encoder, "share_rgb_model", True)):
         fail("cfg: policy.obs_encoder is not ReMAP-DP's spatial-attention encoder (DINOv2 per rgb key, "
              "PointMap ViT, use_spatial_attention); this SDK runs only that one")
+    # SpatialEncoder sizes rgb_proj by `rgb_dim`; depth, heads, MLP and patch are the hub model's unless
+    # the cfg's rgb_model says otherwise (remapdp's own small test models do).
     dino = {k: int(get(encoder, f"rgb_model.{k}", v)) for k, v in DINO_DEFAULTS.items()}
+    dino["embed_dim"] = int(get(encoder, "rgb_dim", DINO_DEFAULTS["embed_dim"]))
     pos_rows = tensor_shape(state, f"obs_encoder.key_model_map.{rgb[0]}.backbone.pos_embed")[1] if rgb else 1
     grid = int(round(math.sqrt(pos_rows - 1)))
     if grid * grid != pos_rows - 1:
-        fail(f"obs_encoder.key_model_map.{rgb[0]}.backbone.pos_embed: {pos_rows - 1} patch rows are not a square grid")
+        fail(f"tensor 'obs_encoder.key_model_map.{rgb[0]}.backbone.pos_embed': {pos_rows - 1} patch rows are not "
+             "a square grid")
     dino.update({"ln_eps": DINO_LN_EPS, "pos_embed_grid": grid, "interpolate_offset": DINO_INTERPOLATE_OFFSET})
-    pm = need(encoder, "pointmap_cfg")
-    pm_embed = int(get(pm, "embed_dim", 128))
-    pointmap_vit = {"embed_dim": pm_embed, "depth": int(get(pm, "depth", 4)), "num_heads": int(get(pm, "num_heads", 4)),
-                    "ff_dim": int(pm_embed * float(get(pm, "mlp_ratio", 4.0))), "patch_size": int(get(pm, "patch_size", 8)),
-                    "ln_eps": TORCH_LN_EPS}
-    fu = {k: int(get(encoder, f"fusion.{k}", v)) for k, v in FUSION_DEFAULTS.items()}
-    fusion = {"d_model": fu["d_model"], "depth": fu["num_layers"], "num_heads": fu["nhead"],
-              "ff_dim": fu["dim_feedforward"], "ln_eps": TORCH_LN_EPS}
+    fusion = dict(FUSION, ln_eps=TORCH_LN_EPS)
 
     lowdim_dims = [int(need(obs, f"{key}.shape")[0]) for key in lowdim]
     action_dim = int(need(cfg, "shape_meta.action.shape")[0])
@@ -175,18 +224,16 @@ def model_config_from_cfg(cfg, state, rig):
         "horizon": int(need(policy, "horizon")), "n_obs_steps": n_obs_steps,
         "n_action_steps": int(need(policy, "n_action_steps")), "action_dim": action_dim,
         "rgb_keys": rgb, "pointmap_keys": pmp, "lowdim_keys": lowdim, "lowdim_dims": lowdim_dims,
-        "image_size": [h, w], "dino": dino, "pointmap_vit": pointmap_vit, "fusion": fusion,
+        "image_size": [h, w], "dino": dino, "pointmap_vit": pointmap_vit_config(encoder, h), "fusion": fusion,
         "unet": {"input_dim": action_dim,
                  "global_cond_dim": n_obs_steps * (len(rgb) * fusion["d_model"] + sum(lowdim_dims)),
                  "step_embed_dim": step_embed, "down_dims": [int(d) for d in get(policy, "down_dims", [256, 512, 1024])],
                  "kernel_size": int(get(policy, "kernel_size", 5)), "n_groups": int(get(policy, "n_groups", 8)),
                  "cond_predict_scale": bool(get(policy, "cond_predict_scale", True))},
         "scheduler": scheduler,
-        "preprocess": {"mode": "published", "rgb_input": "uint8/255", "channel_order": rig.get("channel_order")},
+        "preprocess": {"mode": "published", "channel_order": rig.get("channel_order")},
     }
     model["normalizer"] = normalizer_config(state, rgb + pmp + lowdim + ["action"])
-    check_rig(rig, model)
-    model["rig"] = rig
     return model
 
 
@@ -194,19 +241,21 @@ def model_config_from_cfg(cfg, state, rig):
 
 def tensor_shape(state, name):
     if name not in state:
-        fail(f"checkpoint: missing tensor '{name}'")
+        fail(f"missing tensor '{name}'")
     return list(state[name].shape)
 
 
 def normalizer_config(state, keys):
-    """normalizer.params_dict.<key>.scale/offset as float32 values, one list per key."""
+    """normalizer.params_dict.<key>.scale/offset as float32 values, one list per key. An rgb key's
+    values apply to the raw 0..255 pixel (the published dataset fits them on its uint8 planes)."""
+    import torch
     out = {}
     for key in keys:
         entry = {}
         for field in ("scale", "offset"):
             name = f"normalizer.params_dict.{key}.{field}"
             if name not in state:
-                fail(f"checkpoint: missing tensor '{name}' (the normaliser of '{key}')")
+                fail(f"missing tensor '{name}' (the normaliser of '{key}')")
             entry[field] = [float(v) for v in state[name].detach().to(torch.float32).reshape(-1)]
         out[key] = entry
     return out
@@ -220,6 +269,10 @@ def normalizer_names(state, keys):
     return names
 
 
+def is_dummy(name):
+    return name == DUMMY_VARIABLE or name.endswith("." + DUMMY_VARIABLE)
+
+
 def reference_shapes(model):
     """Name -> shape of every tensor the reference policy built from `model` holds (normaliser excluded)."""
     from remapdp_reference.policy import ReMAPDPPolicy
@@ -229,22 +282,30 @@ def reference_shapes(model):
 
 def select_tensors(state, model):
     """The tensors to store: checked against the reference model, pos_embed resized, unused skipped."""
+    import torch
+    from tqdm import tqdm
+    from remapdp_reference.checkpoint import is_unused_published
+    from remapdp_reference.encoder import resize_pos_embed
     expected = {name: shape for name, shape in reference_shapes(model).items() if not is_unused_published(name, model)}
     normalizers = normalizer_names(state, model["rgb_keys"] + model["pointmap_keys"] + model["lowdim_keys"] + ["action"])
     for name in state:
-        if name not in expected and not is_unused_published(name, model) and name not in normalizers:
-            fail(f"checkpoint: unknown tensor '{name}' {list(state[name].shape)}: not part of the model the cfg describes")
+        if is_dummy(name):
+            if state[name].numel() != 0:
+                fail(f"tensor '{name}' {list(state[name].shape)} is not empty: ModuleAttrMixin's dummy never holds "
+                     "values, so this is not a published checkpoint")
+        elif name not in expected and not is_unused_published(name, model) and name not in normalizers:
+            fail(f"unknown tensor '{name}' {list(state[name].shape)}: not part of the model the cfg describes")
     h, w = model["image_size"]
     dino = model["dino"]
     tensors = {}
     for name in tqdm(sorted(expected), desc="converting", unit="tensor", file=sys.stderr):
         if name not in state:
-            fail(f"checkpoint: missing tensor '{name}' {expected[name]}")
+            fail(f"missing tensor '{name}' {expected[name]}")
         value = state[name]
-        if not torch.is_tensor(value) or not value.is_floating_point():
-            fail(f"checkpoint: tensor '{name}' is not a floating-point tensor")
+        if not value.is_floating_point():
+            fail(f"tensor '{name}' is not a floating-point tensor")
         if list(value.shape) != expected[name]:
-            fail(f"checkpoint: tensor '{name}' has shape {list(value.shape)}, the cfg implies {expected[name]}")
+            fail(f"tensor '{name}' has shape {list(value.shape)}, the cfg implies {expected[name]}")
         value = value.detach().to(torch.float32)
         if name.endswith(".backbone.pos_embed"):
             # DINOv2's interpolate_pos_encoding, run once here instead of on every call.
@@ -261,14 +322,35 @@ def load_rig(path):
         path = next((p for p in RIG_FILES if os.path.isfile(p)), None)
         if path is None:
             return copy.deepcopy(PUBLISHED_RIG), "published RoboTwin rig (built in)"
-    with open(path) as f:
-        return json.load(f), path
+    with about(path):
+        try:
+            with open(path) as f:
+                rig = json.load(f)
+        except ValueError as e:
+            fail(f"not a rig JSON file ({e})")
+        check_rig_fields(rig)
+    return rig, path
 
 
-def check_rig(rig, model):
+def check_rig_fields(rig):
+    """What the converter reads from a rig: every field present, view names, image_size, channel order."""
+    if not isinstance(rig, dict):
+        fail(f"rig: a JSON object expected, got {type(rig).__name__}")
     for field in PUBLISHED_RIG:
         if field not in rig:
             fail(f"rig: missing '{field}'")
+    views = rig["views"]
+    if not isinstance(views, list) or not all(isinstance(v, dict) and isinstance(v.get("name"), str) for v in views):
+        fail(f"rig: views must be a list of objects with a \"name\", got {json.dumps(views)}")
+    size = rig["image_size"]
+    if not (isinstance(size, list) and len(size) == 2
+            and all(isinstance(n, int) and not isinstance(n, bool) and n > 0 for n in size)):
+        fail(f"rig: image_size must be [width, height] in pixels, got {json.dumps(size)}")
+    if rig["channel_order"] not in ("rgb", "bgr"):
+        fail(f"rig: channel_order must be rgb or bgr, got {json.dumps(rig['channel_order'])}")
+
+
+def check_rig(rig, model):
     names = [view["name"] for view in rig["views"]]
     rgb = sorted(f"{n}_plane" for n in names)
     pmp = sorted(f"pmp_{n}_plane" for n in names)
@@ -278,29 +360,62 @@ def check_rig(rig, model):
     h, w = model["image_size"]
     if list(rig["image_size"]) != [w, h]:
         fail(f"rig: image_size {rig['image_size']} (width, height) differs from the checkpoint's {w}x{h}")
-    if rig["channel_order"] not in ("rgb", "bgr"):
-        fail(f"rig: channel_order must be rgb or bgr, got {rig['channel_order']}")
 
 
 # ----- the checkpoint -----
 
+def read_payload(path):
+    """torch.load of `path`, refusing what is not a PyTorch file."""
+    if os.path.getsize(path) == 0:
+        fail("an empty file, not a checkpoint")
+    with open(path, "rb") as f:
+        head = f.read(64).lstrip()
+    if head[:1] in (b"{", b"["):
+        fail("a JSON file, not a checkpoint (a rig goes to --rig, a training cfg to --config)")
+    import dill
+    import torch
+    try:
+        return torch.load(path, map_location="cpu", pickle_module=dill)
+    except Exception as e:  # torch.load's many ways of saying "not mine": zip, pickle, EOF, unicode errors
+        reason = str(e).splitlines()[0] if str(e) else type(e).__name__
+        fail(f"not a PyTorch checkpoint ({reason})")
+
+
+def tensor_dict(value, what):
+    import torch
+    if not isinstance(value, dict) or not all(isinstance(k, str) and torch.is_tensor(v) for k, v in value.items()):
+        fail(f"{what} is not a state dict (names -> tensors)")
+    return value
+
+
 def load_checkpoint(path, config_path, weights):
-    """(resolved cfg, state dict, which weights were taken)."""
-    payload = torch.load(path, map_location="cpu", pickle_module=dill)
-    if isinstance(payload, dict) and "state_dicts" in payload:
-        cfg = resolve_cfg(OmegaConf.load(config_path) if config_path else payload.get("cfg"))
+    """(resolved cfg, state dict, which weights were taken). The optimizer state and the pickles are
+    not read: the pickles stay dill bytes, never unpickled."""
+    import torch
+    payload = read_payload(path)
+    if isinstance(payload, dict) and ("state_dicts" in payload or "cfg" in payload):
+        if "state_dicts" not in payload:
+            fail(f"a workspace checkpoint without 'state_dicts' (it holds {sorted(payload)})")
+        if config_path:
+            cfg = load_cfg_file(config_path)
+        elif payload.get("cfg") is None:
+            fail("the checkpoint holds no cfg; give the training cfg with --config")
+        else:
+            cfg = resolve_cfg(payload["cfg"])
         state_dicts = payload["state_dicts"]
+        if not isinstance(state_dicts, dict):
+            fail(f"'state_dicts' is a {type(state_dicts).__name__}, not a dict")
         if weights is None:
             weights = "ema" if get(cfg, "training.use_ema", False) else "model"
         name = "ema_model" if weights == "ema" else "model"
         if name not in state_dicts:
-            fail(f"{path}: no state_dicts['{name}'] in the checkpoint (have {sorted(state_dicts)})")
-        return cfg, state_dicts[name], name
+            fail(f"no state_dicts['{name}'] in the checkpoint (have {sorted(state_dicts)})")
+        return cfg, tensor_dict(state_dicts[name], f"state_dicts['{name}']"), name
     if isinstance(payload, dict) and payload and all(torch.is_tensor(v) for v in payload.values()):
         if config_path is None:
-            fail(f"{path}: a plain state dict carries no cfg; give the training cfg with --config")
-        return resolve_cfg(OmegaConf.load(config_path)), payload, "plain state dict"
-    fail(f"{path}: neither a training-workspace checkpoint nor a state dict")
+            fail("a plain state dict carries no cfg; give the training cfg with --config")
+        return load_cfg_file(config_path), tensor_dict(payload, "the file"), "plain state dict"
+    fail("neither a training-workspace checkpoint nor a state dict")
 
 
 def summary(out, model, tensors, entries, skipped, taken, rig_source, dtype):
@@ -324,10 +439,19 @@ def summary(out, model, tensors, entries, skipped, taken, rig_source, dtype):
 
 
 def convert(checkpoint, out, rig_path=None, dtype="f32", weights=None, config_path=None):
-    cfg, state, taken = load_checkpoint(checkpoint, config_path, weights)
+    for path in (checkpoint, rig_path, config_path):
+        if path is not None and not os.path.isfile(path):
+            raise ConversionError("no such file", path)
     rig, rig_source = load_rig(rig_path)
-    model = model_config_from_cfg(cfg, state, rig)
-    tensors, skipped = select_tensors(state, model)
+    with about(checkpoint):
+        cfg, state, taken = load_checkpoint(checkpoint, config_path, weights)
+        model = model_config_from_cfg(cfg, state, rig)
+    with about(rig_source):
+        check_rig(rig, model)
+    model["rig"] = rig
+    from remapdp_reference.rmap import storage_dtype, write_rmap
+    with about(checkpoint):
+        tensors, skipped = select_tensors(state, model)
     storage_dtype("", [], dtype)  # refuses an unknown dtype before writing
     converter = {"source": os.path.basename(checkpoint), "weights": taken, "dtype": dtype, "skipped": skipped}
     entries = write_rmap(out, model, tensors, dtype=dtype, extra_metadata={"converter": converter})
@@ -348,7 +472,10 @@ def main(argv=None):
     args = parser.parse_args(argv)
     try:
         convert(args.checkpoint, args.out, args.rig, args.dtype, args.weights, args.config)
-    except (ConversionError, OSError) as e:
+    except ConversionError as e:
+        print(f"remapdp-convert: error: {e.file or args.checkpoint}: {e}", file=sys.stderr)
+        return 1
+    except OSError as e:
         print(f"remapdp-convert: error: {e}", file=sys.stderr)
         return 1
     return 0

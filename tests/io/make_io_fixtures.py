@@ -13,6 +13,7 @@ import json
 import os
 import sys
 
+import dill
 import numpy as np
 import torch
 import torch.nn.functional as F
@@ -85,7 +86,7 @@ def main(out):
             "--weights", "model")
 
     write_expected(out, policy)
-    training = torch.load(os.path.join(out, "small.ckpt"), pickle_module=convert_checkpoint.dill)["state_dicts"]["model"]
+    training = torch.load(os.path.join(out, "small.ckpt"), pickle_module=dill)["state_dicts"]["model"]
     np.save(os.path.join(out, "training_final_conv.npy"), training["model.final_conv.1.weight"].numpy())
     with open(os.path.join(out, "expected_config.json"), "w") as f:
         json.dump(dict(policy.model_cfg, rig=rig), f)

@@ -1,10 +1,13 @@
-"""remapdp-convert: refusals naming the key, weight selection, plain state dicts, the bf16 rule.
+"""remapdp-convert: the published checkpoint layout, refusals naming the file and the key, weight
+selection, plain state dicts, the bf16 rule.
 
     test_convert.py FIXTURE_DIR   (the folder make_io_fixtures.py filled)
 """
 import contextlib
 import io
+import json
 import os
+import subprocess
 import sys
 import tempfile
 import unittest
@@ -12,9 +15,12 @@ import unittest
 import dill
 import numpy as np
 import torch
+from omegaconf import DictConfig, OmegaConf
 
 import convert_checkpoint
 from remapdp_reference.rmap import read_rmap, read_table
+
+CONVERTER = convert_checkpoint.__file__
 
 FIXTURES = None
 
@@ -42,12 +48,34 @@ class ConverterTest(unittest.TestCase):
     def path(self, name):
         return os.path.join(self.tmp.name, name)
 
-    def edited_checkpoint(self, edit):
+    def edited_payload(self, edit, name="edited.ckpt"):
+        """small.ckpt with `edit` applied to its whole payload, saved as the training code saves it."""
         payload = torch.load(fixture("small.ckpt"), pickle_module=dill)
-        edit(payload["state_dicts"]["ema_model"])
-        path = self.path("edited.ckpt")
+        edit(payload)
+        path = self.path(name)
         torch.save(payload, path, pickle_module=dill)
         return path
+
+    def edited_checkpoint(self, edit):
+        return self.edited_payload(lambda payload: edit(payload["state_dicts"]["ema_model"]))
+
+    def assert_same_file_as_the_fixture(self, path):
+        meta, arrays = read_rmap(path)
+        want_meta, want = read_rmap(fixture("small_f32.rmap"))
+        self.assertEqual(meta["model"], want_meta["model"])
+        self.assertEqual(sorted(arrays), sorted(want))
+        for name in want:
+            np.testing.assert_array_equal(arrays[name], want[name], err_msg=name)
+
+    def assert_one_line_refusal(self, args, file, message):
+        """Exit status 1, and stderr is one line naming `file` and holding `message`: no traceback."""
+        status, _, err = run_converter(*args)
+        self.assertEqual(status, 1, err)
+        self.assertNotIn("Traceback", err)
+        self.assertEqual(err.count("\n"), 1, err)
+        self.assertTrue(err.startswith(f"remapdp-convert: error: {file}: "), err)
+        self.assertIn(message, err)
+        self.assertFalse(os.path.exists(self.path("out.rmap")))
 
     def assert_refused(self, checkpoint, message, *extra):
         status, _, err = run_converter(checkpoint, self.path("out.rmap"), "--rig", self.rig, *extra)
@@ -68,12 +96,126 @@ class ConverterTest(unittest.TestCase):
     def test_refuses_a_missing_tensor_naming_it(self):
         name = "obs_encoder.fusion_transformer.layers.1.norm2.bias"
         path = self.edited_checkpoint(lambda sd: sd.pop(name))
-        self.assert_refused(path, f"missing tensor '{name}' [24]")
+        self.assert_refused(path, f"missing tensor '{name}' [256]")
 
     def test_refuses_a_missing_normaliser_naming_it(self):
         name = "normalizer.params_dict.action.offset"
         path = self.edited_checkpoint(lambda sd: sd.pop(name))
         self.assert_refused(path, f"missing tensor '{name}' (the normaliser of 'action')")
+
+    def test_checkpoint_fixture_has_the_published_workspace_layout(self):
+        payload = torch.load(fixture("small.ckpt"), pickle_module=dill)
+        self.assertEqual(sorted(payload), ["cfg", "pickles", "state_dicts"])
+        self.assertIsInstance(payload["cfg"], DictConfig)
+        self.assertEqual(list(payload["state_dicts"]), ["model", "ema_model", "optimizer"])
+        self.assertEqual(sorted(payload["pickles"]), ["_output_dir", "epoch", "global_step"])
+        self.assertIsNone(dill.loads(payload["pickles"]["_output_dir"]))
+        for name in ("model", "ema_model"):
+            state = payload["state_dicts"][name]
+            self.assertEqual(list(state)[0], "_dummy_variable", name)
+            for dummy in ("_dummy_variable", "mask_generator._dummy_variable"):
+                self.assertEqual(list(state[dummy].shape), [0], f"{name}: {dummy}")
+            self.assertEqual(list(state["normalizer.params_dict.xy_plane.input_stats.max"]), [255, 255, 255])
+        optimizer = payload["state_dicts"]["optimizer"]
+        self.assertEqual(len(optimizer["state"]), len(optimizer["param_groups"][0]["params"]))
+        self.assertIn("exp_avg_sq", optimizer["state"][0])
+        cfg = payload["cfg"]
+        self.assertTrue(cfg.training.use_ema)
+        self.assertEqual(cfg.task.shape_meta, cfg.shape_meta)
+        self.assertEqual(cfg.policy.obs_encoder.rgb_dim, 32)
+        self.assertEqual(cfg.policy.n_action_steps, 8)  # ${eval:...} resolved, as train.py leaves it
+        self.assertNotIn("fusion", cfg.policy.obs_encoder)  # hard-coded in the published SpatialEncoder
+
+    def assert_converts_taking(self, checkpoint, taken, final_conv_npy):
+        """`checkpoint` converts taking state_dicts[`taken`], whose model.final_conv.1.weight is that .npy."""
+        status, out, err = run_converter(checkpoint, self.path("out.rmap"), "--rig", self.rig)
+        self.assertEqual(status, 0, err)
+        self.assertIn(f"weights        {taken},", out)
+        metadata, arrays = read_rmap(self.path("out.rmap"))
+        self.assertEqual(metadata["converter"]["weights"], taken)
+        np.testing.assert_array_equal(arrays["model.final_conv.1.weight"], np.load(fixture(final_conv_npy)))
+        return arrays
+
+    def test_published_checkpoint_converts_to_the_ema_weights(self):
+        arrays = self.assert_converts_taking(fixture("small.ckpt"), "ema_model", "expected/model.final_conv.1.weight.npy")
+        self.assertNotIn("_dummy_variable", " ".join(arrays))
+        self.assertFalse(np.array_equal(np.load(fixture("expected/model.final_conv.1.weight.npy")),
+                                        np.load(fixture("training_final_conv.npy"))))
+
+    def test_cfg_without_ema_takes_the_model_weights_of_the_same_checkpoint(self):
+        def no_ema(payload):
+            payload["cfg"].training.use_ema = False
+        self.assert_converts_taking(self.edited_payload(no_ema), "model", "training_final_conv.npy")
+
+    def test_cfg_as_a_plain_dict_converts_like_the_dictconfig(self):
+        path = self.edited_payload(lambda p: p.__setitem__("cfg", OmegaConf.to_container(p["cfg"])))
+        status, _, err = run_converter(path, self.path("out.rmap"), "--rig", self.rig)
+        self.assertEqual(status, 0, err)
+        self.assert_same_file_as_the_fixture(self.path("out.rmap"))
+
+    def test_ignores_the_optimizer_state_and_the_pickles(self):
+        def scramble(payload):
+            payload["pickles"] = {"_output_dir": b"not dill bytes", "epoch": b"\x80\x04junk"}
+            payload["state_dicts"]["optimizer"] = {"state": {0: {"exp_avg": torch.ones(7)}}, "param_groups": []}
+        status, _, err = run_converter(self.edited_payload(scramble), self.path("out.rmap"), "--rig", self.rig)
+        self.assertEqual(status, 0, err)
+        self.assert_same_file_as_the_fixture(self.path("out.rmap"))
+
+    def test_refuses_a_dummy_variable_that_holds_values(self):
+        for name in ("_dummy_variable", "mask_generator._dummy_variable"):
+            with self.subTest(name=name):
+                path = self.edited_checkpoint(lambda sd: sd.__setitem__(name, torch.zeros(2)))
+                self.assert_one_line_refusal([path, self.path("out.rmap"), "--rig", self.rig], path,
+                                             f"tensor '{name}' [2] is not empty")
+
+    def test_refuses_what_is_not_a_checkpoint_in_one_line(self):
+        random_bytes, empty, json_file = self.path("random.ckpt"), self.path("empty.ckpt"), self.path("rig.ckpt")
+        with open(random_bytes, "wb") as f:
+            f.write(np.random.default_rng(0).integers(0, 256, 4096, dtype=np.uint8).tobytes())
+        open(empty, "wb").close()
+        with open(json_file, "w") as f:
+            json.dump({"views": []}, f)
+        for path, message in ((random_bytes, "not a PyTorch checkpoint"), (empty, "an empty file, not a checkpoint"),
+                              (json_file, "a JSON file, not a checkpoint"),
+                              (self.path("missing.ckpt"), "no such file")):
+            with self.subTest(path=os.path.basename(path)):
+                self.assert_one_line_refusal([path, self.path("out.rmap"), "--rig", self.rig], path, message)
+
+    def test_refuses_a_checkpoint_without_cfg_or_state_dicts_in_one_line(self):
+        for key, message in (("cfg", "the checkpoint holds no cfg; give the training cfg with --config"),
+                             ("state_dicts", "a workspace checkpoint without 'state_dicts'")):
+            with self.subTest(key=key):
+                path = self.edited_payload(lambda payload: payload.pop(key), name=f"no_{key}.ckpt")
+                self.assert_one_line_refusal([path, self.path("out.rmap"), "--rig", self.rig], path, message)
+
+    def test_refuses_a_rig_whose_image_size_is_not_width_and_height_in_one_line(self):
+        with open(self.rig) as f:
+            rig = json.load(f)
+        for size in (28, [28], [28, "28"], [28, 28, 3], [0, 28]):
+            with self.subTest(size=size):
+                path = self.path("rig.json")
+                with open(path, "w") as f:
+                    json.dump(dict(rig, image_size=size), f)
+                self.assert_one_line_refusal([fixture("small.ckpt"), self.path("out.rmap"), "--rig", path], path,
+                                             f"rig: image_size must be [width, height] in pixels, got {json.dumps(size)}")
+
+    def test_help_and_a_missing_file_need_no_torch(self):
+        fake = self.path("no_torch")
+        os.makedirs(os.path.join(fake, "torch"))
+        with open(os.path.join(fake, "torch", "__init__.py"), "w") as f:
+            f.write("raise ImportError('torch made unimportable by the test')\n")
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join([fake, os.environ.get("PYTHONPATH", "")]))
+
+        def run(*args):
+            return subprocess.run([sys.executable, CONVERTER, *args], env=env, capture_output=True, text=True)
+        self.assertIn("torch made unimportable", run(fixture("small.ckpt"), self.path("out.rmap")).stderr)
+        helped = run("--help")
+        self.assertEqual(helped.returncode, 0, helped.stderr)
+        self.assertIn("usage: remapdp-convert", helped.stdout)
+        missing = self.path("missing.ckpt")
+        refused = run(missing, self.path("out.rmap"))
+        self.assertEqual(refused.returncode, 1)
+        self.assertEqual(refused.stderr, f"remapdp-convert: error: {missing}: no such file\n")
 
     def test_refuses_a_rig_that_does_not_fit_the_checkpoint(self):
         # The default (published RoboTwin) rig renders 224x224; the small model reads 28x28.
@@ -82,13 +224,7 @@ class ConverterTest(unittest.TestCase):
         self.assertIn("rig: image_size [224, 224] (width, height) differs from the checkpoint's 28x28", err)
 
     def test_takes_model_weights_when_the_cfg_has_no_ema(self):
-        status, out, err = run_converter(fixture("small_noema.ckpt"), self.path("out.rmap"), "--rig", self.rig)
-        self.assertEqual(status, 0, err)
-        self.assertIn("weights        model,", out)
-        metadata, arrays = read_rmap(self.path("out.rmap"))
-        self.assertEqual(metadata["converter"]["weights"], "model")
-        np.testing.assert_array_equal(arrays["model.final_conv.1.weight"],
-                                      np.load(fixture("expected/model.final_conv.1.weight.npy")))
+        self.assert_converts_taking(fixture("small_noema.ckpt"), "model", "expected/model.final_conv.1.weight.npy")
 
     def test_plain_state_dict_needs_the_training_cfg(self):
         status, _, err = run_converter(fixture("small_state_dict.pt"), self.path("out.rmap"), "--rig", self.rig)
@@ -120,7 +256,7 @@ class ConverterTest(unittest.TestCase):
     def test_summary_names_what_was_skipped_and_shared(self):
         status, out, err = run_converter(fixture("small.ckpt"), self.path("out.rmap"), "--rig", self.rig)
         self.assertEqual(status, 0, err)
-        self.assertIn("375 (0.6 M parameters), 303 stored", out)
+        self.assertIn("375 (3.4 M parameters), 303 stored", out)
         self.assertIn("skipped        21 unused published tensors", out)
         self.assertIn("converting", err)  # tqdm progress
 

@@ -75,7 +75,7 @@ TEST(ModelSpec, RefusesAMissingTensorNamingIt) {
   const std::string path = rewritten("missing_tensor", keep_config, [](WeightsWriter& w, const TensorView& t) {
     if (t.name != "model.mid_modules.1.cond_encoder.1.weight") copy_tensor(w, t);
   });
-  expect_model_check_refused(path, "the model needs tensor 'model.mid_modules.1.cond_encoder.1.weight' [128, 208], "
+  expect_model_check_refused(path, "the model needs tensor 'model.mid_modules.1.cond_encoder.1.weight' [128, 1600], "
                                    "which the file lacks");
 }
 
@@ -101,7 +101,7 @@ TEST(ModelSpec, RefusesANonMatrixStoredNarrowerThanF32) {
 TEST(ModelSpec, RefusesAnInconsistentConfigurationNamingTheField) {
   const std::string path = rewritten(
       "global_cond", [](nlohmann::json& m) { m["model"]["unet"]["global_cond_dim"] = 199; }, copy_tensor);
-  expect_model_check_refused(path, "unet.global_cond_dim 199 must be n_obs_steps x frame feature = 2 x 100");
+  expect_model_check_refused(path, "unet.global_cond_dim 199 must be n_obs_steps x frame feature = 2 x 796");
 }
 
 TEST(ModelSpec, RefusesAMissingConfigurationField) {

@@ -2,10 +2,11 @@
 
     /usr/bin/python3 -m remapdp_reference.checkpoint OUT.ckpt [--size small|published] [--seed 0]
 
-A checkpoint is what the published training code writes (REFERENCE.md 4): torch.save with dill of
-{'cfg': OmegaConf DictConfig, 'state_dicts': {'model', 'ema_model', 'optimizer'}, 'pickles': {}}.
-'ema_model' holds the weights ReMAPDPPolicy computes with; 'model' differs from it (training
-weights), so a reader that takes the wrong one is caught.
+A checkpoint is what the published training workspace writes (REFERENCE.md 4): torch.save with dill
+of {'cfg': the resolved OmegaConf DictConfig, 'state_dicts': {'model', 'ema_model', 'optimizer'},
+'pickles': {'_output_dir', 'global_step', 'epoch'}}, with the `_dummy_variable`s of diffusion_policy's
+ModuleAttrMixin in both state dicts. 'ema_model' holds the weights ReMAPDPPolicy computes with;
+'model' differs from it (training weights), so a reader that takes the wrong one is caught.
 """
 
 import argparse
@@ -40,7 +41,7 @@ SIZES = {
         "dino": {"embed_dim": 32, "depth": 2, "num_heads": 2, "mlp_dim": 64, "patch_size": 14, "ln_eps": 1e-6,
                  "pos_embed_grid": 5, "interpolate_offset": 0.1},
         "pointmap_vit": {"embed_dim": 16, "depth": 2, "num_heads": 2, "ff_dim": 32, "patch_size": 14, "ln_eps": 1e-5},
-        "fusion": {"d_model": 24, "depth": 2, "num_heads": 2, "ff_dim": 48, "ln_eps": 1e-5},
+        "fusion": {"d_model": 256, "depth": 2, "num_heads": 4, "ff_dim": 1024, "ln_eps": 1e-5},
         "down_dims": [16, 32, 64], "step_embed_dim": 8, "n_groups": 4,
     },
 }
@@ -59,7 +60,7 @@ def model_config(size="small", agent_dim=28, action_dim=14, horizon=16, n_obs_st
         "unet": {"input_dim": action_dim, "global_cond_dim": n_obs_steps * frame, "step_embed_dim": s["step_embed_dim"],
                  "down_dims": s["down_dims"], "kernel_size": 5, "n_groups": s["n_groups"], "cond_predict_scale": True},
         "scheduler": dict(SCHEDULER),
-        "preprocess": {"mode": "published", "rgb_input": "uint8/255", "channel_order": channel_order},
+        "preprocess": {"mode": "published", "channel_order": channel_order},
     }
 
 
@@ -74,11 +75,12 @@ def range_normalizer(lo, hi):
 
 
 def fit_normalizer(policy, rng):
-    """Realistic stats: images on [0, 1]; pointmaps on the workspace bounds and the empty pixels' 0;
-    agent_pos and action on random per-dimension ranges."""
+    """Realistic stats: images on the raw uint8 range [0, 255] (the published dataset fits them on its
+    uint8 planes); pointmaps on the workspace bounds and the empty pixels' 0; agent_pos and action on
+    random per-dimension ranges."""
     norm = policy.normalizer
     for key in policy.rgb_keys:
-        norm.set_params(key, *range_normalizer([0, 0, 0], [1, 1, 1]))
+        norm.set_params(key, *range_normalizer([0, 0, 0], [255, 255, 255]))
     lo = [min(b[0], 0.0) for b in WORKSPACE_BOUNDS]
     hi = [max(b[1], 0.0) for b in WORKSPACE_BOUNDS]
     for key in policy.pointmap_keys:
@@ -152,83 +154,174 @@ def random_policy(model_cfg, seed=0):
     return policy
 
 
+# ModuleAttrMixin gives every diffusion_policy module an empty parameter; the policy and its mask
+# generator are two such modules.
+DUMMY_VARIABLES = ("_dummy_variable", "mask_generator._dummy_variable")
+
+
 def published_state_dict(policy, seed=0):
-    """The policy's state dict as the training code saves it: the used tensors, and the unused ones
-    with their published names and shapes."""
+    """The policy's state dict as DiffusionUnetImagePolicy.state_dict() holds it: the used tensors, the
+    unused ones with their published names and shapes and the two empty dummies, in the published
+    module order (dummy, obs_encoder, model, mask_generator, normalizer)."""
     cfg = policy.model_cfg
-    state = {k: v.detach().clone() for k, v in policy.state_dict().items() if not is_unused_published(k, cfg)}
-    state.update(unused_published_tensors(cfg, torch.Generator().manual_seed(seed + 2)))
+    tensors = {k: v.detach().clone() for k, v in policy.state_dict().items() if not is_unused_published(k, cfg)}
+    tensors.update(unused_published_tensors(cfg, torch.Generator().manual_seed(seed + 2)))
+    state = {DUMMY_VARIABLES[0]: torch.empty(0)}
+    state.update((k, v) for k, v in tensors.items() if k.startswith(("obs_encoder.", "model.")))
+    state[DUMMY_VARIABLES[1]] = torch.empty(0)
+    state.update((k, v) for k, v in tensors.items() if k.startswith("normalizer."))
+    assert len(state) == len(tensors) + len(DUMMY_VARIABLES), sorted(set(tensors) - set(state))
     return state
 
 
+# The published training run (dp.yaml, train_dp_robotwin.yaml, task/beat_block_hammer.yaml): what the
+# cfg records besides the network's sizes.
+WORKSPACE_NAME = "PushCube-v1-rgbpmp-frozen"  # train_dp_robotwin.yaml's `name`, which RoboTwin runs keep
+WORKSPACE_TARGET = "diffusion_policy.workspace.train_dp_robotwin_workspace.TrainDiffusionUnetImageWorkspace"
+TASK_FILE, TASK_NAME = "beat_block_hammer", "BeatBlockHammer"
+RUN_DATE, RUN_TIME = "2025.02.11", "10.00.00"  # what ${now:...} resolved to; fixed, so files are reproducible
+ADAMW = {"lr": 1.0e-4, "betas": [0.95, 0.999], "eps": 1.0e-8, "weight_decay": 1.0e-6}
+EPOCH, GLOBAL_STEP = 600, 60000
+# SpatialEncoder hard-codes its fusion transformer; the DINOv2 wrapper and PointMapViT their sizes below.
+HARD_CODED_FUSION = {"d_model": 256, "depth": 2, "num_heads": 4, "ff_dim": 1024}
+HUB_DINO = {"embed_dim": 384, "depth": 12, "num_heads": 6, "mlp_dim": 1536, "patch_size": 14}  # dinov2_vits14
+VIT_MLP_RATIO = 4.0
+
+
+def obs_encoder_cfg(m, shape_meta, published_sizes):
+    """policy.obs_encoder: SpatialEncoder's kwargs. Sizes the published code cannot take from the cfg
+    must be the published ones; the DINOv2 width reaches it as `rgb_dim`, the PointMap ViT through
+    `pointmap_cfg`, and the DINOv2 depth, heads, MLP width and patch as extra `rgb_model` kwargs that
+    get_rgb_model ignores (remapdp-convert reads them). `published_sizes`: only the published keys."""
+    fusion = {k: m["fusion"][k] for k in HARD_CODED_FUSION}
+    if fusion != HARD_CODED_FUSION:
+        raise ValueError(f"fusion {fusion}: the published SpatialEncoder builds only {HARD_CODED_FUSION}")
+    d, pm = m["dino"], m["pointmap_vit"]
+    rgb_model = {"_target_": "diffusion_policy.model.vision.model_getter.get_rgb_model", "name": "dinov2_spatial",
+                 "weights": None, "return_attention": True}
+    pointmap_cfg = {"model_type": "vit", "in_channels": 3, "out_dim": fusion["d_model"], "img_size": m["image_size"][0],
+                    "patch_size": pm["patch_size"], "embed_dim": pm["embed_dim"], "depth": pm["depth"],
+                    "num_heads": pm["num_heads"]}
+    mlp_ratio = pm["ff_dim"] / pm["embed_dim"]
+    extra = {}
+    if published_sizes:
+        dino = {k: d[k] for k in HUB_DINO}
+        if dino != HUB_DINO or mlp_ratio != VIT_MLP_RATIO:
+            raise ValueError(f"published_sizes: DINOv2 {dino} or PointMap MLP ratio {mlp_ratio} is not the published one")
+    else:
+        rgb_model.update({k: d[k] for k in ("depth", "num_heads", "mlp_dim", "patch_size")})
+        pointmap_cfg["mlp_ratio"] = mlp_ratio
+        extra["rgb_dim"] = d["embed_dim"]
+    return {"_target_": "diffusion_policy.model.vision.spatial_encoder.SpatialEncoder",
+            "shape_meta": copy.deepcopy(shape_meta), "rgb_model": rgb_model, "resize_shape": None, "crop_shape": None,
+            "random_crop": False, "use_group_norm": True, "share_rgb_model": False, "imagenet_norm": True,
+            "use_spatial_attention": True, "use_modality_embed": True, "pointmap_cfg": pointmap_cfg,
+            "freeze_rgb": False, "pretrained_rgb_path": None, **extra}
+
+
+def task_cfg(m, shape_meta, device):
+    """`task`: task/beat_block_hammer.yaml as dp.yaml's defaults list places it, resolved."""
+    To, Ta = m["n_obs_steps"], m["n_action_steps"]
+    runner = {"_target_": "diffusion_policy.env_runner.pmp_runner.ManiSkillRunner", "eval_episodes": 10,
+              "max_steps": 210, "n_obs_steps": To, "n_action_steps": Ta, "fps": 10, "n_envs": None, "n_train": None,
+              "n_test": None, "control_mode": "pd_ee_delta_pose", "task_name": TASK_NAME, "num_eval_envs": 1,
+              "sim_backend": "cpu", "device": device, "use_point_crop": False, "projection_mode": "perspective"}
+    dataset = {"_target_": "diffusion_policy.dataset.pmp_dataset.ManiSkillDataset",
+               "zarr_path": f"data/robotwin_{TASK_FILE}_expert.zarr", "horizon": m["horizon"],
+               "pad_before": To - 1, "pad_after": Ta - 1, "seed": 42, "val_ratio": 0.02, "max_train_episodes": 200}
+    # The task file's `task_name: ${name}` is an absolute interpolation: the workspace's name.
+    return {"name": TASK_NAME, "task_name": WORKSPACE_NAME, "shape_meta": copy.deepcopy(shape_meta),
+            "env_runner": runner, "dataset": dataset}
+
+
 def workspace_cfg(model_cfg, use_ema=True, published_sizes=False):
-    """The training cfg as the published workspace stores it; sizes the published code hard-codes are
-    added under policy.obs_encoder.{rgb_model,fusion} unless `published_sizes`."""
+    """The cfg the published workspace stores: train_dp_robotwin.yaml over dp.yaml with the task file
+    under `task`, as hydra composes them (its own `hydra` node removed) and train.py resolves them
+    (OmegaConf.resolve: no interpolation is left), struct mode on."""
     m = model_cfg
     h, w = m["image_size"]
     obs = {key: {"shape": [h, w, 3], "type": "rgb"} for key in m["rgb_keys"]}
     obs.update({key: {"shape": [h, w, 3], "type": "pointmap"} for key in m["pointmap_keys"]})
     obs.update({key: {"shape": [dim], "type": "low_dimx"} for key, dim in zip(m["lowdim_keys"], m["lowdim_dims"])})
-    sched = m["scheduler"]
-    pm = m["pointmap_vit"]
-    u = m["unet"]
-    obs_encoder = {
-        "_target_": "diffusion_policy.model.vision.spatial_encoder.SpatialEncoder",
-        "shape_meta": "${shape_meta}",
-        "rgb_model": {"_target_": "diffusion_policy.model.vision.model_getter.get_rgb_model",
-                      "name": "dinov2_spatial", "weights": None, "return_attention": True},
-        "resize_shape": None, "crop_shape": None, "random_crop": False, "use_group_norm": True,
-        "share_rgb_model": False, "imagenet_norm": True, "use_spatial_attention": True, "use_modality_embed": True,
-        "pointmap_cfg": {"model_type": "vit", "in_channels": 3, "out_dim": m["fusion"]["d_model"], "img_size": h,
-                         "patch_size": pm["patch_size"], "embed_dim": pm["embed_dim"], "depth": pm["depth"],
-                         "num_heads": pm["num_heads"]},
-        "freeze_rgb": False, "pretrained_rgb_path": None,
-    }
-    if not published_sizes:
-        d = m["dino"]
-        obs_encoder["rgb_model"].update({k: d[k] for k in ("embed_dim", "depth", "num_heads", "mlp_dim", "patch_size")})
-        obs_encoder["pointmap_cfg"]["mlp_ratio"] = pm["ff_dim"] / pm["embed_dim"]
-        f = m["fusion"]
-        obs_encoder["fusion"] = {"d_model": f["d_model"], "nhead": f["num_heads"], "dim_feedforward": f["ff_dim"],
-                                 "num_layers": f["depth"]}
+    shape_meta = {"obs": obs, "action": {"shape": [m["action_dim"]]}}
+    sched, u = m["scheduler"], m["unet"]
+    device, latency = "cuda:0", 0
+    stamp = f"{RUN_DATE}-{RUN_TIME}_{WORKSPACE_NAME}_{TASK_NAME}"
+    loader = {"batch_size": 64, "num_workers": 0, "shuffle": True, "pin_memory": True, "persistent_workers": False}
     cfg = {
-        "name": "train_dp_robotwin", "task_name": "stack_blocks_two",
-        "shape_meta": {"obs": obs, "action": {"shape": [m["action_dim"]]}},
+        "name": WORKSPACE_NAME, "_target_": WORKSPACE_TARGET, "task_name": TASK_NAME,
+        "shape_meta": copy.deepcopy(shape_meta), "exp_name": "default",
         "horizon": m["horizon"], "n_obs_steps": m["n_obs_steps"], "n_action_steps": m["n_action_steps"],
-        "n_latency_steps": 0, "obs_as_global_cond": True,
+        "n_latency_steps": latency, "dataset_obs_steps": m["n_obs_steps"], "past_action_visible": False,
+        "keypoint_visible_rate": 1.0, "obs_as_global_cond": True,
         "policy": {
             "_target_": "diffusion_policy.policy.diffusion_unet_image_policy.DiffusionUnetImagePolicy",
-            "shape_meta": "${shape_meta}",
+            "shape_meta": copy.deepcopy(shape_meta),
             "noise_scheduler": {"_target_": "diffusers.schedulers.scheduling_ddpm.DDPMScheduler",
                                 "num_train_timesteps": sched["num_train_timesteps"], "beta_start": 0.0001,
                                 "beta_end": 0.02, "beta_schedule": sched["beta_schedule"],
                                 "variance_type": sched["variance_type"], "clip_sample": sched["clip_sample"],
                                 "prediction_type": sched["prediction_type"]},
-            "obs_encoder": obs_encoder,
-            "horizon": "${horizon}", "n_action_steps": "${eval:'${n_action_steps}+${n_latency_steps}'}",
-            "n_obs_steps": "${n_obs_steps}", "num_inference_steps": sched["num_inference_steps"],
-            "obs_as_global_cond": "${obs_as_global_cond}",
-            "diffusion_step_embed_dim": u["step_embed_dim"], "down_dims": u["down_dims"],
-            "kernel_size": u["kernel_size"], "n_groups": u["n_groups"], "cond_predict_scale": u["cond_predict_scale"],
+            "obs_encoder": obs_encoder_cfg(m, shape_meta, published_sizes),
+            "use_point_crop": False, "projection_mode": "perspective",
+            "horizon": m["horizon"], "n_action_steps": m["n_action_steps"] + latency,
+            "n_obs_steps": m["n_obs_steps"], "num_inference_steps": sched["num_inference_steps"],
+            "obs_as_global_cond": True, "diffusion_step_embed_dim": u["step_embed_dim"],
+            "down_dims": list(u["down_dims"]), "kernel_size": u["kernel_size"], "n_groups": u["n_groups"],
+            "cond_predict_scale": u["cond_predict_scale"],
         },
-        "training": {"device": "cuda:0", "seed": 42, "use_ema": use_ema, "num_epochs": 602},
+        "ema": {"_target_": "diffusion_policy.model.diffusion.ema_model.EMAModel", "update_after_step": 0,
+                "inv_gamma": 1.0, "power": 0.75, "min_value": 0.0, "max_value": 0.9999},
+        "dataloader": dict(loader), "val_dataloader": dict(loader, shuffle=False),
+        "optimizer": {"_target_": "torch.optim.AdamW", **copy.deepcopy(ADAMW)},
+        "training": {"device": device, "seed": 42, "debug": False, "resume": True, "lr_scheduler": "cosine",
+                     "lr_warmup_steps": 500, "num_epochs": 602, "gradient_accumulate_every": 1, "use_ema": use_ema,
+                     "freeze_encoder": False, "rollout_every": 25, "checkpoint_every": 100, "val_every": 50,
+                     "sample_every": 5, "max_train_steps": None, "max_val_steps": None, "tqdm_interval_sec": 1.0},
+        "logging": {"project": "diffusion_policy_debug", "resume": True, "mode": "online", "name": stamp,
+                    "tags": [WORKSPACE_NAME, TASK_NAME, "default"], "id": None, "group": None},
+        "checkpoint": {"topk": {"monitor_key": "train_loss", "mode": "min", "k": 10,
+                                "format_str": "epoch={epoch:04d}-train_loss={train_loss:.3f}.ckpt"},
+                       "save_last_ckpt": True, "save_last_snapshot": False},
+        "multi_run": {"run_dir": f"data/outputs/{RUN_DATE}/{RUN_TIME}_{WORKSPACE_NAME}_{TASK_NAME}",
+                      "wandb_name_base": stamp},
+        "task": task_cfg(m, shape_meta, device),
     }
-    return OmegaConf.create(cfg)
+    cfg = OmegaConf.create(cfg)
+    OmegaConf.set_struct(cfg, True)
+    return cfg
+
+
+def adamw_state_dict(params, step):
+    """torch.optim.AdamW's state dict after `step` steps over tensors shaped like `params`. The moments
+    are zero-stride views of one zero: a trained optimizer's layout without its gigabytes."""
+    group = torch.optim.AdamW([torch.nn.Parameter(torch.zeros(1))], **ADAMW).state_dict()["param_groups"][0]
+    group["params"] = list(range(len(params)))
+    zero = torch.zeros(())
+    state = {i: {"step": torch.tensor(float(step)), "exp_avg": zero.expand(p.shape), "exp_avg_sq": zero.expand(p.shape)}
+             for i, p in enumerate(params)}
+    return {"state": state, "param_groups": [group]}
 
 
 def save_checkpoint(path, policy, use_ema=True, seed=0, published_sizes=False):
-    """Writes a training-workspace checkpoint whose 'ema_model' (or, without EMA, 'model') is `policy`."""
+    """Writes what BaseWorkspace.save_checkpoint writes for the published training workspace, with
+    `policy` as the weights deploy_policy.py runs ('ema_model' with EMA, else 'model'): torch.save with
+    dill of {'cfg', 'state_dicts': {'model', 'ema_model' (EMA only), 'optimizer'}, 'pickles':
+    {'_output_dir', 'global_step', 'epoch'} (dill bytes)}."""
     deployed = published_state_dict(policy, seed)
     training = {k: v.clone() for k, v in deployed.items()}
     generator = torch.Generator().manual_seed(seed + 3)
     for name, value in training.items():
         if name.startswith("model."):
             training[name] = value + 0.01 * torch.randn(value.shape, generator=generator)
-    optimizer = torch.optim.AdamW(policy.parameters(), lr=1e-4).state_dict()
-    state_dicts = {"model": training, "ema_model": deployed, "optimizer": optimizer} if use_ema else \
-        {"model": deployed, "optimizer": optimizer}
+    state_dicts = {"model": training, "ema_model": deployed} if use_ema else {"model": deployed}
+    # The optimizer holds model.parameters() as the workspace built it: no buffers, no normaliser yet.
+    buffers = {name for name, _ in policy.named_buffers()}
+    params = [v for k, v in state_dicts["model"].items() if k not in buffers and not k.startswith("normalizer.")]
+    state_dicts["optimizer"] = adamw_state_dict(params, GLOBAL_STEP)
+    pickles = {"_output_dir": dill.dumps(None), "global_step": dill.dumps(GLOBAL_STEP), "epoch": dill.dumps(EPOCH)}
     payload = {"cfg": workspace_cfg(policy.model_cfg, use_ema, published_sizes), "state_dicts": state_dicts,
-               "pickles": {}}
+               "pickles": pickles}
     torch.save(payload, path, pickle_module=dill)
 
 
