@@ -1,5 +1,5 @@
 // Policy: a ReMAP-DP checkpoint (.rmap) as one object. Camera frames and robot state in, action
-// chunks out, as the published PyTorch policy computes them (REFERENCE.md 1-3).
+// chunks out, as the published PyTorch policy computes them (published-semantics.md §1-§3).
 //
 //   remapdp::Policy policy("model.rmap");
 //   remapdp::diffusion::GaussianNoise noise(seed);
@@ -171,7 +171,7 @@ class Policy {
   using Clock = std::chrono::steady_clock;
 
   struct FrameRecord {
-    std::vector<AlignedBuffer<float>> rgb;        // per rgb key (sorted): (3, H, W) = uint8 / 255
+    std::vector<AlignedBuffer<float>> rgb;        // per rgb key (sorted): (3, H, W) raw 0..255 values
     std::vector<AlignedBuffer<float>> pointmaps;  // per pointmap key: (3, H, W)
     std::vector<float> state;
     std::vector<nn::RgbStatistics> statistics;    // per rgb key
@@ -276,7 +276,8 @@ class Policy {
             "observe_views: view '", name, "': pointmap must be CV_32FC3 ", w, "x", h);
   }
 
-  // HxWx3 interleaved images -> the encoder's (3, H, W) planes; rgb as uint8 / 255 in float32.
+  // HxWx3 interleaved images -> the encoder's (3, H, W) planes; rgb as its raw 0..255 values, which
+  // the published normaliser is fitted on and applied to.
   // Every view into the record's planes, views in parallel (each writes its own key's planes).
   template <typename View>
   void store_views(const std::vector<View>& views, FrameRecord& record) {
@@ -296,7 +297,7 @@ class Policy {
       for (int x = 0; x < rgb.cols; ++x) {
         const std::size_t at = static_cast<std::size_t>(r * rgb.cols + x);
         for (std::size_t ch = 0; ch < 3; ++ch) {
-          rgb_planes[ch * pixels + at] = static_cast<float>(c[3 * x + ch]) / 255.0f;
+          rgb_planes[ch * pixels + at] = static_cast<float>(c[3 * x + ch]);
           pmp_planes[ch * pixels + at] = p[3 * x + ch];
         }
       }

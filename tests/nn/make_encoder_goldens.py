@@ -49,7 +49,7 @@ def stored_tensors(encoder, cfg):
 def normalizers(cfg, rng):
     out = {}
     for key in cfg["rgb_keys"]:
-        scale, offset, _ = range_normalizer([0, 0, 0], [1, 1, 1])
+        scale, offset, _ = range_normalizer([0, 0, 0], [255, 255, 255])  # fitted on raw uint8, as published
         out[key] = (scale, offset)
     for key in cfg["pointmap_keys"]:
         scale, offset, _ = range_normalizer([-0.6, -0.5, 0.0], [0.6, 0.38, 1.5])
@@ -80,7 +80,7 @@ def make_case(out, cfg, frames, seed):
     raw, nobs = {}, {}
     for key in encoder.rgb_keys:
         image = rng.integers(0, 256, size=(frames, 3, h, w)).astype(np.uint8)
-        raw[key] = torch.from_numpy(image.astype(np.float32)) / 255.0
+        raw[key] = torch.from_numpy(image.astype(np.float32))
     for key in encoder.pointmap_keys:
         raw[key] = torch.from_numpy(rng.uniform(-0.6, 1.5, size=(frames, 3, h, w)).astype(np.float32))
     for key, dim in zip(cfg["lowdim_keys"], cfg["lowdim_dims"]):
@@ -112,7 +112,7 @@ def add_real_views(out, encoder, cfg, norms):
     for rgb_key, pmp_key in zip(encoder.rgb_keys, encoder.pointmap_keys):
         name = rgb_key[:-len("_plane")]
         rgb = np.stack([v[name]["rgb"] for v, _ in views]).transpose(0, 3, 1, 2).astype(np.float32)
-        raw[rgb_key] = torch.from_numpy(rgb) / 255.0
+        raw[rgb_key] = torch.from_numpy(rgb)
         raw[pmp_key] = torch.from_numpy(np.stack([v[name]["pointmap"] for v, _ in views]).transpose(0, 3, 1, 2).copy())
     nobs = {key: normalize(x, *norms[key], planes=x.dim() == 4) for key, x in raw.items()}
     for key, x in raw.items():
@@ -124,10 +124,10 @@ def add_real_views(out, encoder, cfg, norms):
 def exact_one_normalizer():
     """(pixel, scale, offset): round(round(pixel * scale) + offset) == 1.0 while the exact
     pixel * scale + offset (one rounding, as an FMA computes it) rounds above 1.0."""
-    pixel = np.float32(254) / np.float32(255)
+    pixel = np.float32(254)
     rng = np.random.default_rng(7)
     for _ in range(100000):
-        lo = np.float32(rng.uniform(0.0, 0.05))
+        lo = np.float32(rng.integers(0, 13))
         scale, offset, _ = range_normalizer([lo], [pixel])
         scale, offset = scale[0], offset[0]
         two_roundings = np.float32(np.float32(pixel * scale) + offset)
@@ -143,7 +143,7 @@ def make_exact_one(out):
     rng = np.random.default_rng(3)
     image = rng.integers(0, 255, size=(2, 3, 56, 56)).astype(np.uint8)
     image[1, :, 5, 7] = 254
-    x = torch.from_numpy(image.astype(np.float32)) / 255.0
+    x = torch.from_numpy(image.astype(np.float32))
     assert torch.all(x[1, :, 5, 7] == torch.tensor(pixel))
     scales, offsets = np.full(3, scale, np.float32), np.full(3, offset, np.float32)
     nobs = normalize(x, scales, offsets, planes=True)

@@ -190,6 +190,9 @@ inline void check_model_config(const nlohmann::json& model) {
   const std::string order = cfg.string("preprocess.channel_order");
   require(order == "rgb" || order == "bgr", "model config: preprocess.channel_order must be \"rgb\" or \"bgr\", got \"",
           order, "\"");
+  // Files converted before the SDK fed raw 0..255 values to the rgb normaliser carry this field.
+  require(!model.at("preprocess").contains("rgb_input"), "model config: preprocess.rgb_input is no longer read: ",
+          "the published rgb normaliser takes raw 0..255 values; convert the checkpoint again");
   for (const auto& key : rgb) detail::check_normalizer(cfg, key, 3);
   for (const auto& key : pmp) detail::check_normalizer(cfg, key, 3);
   for (std::size_t i = 0; i < lowdim.size(); ++i) detail::check_normalizer(cfg, lowdim[i], lowdim_dims[i]);

@@ -1,10 +1,10 @@
-// ObservationEncoder: one frame's observations -> its feature (REFERENCE.md 2), from a .rmap file.
+// ObservationEncoder: one frame's observations -> its feature (published-semantics.md §2), from a .rmap file.
 //
 //   feature = [fused view 0 | ... | fused view V-1 | normalised low-dim keys in order]
 //   fused view i = Fusion(DINOv2_i(RgbChain_i(rgb_i)), PointMapViT_i(normaliser(pointmap_i)))
 //
 // Inputs are raw: the encoder applies the normaliser of every key itself (model config
-// "normalizer"). rgb: (3, H, W) float32 = uint8 image / 255, channels in the checkpoint's order;
+// "normalizer"). rgb: (3, H, W) float32 = the uint8 image's raw values, channels in the checkpoint's order;
 // pointmaps: (3, H, W) world coordinates; low-dim: the raw vector. Keys are taken in sorted order,
 // rgb key i paired with pointmap key i.
 //

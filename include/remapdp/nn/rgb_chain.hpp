@@ -1,4 +1,4 @@
-// The observation normaliser and the published RGB preprocessing chain (REFERENCE.md 2, steps 1-4),
+// The observation normaliser and the published RGB preprocessing chain (published-semantics.md §2, steps 1-4),
 // bit-exact in float32.
 //
 //   1. normaliser      x = x * scale[c] + offset[c]          (a multiply, then an add)
@@ -102,7 +102,7 @@ class RgbChain {
             " channels, expected 3");
   }
 
-  // image: (3, H, W) as the network receives it before the normaliser (uint8 / 255).
+  // image: (3, H, W) as the network receives it before the normaliser (raw 0..255 values).
   RgbStatistics statistics(const float* image, std::size_t pixels) const {
     RgbStatistics s;
     for (std::size_t c = 0; c < 3; ++c)

@@ -37,7 +37,7 @@ def obs_dict(policy, history):
     obs = {}
     for rgb_key, pmp_key in zip(policy.rgb_keys, policy.pointmap_keys):
         name = rgb_key[:-len("_plane")]
-        rgb = np.stack([v[name]["rgb"] for v, _ in history]).astype(np.float32) / np.float32(255)
+        rgb = np.stack([v[name]["rgb"] for v, _ in history]).astype(np.float32)
         pmp = np.stack([v[name]["pointmap"] for v, _ in history]).astype(np.float32)
         obs[rgb_key] = rgb.transpose(0, 3, 1, 2)[None]
         obs[pmp_key] = pmp.transpose(0, 3, 1, 2)[None]

@@ -1,4 +1,4 @@
-"""The ReMAP-DP policy as published (REFERENCE.md 2-3): normaliser, observation encoder, U-Net, DDPM.
+"""The ReMAP-DP policy as published (published-semantics.md §2-§3): normaliser, observation encoder, U-Net, DDPM.
 
 Its state dict has the published names: `normalizer.params_dict.<key>.{scale,offset,input_stats.*}`
 (Diffusion Policy's LinearNormalizer layout), `obs_encoder.*` and `model.*`.
@@ -68,7 +68,7 @@ def draws_needed(scheduler):
 
 
 def noise_draws(noise, generator, shape, needed):
-    """The draws of REFERENCE.md 3 in order: from an array (draws, *shape) or a torch.Generator."""
+    """The draws of published-semantics.md §3 in order: from an array (draws, *shape) or a torch.Generator."""
     if noise is None:
         return (torch.randn(shape, generator=generator) for _ in itertools.count())
     noise = torch.as_tensor(np.asarray(noise, dtype=np.float32))
@@ -115,8 +115,8 @@ class ReMAPDPPolicy(nn.Module):
 
     @torch.no_grad()
     def predict_action(self, obs_dict, noise=None, generator=None):
-        """obs_dict: rgb and pointmap keys (B, To, 3, H, W) float32 (rgb as uint8 / 255, in the
-        checkpoint's channel order), low-dim keys (B, To, D). noise: (draws, B, horizon, action_dim)
+        """obs_dict: rgb and pointmap keys (B, To, 3, H, W) float32 (rgb as raw uint8 values 0..255,
+        in the checkpoint's channel order), low-dim keys (B, To, D). noise: (draws, B, horizon, action_dim)
         or, for B = 1, (draws, horizon, action_dim): the initial sample, then one draw per step t > 0
         (100 draws for DDPM; any further draws are ignored); without it, draws come from `generator`.
         Returns {"action": (B, n_action_steps, Da), "action_pred": (B, horizon, Da)}."""
