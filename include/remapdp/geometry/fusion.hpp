@@ -1,10 +1,11 @@
 // Multi-camera fusion: back-project RGB-D frames into one coloured world cloud, cropped to the
-// workspace, with the published arithmetic (REFERENCE.md 1.1-1.2).
+// workspace, with the published arithmetic (published-semantics.md §1).
 //
-// Per pixel (u, v) with depth d, in float32 as the published numpy code: z = d / (1 / depth_scale)
-// (so millimetres give exactly d / 1000), x = (u - cx) * z / fx, y = (v - cy) * z / fy, with K in
-// float32. Pixels with z <= 0 or non-finite z are dropped. The world point is
-// world_from_camera * (x, y, z) in double, each coordinate summed left to right, rounded to float32.
+// Per pixel (u, v) with depth d, as the published numpy code computes it: z = d / (1 / depth_scale)
+// in float32 (so millimetres give exactly d / 1000); x = (u - cx) * z / fx and y = (v - cy) * z / fy
+// in double (an integer pixel minus a float64 intrinsic). Pixels with z <= 0 or non-finite z are
+// dropped. The world point is world_from_camera * (x, y, z) in double, each coordinate summed left
+// to right, rounded to float32.
 // Points come out camera by camera, row-major within a camera (the order Open3D averages in).
 #pragma once
 
@@ -26,8 +27,8 @@
 
 namespace remapdp::geometry {
 
-// An axis-aligned box of the world, bounds inclusive. Points are float32, so the bounds are compared
-// as float32 (numpy compares a float32 array with a Python float in float32 too).
+// An axis-aligned box of the world, bounds inclusive. The published projection widens the float32
+// points to double before it compares them with the bounds.
 struct WorkspaceBounds {
   Eigen::Vector3d min = Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity());
   Eigen::Vector3d max = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
@@ -37,34 +38,44 @@ struct WorkspaceBounds {
   static WorkspaceBounds robotwin() { return {{-0.6, -0.5, 0.6}, {0.6, 0.38, 1.5}}; }
 
   bool contains(float x, float y, float z) const {
-    return x >= float(min.x()) && x <= float(max.x()) && y >= float(min.y()) && y <= float(max.y()) &&
-           z >= float(min.z()) && z <= float(max.z());
+    return double(x) >= min.x() && double(x) <= max.x() && double(y) >= min.y() && double(y) <= max.y() &&
+           double(z) >= min.z() && double(z) <= max.z();
   }
 };
 
 namespace detail {
 
+// The float32 bounds a float32 value passes exactly when its double passes [lo, hi].
+inline float float_at_or_above(double lo) {
+  const float f = float(lo);
+  return double(f) < lo ? std::nextafter(f, std::numeric_limits<float>::infinity()) : f;
+}
+inline float float_at_or_below(double hi) {
+  const float f = float(hi);
+  return double(f) > hi ? std::nextafter(f, -std::numeric_limits<float>::infinity()) : f;
+}
+
 // The per-frame constants of back-projection, in the precisions the published code uses.
 struct BackProjection {
   int width, height;
-  float fx, fy, cx, cy;
+  double fx, fy, cx, cy;
   float units_per_metre;  // 1 / depth_scale in float32: millimetres give exactly d / 1000
   double m[3][4];         // world_from_camera
-  float lo[3], hi[3];     // workspace bounds in float32
+  float lo[3], hi[3];     // workspace bounds as float32 values that compare like the double bounds
   bool bgr;
 
   BackProjection(const RgbdFrame& frame, const WorkspaceBounds& bounds)
       : width(frame.intrinsics.width),
         height(frame.intrinsics.height),
-        fx(float(frame.intrinsics.fx)),
-        fy(float(frame.intrinsics.fy)),
-        cx(float(frame.intrinsics.cx)),
-        cy(float(frame.intrinsics.cy)),
+        fx(frame.intrinsics.fx),
+        fy(frame.intrinsics.fy),
+        cx(frame.intrinsics.cx),
+        cy(frame.intrinsics.cy),
         units_per_metre(float(1.0 / frame.depth.depth_scale)),
         bgr(frame.color.order == ChannelOrder::kBgr) {
     for (int r = 0; r < 3; ++r) {
       for (int c = 0; c < 4; ++c) m[r][c] = frame.world_from_camera.matrix()(r, c);
-      lo[r] = float(bounds.min(r)), hi[r] = float(bounds.max(r));
+      lo[r] = float_at_or_above(bounds.min(r)), hi[r] = float_at_or_below(bounds.max(r));
     }
   }
 };
@@ -75,11 +86,11 @@ REMAPDP_EXACT_FLOAT inline std::size_t back_project_span(const BackProjection& k
   REMAPDP_EXACT_FLOAT_BODY
   const std::uint8_t* rgb = frame.color.data + v * frame.color.row_stride;
   const bool is_u16 = frame.depth.format == DepthView::Format::kUint16;
-  const float row_y = float(v) - k.cy;
+  const double row_y = double(v) - k.cy;
   for (int u = u_begin; u < u_end; ++u) {
     const float z = is_u16 ? float(frame.depth.u16(v, u)) / k.units_per_metre : frame.depth.f32(v, u);
     if (!(z > 0) || !std::isfinite(z)) continue;
-    const double x = double((float(u) - k.cx) * z / k.fx), y = double(row_y * z / k.fy), zd = double(z);
+    const double zd = double(z), x = (double(u) - k.cx) * zd / k.fx, y = row_y * zd / k.fy;
     const float wx = float(k.m[0][0] * x + k.m[0][1] * y + k.m[0][2] * zd + k.m[0][3]);
     const float wy = float(k.m[1][0] * x + k.m[1][1] * y + k.m[1][2] * zd + k.m[1][3]);
     const float wz = float(k.m[2][0] * x + k.m[2][1] * y + k.m[2][2] * zd + k.m[2][3]);
@@ -133,8 +144,8 @@ REMAPDP_AVX2_EXACT_FLOAT inline std::size_t back_project_row_avx2(const BackProj
   const __m256i swap = _mm256_setr_epi32(int(0x80000102u), int(0x80040506u), int(0x8008090au), int(0x800c0d0eu),
                                          int(0x80000102u), int(0x80040506u), int(0x8008090au), int(0x800c0d0eu));
   const __m256i keep_three = _mm256_set1_epi32(0x00ffffff);
-  const __m256 row_y = _mm256_set1_ps(float(v) - k.cy);
-  const __m256 cx = _mm256_set1_ps(k.cx), fx = _mm256_set1_ps(k.fx), fy = _mm256_set1_ps(k.fy);
+  const __m256d row_y = _mm256_set1_pd(double(v) - k.cy);
+  const __m256d cx = _mm256_set1_pd(k.cx), fx = _mm256_set1_pd(k.fx), fy = _mm256_set1_pd(k.fy);
   const __m256 units = _mm256_set1_ps(k.units_per_metre), zero = _mm256_setzero_ps();
   const __m256 infinity = _mm256_set1_ps(std::numeric_limits<float>::infinity());
   // The colour gather reads 4 bytes per pixel, so the last pixel of a row is left to the scalar code.
@@ -150,13 +161,12 @@ REMAPDP_AVX2_EXACT_FLOAT inline std::size_t back_project_row_avx2(const BackProj
     __m256 keep = _mm256_and_ps(_mm256_cmp_ps(z, zero, _CMP_GT_OQ), _mm256_cmp_ps(z, infinity, _CMP_LT_OQ));
     if (_mm256_movemask_ps(keep) == 0) continue;
     const __m256 column = _mm256_add_ps(_mm256_set1_ps(float(u)), lanes);
-    const __m256 x = _mm256_div_ps(_mm256_mul_ps(_mm256_sub_ps(column, cx), z), fx);
-    const __m256 y = _mm256_div_ps(_mm256_mul_ps(row_y, z), fy);
     __m128 halves[3][2];
     for (int half = 0; half < 2; ++half) {
-      const __m256d xd = _mm256_cvtps_pd(half ? _mm256_extractf128_ps(x, 1) : _mm256_castps256_ps128(x));
-      const __m256d yd = _mm256_cvtps_pd(half ? _mm256_extractf128_ps(y, 1) : _mm256_castps256_ps128(y));
+      const __m256d ud = _mm256_cvtps_pd(half ? _mm256_extractf128_ps(column, 1) : _mm256_castps256_ps128(column));
       const __m256d zd = _mm256_cvtps_pd(half ? _mm256_extractf128_ps(z, 1) : _mm256_castps256_ps128(z));
+      const __m256d xd = _mm256_div_pd(_mm256_mul_pd(_mm256_sub_pd(ud, cx), zd), fx);
+      const __m256d yd = _mm256_div_pd(_mm256_mul_pd(row_y, zd), fy);
       for (int r = 0; r < 3; ++r) halves[r][half] = world_coordinate_avx2(k.m[r], xd, yd, zd);
     }
     __m256 world[3];
@@ -199,8 +209,8 @@ REMAPDP_AVX512_EXACT_FLOAT inline std::size_t back_project_row_avx512(const Back
   // Swaps bytes 0 and 2 of each 32-bit lane (BGR -> RGB) and clears byte 3.
   const __m512i swap = _mm512_set4_epi32(int(0x800c0d0eu), int(0x8008090au), int(0x80040506u), int(0x80000102u));
   const __m512i keep_three = _mm512_set1_epi32(0x00ffffff);
-  const __m512 row_y = _mm512_set1_ps(float(v) - k.cy);
-  const __m512 cx = _mm512_set1_ps(k.cx), fx = _mm512_set1_ps(k.fx), fy = _mm512_set1_ps(k.fy);
+  const __m512d row_y = _mm512_set1_pd(double(v) - k.cy);
+  const __m512d cx = _mm512_set1_pd(k.cx), fx = _mm512_set1_pd(k.fx), fy = _mm512_set1_pd(k.fy);
   const __m512 units = _mm512_set1_ps(k.units_per_metre), zero = _mm512_setzero_ps();
   const __m512 infinity = _mm512_set1_ps(std::numeric_limits<float>::infinity());
   // The colour gather reads 4 bytes per pixel, so the last pixel of a row is left to the scalar code.
@@ -216,13 +226,12 @@ REMAPDP_AVX512_EXACT_FLOAT inline std::size_t back_project_row_avx512(const Back
     __mmask16 keep = _mm512_cmp_ps_mask(z, zero, _CMP_GT_OQ) & _mm512_cmp_ps_mask(z, infinity, _CMP_LT_OQ);
     if (keep == 0) continue;
     const __m512 column = _mm512_add_ps(_mm512_set1_ps(float(u)), lanes);
-    const __m512 x = _mm512_div_ps(_mm512_mul_ps(_mm512_sub_ps(column, cx), z), fx);
-    const __m512 y = _mm512_div_ps(_mm512_mul_ps(row_y, z), fy);
     __m512 world[3];
     for (int half = 0; half < 2; ++half) {
-      const __m512d xd = _mm512_cvtps_pd(half ? _mm512_extractf32x8_ps(x, 1) : _mm512_castps512_ps256(x));
-      const __m512d yd = _mm512_cvtps_pd(half ? _mm512_extractf32x8_ps(y, 1) : _mm512_castps512_ps256(y));
+      const __m512d ud = _mm512_cvtps_pd(half ? _mm512_extractf32x8_ps(column, 1) : _mm512_castps512_ps256(column));
       const __m512d zd = _mm512_cvtps_pd(half ? _mm512_extractf32x8_ps(z, 1) : _mm512_castps512_ps256(z));
+      const __m512d xd = _mm512_div_pd(_mm512_mul_pd(_mm512_sub_pd(ud, cx), zd), fx);
+      const __m512d yd = _mm512_div_pd(_mm512_mul_pd(row_y, zd), fy);
       for (int r = 0; r < 3; ++r) {
         const __m256 w = world_coordinate_avx512(k.m[r], xd, yd, zd);
         world[r] = half ? _mm512_insertf32x8(world[r], w, 1) : _mm512_castps256_ps512(w);

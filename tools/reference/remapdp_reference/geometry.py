@@ -1,4 +1,4 @@
-"""The published ReMAP-DP observation geometry (REFERENCE.md section 1) in numpy.
+"""The published ReMAP-DP observation geometry (published-semantics.md §1) in numpy.
 
 Written as the published code computes it: float32 back-projection, inclusive float32 crop,
 Open3D's voxel_down_sample (the oracle for voxelisation), projection with np.round and np.clip,
@@ -51,13 +51,14 @@ def back_project(rgb, depth, K, world_from_camera, depth_scale=0.001):
         z = depth.astype(np.float32) / np.float32(1.0 / depth_scale)
     else:
         z = depth.astype(np.float32)
-    v, u = np.meshgrid(np.arange(height, dtype=np.float32), np.arange(width, dtype=np.float32), indexing="ij")
+    v, u = np.meshgrid(np.arange(height), np.arange(width), indexing="ij")
     keep = (z > 0) & np.isfinite(z)
     z, u, v = z[keep], u[keep], v[keep]
-    fx, fy, cx, cy = (np.float32(K[0, 0]), np.float32(K[1, 1]), np.float32(K[0, 2]), np.float32(K[1, 2]))
+    # Integer pixel minus a float64 intrinsic times float32 depth: numpy computes it in float64.
+    fx, fy, cx, cy = (np.float64(K[0, 0]), np.float64(K[1, 1]), np.float64(K[0, 2]), np.float64(K[1, 2]))
     x = (u - cx) * z / fx
     y = (v - cy) * z / fy
-    camera = [c.astype(np.float64) for c in (x, y, z)]
+    camera = [x, y, z.astype(np.float64)]
     m = world_from_camera
     world = np.stack([(m[i, 0] * camera[0] + m[i, 1] * camera[1] + m[i, 2] * camera[2] + m[i, 3]) for i in range(3)],
                      axis=1).astype(np.float32)
@@ -74,10 +75,11 @@ def fuse(frames):
 
 
 def crop(points, colors, bounds):
-    """Inclusive workspace crop; the float32 points are compared in float32, as numpy does."""
+    """Inclusive workspace crop; the published projection compares the float32 points in float64."""
     keep = np.ones(len(points), dtype=bool)
+    wide = points.astype(np.float64)
     for axis, (lo, hi) in enumerate(bounds):
-        keep &= (points[:, axis] >= np.float32(lo)) & (points[:, axis] <= np.float32(hi))
+        keep &= (wide[:, axis] >= lo) & (wide[:, axis] <= hi)
     return points[keep], colors[keep]
 
 
