@@ -261,6 +261,46 @@ class ConverterTest(unittest.TestCase):
         self.assertIn("converting", err)  # tqdm progress
 
 
+def dotted_paths(tree, prefix=""):
+    """Every key path of a nested cfg, as 'a.b.c'."""
+    paths = set()
+    for key, value in tree.items():
+        path = prefix + str(key)
+        paths.add(path)
+        if isinstance(value, dict):
+            paths |= dotted_paths(value, path + ".")
+    return paths
+
+
+class PublishedLayoutTest(unittest.TestCase):
+    """The builder's checkpoints against what the published training workspace itself wrote
+    (tests/data/published/small/checkpoint_layout.json, made by tools/published/)."""
+
+    # Sizes the published run set for its small model (absent from the published cfg files).
+    SIZE_PATHS = ("policy.obs_encoder.rgb_model.", "policy.obs_encoder.pointmap_cfg.", "policy.obs_encoder.rgb_dim")
+
+    @classmethod
+    def setUpClass(cls):
+        with open(os.path.join(os.environ["REMAPDP_SOURCE_DIR"], "tests/data/published/small/checkpoint_layout.json")) as f:
+            cls.published = json.load(f)
+        cls.ours = torch.load(fixture("small.ckpt"), pickle_module=dill)
+
+    def test_payload_and_pickles_have_the_published_entries(self):
+        self.assertEqual(sorted(self.ours), self.published["payload"])
+        self.assertEqual(sorted(self.ours["pickles"]), self.published["pickles"])
+        self.assertEqual(sorted(self.ours["state_dicts"]), sorted(self.published["state_dicts"]))
+
+    def test_state_dicts_hold_the_published_tensor_names(self):
+        for name in ("model", "ema_model"):
+            self.assertEqual(sorted(self.ours["state_dicts"][name]), sorted(self.published["state_dicts"][name]), name)
+
+    def test_cfg_has_the_published_keys(self):
+        def comparable(paths):
+            return {p for p in paths if not p.startswith(self.SIZE_PATHS)}
+        ours = dotted_paths(OmegaConf.to_container(self.ours["cfg"]))
+        self.assertEqual(comparable(ours), comparable(dotted_paths(self.published["cfg"])))
+
+
 if __name__ == "__main__":
     FIXTURES = sys.argv.pop(1)
     unittest.main()

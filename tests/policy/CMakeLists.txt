@@ -13,3 +13,16 @@ remapdp_add_test(policy_cli SOURCES test_cli_predict.cpp PROGRAM policy_tests GT
                  DEPENDS remapdp_cli FIXTURES policy_goldens_small policy_goldens_published)
 remapdp_add_test(policy_demo_cli SOURCES test_cli_demo.cpp PROGRAM policy_tests GTEST_FILTER DemoCli.*
                  DEPENDS remapdp_cli FIXTURES policy_goldens_small)
+
+# The whole policy against the published code's own outputs (tests/data/published, written by
+# tools/published/make_published_goldens.py): the seeded weights those runs used, regenerated here.
+foreach(size small published)
+  file(MAKE_DIRECTORY ${REMAPDP_TEST_DATA}/published/${size})
+  add_test(NAME published_model_${size}
+           COMMAND remapdp_cli init-model --config ${PROJECT_SOURCE_DIR}/tests/data/published/${size}/model_config.json
+                   --seed 7 --out ${REMAPDP_TEST_DATA}/published/${size}/model.rmap)
+  set_tests_properties(published_model_${size} PROPERTIES FIXTURES_SETUP published_model_${size})
+endforeach()
+remapdp_add_test(policy_published SOURCES test_published_parity.cpp PROGRAM policy_tests
+                 GTEST_FILTER Sizes/PublishedParity.* DEPENDS remapdp_cli
+                 FIXTURES published_model_small published_model_published)
