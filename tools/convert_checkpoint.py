@@ -33,7 +33,7 @@ for candidate in (os.path.join(HERE, "reference"), os.path.join(HERE, "..", "sha
 # torch, dill, omegaconf and the reference are imported where used, after the arguments are read:
 # --help and refusals of missing files work without them.
 
-# The published RoboTwin rig (REFERENCE.md 1.4-1.5), used when neither --rig nor the installed
+# The published RoboTwin rig (published-semantics.md §1), used when neither --rig nor the installed
 # robotwin_rig.json is found.
 PUBLISHED_RIG = {
     "views": [{"name": "xy", "pos": [-0.032, -0.6, 1.55], "lookat": [-0.032, 0.15, 0.55], "up": [0, 0.8, 0.6]},

@@ -52,7 +52,7 @@ TEST(ModelSpec, PublishedConfigImpliesThePublishedParameterCounts) {
     for (std::int64_t d : s.shape) n *= d;
     (s.name.rfind("model.", 0) == 0 ? unet : encoder) += n;
   }
-  EXPECT_EQ(unet, 293416078);  // REFERENCE.md 2: 293.4 M
+  EXPECT_EQ(unet, 293416078);  // published-semantics.md §2: 293.4 M
   // 71.0 M published, less what the file does not store: unused tensors and 37x37 -> 16x16 pos_embed rows.
   EXPECT_EQ(encoder, 69303314);
   EXPECT_EQ(specs.size(), 867u);

@@ -5,7 +5,7 @@ remapdp-convert, and the reference policy's outputs on the bundled sample episod
 
 Writes OUT_DIR/SIZE/: model.rmap, rig.json, episode.json (the sample episode with that rig), noise.npy (100 draws), views_fK_NAME_{rgb,pointmap}.npy
 for each episode frame K, and for each call of a control loop over the episode (history rules of
-REFERENCE.md 2: the oldest frame repeated while fewer than n_obs_steps exist) the reference's
+published-semantics.md §2: the oldest frame repeated while fewer than n_obs_steps exist) the reference's
 call_C_{action,horizon,features}.npy; call_C uses frames `calls.json`[C]. ddim10_* repeats the
 last call with a 10-step DDIM scheduler. At the small size, decisions_* is a case where the RGB
 chain's batch decision changes when a frame joins the history (see decisions_case).

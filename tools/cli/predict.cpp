@@ -102,7 +102,7 @@ void add_predict_command(CLI::App& app) {
   cmd->add_option("--episode", o->episode, "episode JSON")->required()->check(CLI::ExistingFile);
   cmd->add_option("--frames", o->frames, "frames to observe in order, e.g. 3,4 (default: the last n_obs_steps)")
       ->delimiter(',');
-  cmd->add_option("--noise", o->noise, "float32 .npy of draws (draws, horizon, action_dim), REFERENCE.md 3's order")
+  cmd->add_option("--noise", o->noise, "float32 .npy of draws (draws, horizon, action_dim), in the order of docs/published-semantics.md §3")
       ->check(CLI::ExistingFile);
   cmd->add_option("--seed", o->seed, "seed of our Gaussian generator when no --noise is given");
   cmd->add_option("--sampler", o->sampler, "ddpm: the checkpoint's trained scheduler; ddim: DDIM with --steps")

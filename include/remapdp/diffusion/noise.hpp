@@ -1,5 +1,5 @@
 // Noise sources for sampling: our seeded Gaussian generator, or the recorded draws of a PyTorch run
-// (REFERENCE.md 3: the initial x, then one draw after each noisy step), which reproduce it exactly.
+// (published-semantics.md §3: the initial x, then one draw after each noisy step), which reproduce it exactly.
 #pragma once
 
 #include <algorithm>

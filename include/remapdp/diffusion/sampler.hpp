@@ -19,7 +19,7 @@ class Sampler {
   std::size_t sample_size() const { return size_; }
 
   // Writes the (normalised) horizon x action_dim sample to x. `model(const float* x, int t,
-  // float* eps)` predicts the noise; draws come from `noise` in REFERENCE.md 3's order.
+  // float* eps)` predicts the noise; draws come from `noise` in the order of published-semantics.md §3.
   template <typename Model>
   void sample(NoiseSource& noise, Model&& model, float* x) {
     noise.draw(x, size_);

@@ -1,5 +1,5 @@
 // Camera model: pinhole intrinsics, poses named by their frames, axis conventions, and the
-// look-at VirtualCamera of the published reprojection (REFERENCE.md 1.4).
+// look-at VirtualCamera of the published reprojection (published-semantics.md §1).
 //
 // Conventions, kept everywhere in the SDK:
 // - Camera axes are OpenCV's: x right, y down, z forward. A pixel (u, v) is (column, row) and its
@@ -108,7 +108,7 @@ inline Eigen::Isometry3d look_at_pose(const Eigen::Vector3d& eye, const Eigen::V
   return pose;
 }
 
-// A virtual pinhole view looking from `position` at `lookat`, as REFERENCE.md 1.4 builds it, in
+// A virtual pinhole view looking from `position` at `lookat`, as published-semantics.md §1 builds it, in
 // double precision:
 //   forward = normalize(lookat - position); right = normalize(forward x up) (up = (0, 1, 0) when
 //   |forward x up| < 1e-6); up' = normalize(right x forward).

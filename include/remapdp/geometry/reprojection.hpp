@@ -1,5 +1,5 @@
 // Z-buffered reprojection of a voxel cloud into a VirtualCamera with square splats: the RGB image,
-// PointMap, depth and valid mask the network sees (REFERENCE.md 1.4-1.5).
+// PointMap, depth and valid mask the network sees (published-semantics.md §1).
 //
 // Published mode, per voxel mean p (double): camera (x, y, z) = VirtualCamera::to_camera(p); keep
 // z > 0.01; pixel = VirtualCamera::pixel, rounded half to even, then clamped to the image (points out

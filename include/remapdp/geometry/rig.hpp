@@ -44,7 +44,7 @@ struct Rig {
   int point_size = 2;
   ChannelOrder channel_order = ChannelOrder::kRgb;  // of the rendered rgb images
 
-  // The published RoboTwin 2.0 deployment rig (REFERENCE.md 1.4-1.5), BGR.
+  // The published RoboTwin 2.0 deployment rig (published-semantics.md §1), BGR.
   static Rig robotwin() {
     Rig rig;
     rig.views = {{"xy", {-0.032, -0.6, 1.55}, {-0.032, 0.15, 0.55}, {0, 0.8, 0.6}},

@@ -1,5 +1,5 @@
 // ConditionalUnet1D: Diffusion Policy's FiLM-conditioned 1-D U-Net, the noise predictor of the
-// action head (REFERENCE.md 2), at batch 1, every size from the model config's "unet" block.
+// action head (published-semantics.md §2), at batch 1, every size from the model config's "unet" block.
 //
 // FiLM outside the denoising loop. Each residual block's cond encoder is Linear(Mish(c)) with
 // c = [step embedding | global condition]; since Mish acts elementwise, Mish(c) = [Mish(s) | Mish(g)]

@@ -1,4 +1,4 @@
-// The two vision transformers of the observation encoder (REFERENCE.md 2):
+// The two vision transformers of the observation encoder (published-semantics.md §2):
 //
 //   DINOv2 ViT-S/14 (rgb keys, prefix ...key_model_map.<key>.backbone.): pre-norm blocks with
 //     LayerScale, LayerNorm eps from the config (1e-6); pos_embed as the converter stored it,

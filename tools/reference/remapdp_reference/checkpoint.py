@@ -2,7 +2,7 @@
 
     /usr/bin/python3 -m remapdp_reference.checkpoint OUT.ckpt [--size small|published] [--seed 0]
 
-A checkpoint is what the published training workspace writes (REFERENCE.md 4): torch.save with dill
+A checkpoint is what the published training workspace writes (published-semantics.md §4): torch.save with dill
 of {'cfg': the resolved OmegaConf DictConfig, 'state_dicts': {'model', 'ema_model', 'optimizer'},
 'pickles': {'_output_dir', 'global_step', 'epoch'}}, with the `_dummy_variable`s of diffusion_policy's
 ModuleAttrMixin in both state dicts. 'ema_model' holds the weights ReMAPDPPolicy computes with;
@@ -111,7 +111,7 @@ def randomize(module, generator):
 
 
 def is_unused_published(name, model_cfg):
-    """Whether `name` belongs to a published module the policy never reads (REFERENCE.md 2): the
+    """Whether `name` belongs to a published module the policy never reads (published-semantics.md §2): the
     DINOv2 mask_token, the rgb wrapper's attn_pool and proj, the PointMap ViT's head."""
     for key in model_cfg["rgb_keys"]:
         p = f"obs_encoder.key_model_map.{key}."

@@ -1,4 +1,4 @@
-"""PyTorch reference of the ReMAP-DP observation encoder (REFERENCE.md section 2).
+"""PyTorch reference of the ReMAP-DP observation encoder (published-semantics.md §2).
 
 Built from the model config dict of docs/model-config.md with torch.nn's own layers and the
 published submodule names, so a published state dict (prefix "obs_encoder.") loads into it.
