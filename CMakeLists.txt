@@ -28,6 +28,12 @@ target_include_directories(remapdp INTERFACE
 target_compile_features(remapdp INTERFACE cxx_std_17)
 target_link_libraries(remapdp INTERFACE ${REMAPDP_DEPENDENCY_TARGETS})
 
+# The SDK with io/zarr.hpp's libblosc, so that only zarr readers need it.
+add_library(remapdp_zarr INTERFACE)
+add_library(remapdp::zarr ALIAS remapdp_zarr)
+set_target_properties(remapdp_zarr PROPERTIES EXPORT_NAME zarr)
+target_link_libraries(remapdp_zarr INTERFACE remapdp PkgConfig::BLOSC)
+
 # Flags for the code this project compiles itself (tools, tests, benchmarks, examples).
 add_library(remapdp_build_flags INTERFACE)
 target_compile_options(remapdp_build_flags INTERFACE -Wall -Wextra)

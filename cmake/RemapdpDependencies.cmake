@@ -7,3 +7,7 @@ find_package(Threads REQUIRED)
 
 set(REMAPDP_DEPENDENCY_TARGETS Eigen3::Eigen opencv_core opencv_imgproc opencv_imgcodecs
     assimp::assimp nlohmann_json::nlohmann_json Threads::Threads)
+
+# io/zarr.hpp decompresses blosc chunks with Debian's libblosc; only the remapdp::zarr target links it.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(BLOSC REQUIRED IMPORTED_TARGET blosc)

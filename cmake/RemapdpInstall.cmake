@@ -4,6 +4,8 @@ include(CMakePackageConfigHelpers)
 install(DIRECTORY include/remapdp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(TARGETS remapdp EXPORT remapdpTargets)
 install(EXPORT remapdpTargets NAMESPACE remapdp:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/remapdp)
+install(TARGETS remapdp_zarr EXPORT remapdpZarrTargets)
+install(EXPORT remapdpZarrTargets NAMESPACE remapdp:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/remapdp)
 
 configure_package_config_file(cmake/remapdpConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/remapdpConfig.cmake

@@ -16,3 +16,9 @@ remapdp_add_test(io_inspect SOURCES test_inspect.cpp PROGRAM io_tests GTEST_FILT
 
 remapdp_add_python_step(io_converter_refusals SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/test_convert.py
   ARGS ${REMAPDP_TEST_DATA}/io FIXTURES io_fixtures)
+
+# io/zarr.hpp links libblosc (remapdp::zarr), so its test is a program of its own.
+remapdp_add_python_step(io_zarr_fixtures SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/make_zarr_fixtures.py
+  ARGS ${REMAPDP_TEST_DATA}/io/zarr FIXTURE io_zarr_fixtures)
+remapdp_add_test(io_zarr SOURCES test_zarr.cpp FIXTURES io_zarr_fixtures)
+target_link_libraries(io_zarr PRIVATE remapdp::zarr)

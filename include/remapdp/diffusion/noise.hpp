@@ -61,7 +61,7 @@ class RecordedNoise final : public NoiseSource {
       : what_(what), draw_size_(std::size_t(horizon) * std::size_t(action_dim)) {
     require(draws.shape.size() == 3 && draws.shape[1] == std::size_t(horizon) &&
                 draws.shape[2] == std::size_t(action_dim),
-            what, ": expected shape (draws, ", horizon, ", ", action_dim, "), got ", shape_text(draws.shape));
+            what, ": expected shape (draws, ", horizon, ", ", action_dim, "), got ", io::shape_text(draws.shape));
     values_ = draws.to_vector<float>(what);
   }
   static RecordedNoise from_file(const std::string& path, int horizon, int action_dim) {
@@ -82,12 +82,6 @@ class RecordedNoise final : public NoiseSource {
   }
 
  private:
-  static std::string shape_text(const std::vector<std::size_t>& shape) {
-    std::string s = "(";
-    for (std::size_t i = 0; i < shape.size(); ++i) s += (i ? ", " : "") + std::to_string(shape[i]);
-    return s + ")";
-  }
-
   std::string what_;
   std::size_t draw_size_;
   std::vector<float> values_;

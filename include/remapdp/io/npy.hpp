@@ -26,6 +26,13 @@ constexpr const char* npy_descr() {
   else static_assert(!sizeof(T), "unsupported .npy element type");
 }
 
+// A shape as numpy prints it, e.g. "(16, 14)", for error messages.
+inline std::string shape_text(const std::vector<std::size_t>& shape) {
+  std::string s = "(";
+  for (std::size_t i = 0; i < shape.size(); ++i) s += (i ? ", " : "") + std::to_string(shape[i]);
+  return s + (shape.size() == 1 ? ",)" : ")");
+}
+
 struct NpyArray {
   std::string descr;               // e.g. "<f4"
   std::vector<std::size_t> shape;  // empty for a scalar
