@@ -21,6 +21,7 @@ void add_render_episode_command(CLI::App& app);
 void add_inspect_command(CLI::App& app);
 void add_init_model_command(CLI::App& app);
 void add_predict_command(CLI::App& app);
+void add_replay_command(CLI::App& app);
 void add_demo_command(CLI::App& app);
 
 }  // namespace remapdp::cli

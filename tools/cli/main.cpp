@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
   remapdp::cli::add_inspect_command(app);
   remapdp::cli::add_init_model_command(app);
   remapdp::cli::add_predict_command(app);
+  remapdp::cli::add_replay_command(app);
   remapdp::cli::add_demo_command(app);
   try {
     app.parse(argc, argv);

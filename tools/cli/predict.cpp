@@ -1,5 +1,7 @@
-// `remapdp predict`: an episode's frames through a .rmap policy -> the action chunk as .npy.
+// `remapdp predict`: an episode's frames, or views already made, through a .rmap policy -> the
+// action chunk as .npy.
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <string>
@@ -8,21 +10,20 @@
 #include <CLI/CLI.hpp>
 
 #include "commands.hpp"
-#include "remapdp/diffusion/noise.hpp"
+#include "frame_arrays.hpp"
 #include "remapdp/io/episode.hpp"
 #include "remapdp/io/npy.hpp"
 #include "remapdp/policy.hpp"
+#include "sampling_options.hpp"
 
 namespace remapdp::cli {
 namespace {
 
 struct PredictOptions {
-  std::string model, episode, noise, sampler = "ddpm", weights = "f32";
+  std::string model, episode, views;
   std::string out, out_horizon, out_features;
   std::vector<std::size_t> frames;
-  std::uint64_t seed = 0;
-  int steps = 10;
-  int threads = ThreadPool::default_thread_count();
+  SamplingOptions run;
   bool discard_out_of_view = false;
 };
 
@@ -41,20 +42,8 @@ std::vector<std::size_t> frames_to_observe(const PredictOptions& o, const io::Ep
   return frames;
 }
 
-void run_predict(const PredictOptions& o) {
-  const io::Episode episode = io::load_episode(o.episode);
-  PolicyOptions policy_options;
-  policy_options.threads = o.threads;
-  policy_options.weights = weight_format(o.weights);
-  policy_options.out_of_view =
-      o.discard_out_of_view ? geometry::OutOfView::kDiscard : geometry::OutOfView::kClampToBorder;
-  policy_options.rig = episode.rig;
-  const auto load_start = std::chrono::steady_clock::now();
-  Policy policy(o.model, policy_options);
-  std::printf("load       %8.1f ms  (%s weights, %d threads)\n",
-              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - load_start).count(),
-              o.weights.c_str(), o.threads);
-
+// The episode's frames, reprojected by the policy.
+void observe_episode(const PredictOptions& o, const io::Episode& episode, Policy& policy) {
   for (std::size_t f : frames_to_observe(o, episode, policy.n_obs_steps())) {
     const io::LoadedFrame frame = io::load_frame(episode, f);
     policy.observe(frame.cameras, frame.state.data(), frame.state.size());
@@ -62,20 +51,47 @@ void run_predict(const PredictOptions& o) {
     std::printf("frame %-4zu reproject %7.1f ms  encode %7.1f ms%s\n", f, t.reproject_ms, t.encode_ms,
                 t.frames_reencoded ? "  (history re-encoded: RGB decisions changed)" : "");
   }
+}
 
-  std::unique_ptr<diffusion::NoiseSource> noise;
-  if (!o.noise.empty()) {
-    noise = std::make_unique<diffusion::RecordedNoise>(
-        diffusion::RecordedNoise::from_file(o.noise, policy.horizon(), policy.action_dim()));
-  } else {
-    noise = std::make_unique<diffusion::GaussianNoise>(o.seed);
+// DIR/0, DIR/1, ... (oldest first), each one KEY.npy per published obs key.
+void observe_views(const PredictOptions& o, Policy& policy) {
+  std::size_t count = 0;
+  while (std::filesystem::is_directory(o.views + "/" + std::to_string(count))) ++count;
+  require(count > 0, o.views, ": no frame folder 0/ (expected DIR/0/, DIR/1/, ..., oldest first)");
+  for (std::size_t f = 0; f < count; ++f) {
+    const std::string folder = o.views + "/" + std::to_string(f);
+    const FrameArray array = [&](const std::string& key) { return io::read_npy(folder + "/" + key + ".npy"); };
+    const std::vector<float> state = frame_state(policy, array, folder);
+    policy.observe_views(frame_views(policy, array, folder), state.data(), state.size());
+    std::printf("frame %-4zu encode %7.1f ms%s\n", f, policy.timings().encode_ms,
+                policy.timings().frames_reencoded ? "  (history re-encoded: RGB decisions changed)" : "");
   }
-  SamplerOptions sampler;
-  sampler.kind = o.sampler == "ddim" ? SamplerKind::kDdim : SamplerKind::kTrained;
-  sampler.steps = o.steps;
-  const ActionChunk& chunk = policy.predict(*noise, sampler);
-  std::printf("sample     %8.1f ms  (%s)\n", policy.timings().sample_ms,
-              o.sampler == "ddim" ? ("DDIM " + std::to_string(o.steps) + " steps").c_str() : "trained scheduler");
+}
+
+void run_predict(const PredictOptions& o) {
+  require(o.episode.empty() != o.views.empty(), "predict: give --episode or --views");
+  std::optional<io::Episode> episode;
+  PolicyOptions policy_options = o.run.policy();
+  policy_options.out_of_view =
+      o.discard_out_of_view ? geometry::OutOfView::kDiscard : geometry::OutOfView::kClampToBorder;
+  if (!o.episode.empty()) {
+    episode = io::load_episode(o.episode);
+    policy_options.rig = episode->rig;
+  }
+  const auto load_start = std::chrono::steady_clock::now();
+  Policy policy(o.model, policy_options);
+  std::printf("load       %8.1f ms  (%s weights, %d threads)\n",
+              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - load_start).count(),
+              o.run.weights.c_str(), o.run.threads);
+  const std::unique_ptr<diffusion::NoiseSource> noise = o.run.noise_for(policy, 1);
+  if (episode) {
+    observe_episode(o, *episode, policy);
+  } else {
+    observe_views(o, policy);
+  }
+
+  const ActionChunk& chunk = policy.predict(*noise, o.run.sampling());
+  std::printf("sample     %8.1f ms  (%s)\n", policy.timings().sample_ms, o.run.sampler_name().c_str());
 
   const auto rows = [](int r) { return static_cast<std::size_t>(r); };
   io::write_npy(o.out, chunk.executed.data(), {rows(chunk.n_action_steps), rows(chunk.action_dim)});
@@ -97,24 +113,22 @@ void run_predict(const PredictOptions& o) {
 
 void add_predict_command(CLI::App& app) {
   auto o = std::make_shared<PredictOptions>();
-  CLI::App* cmd = app.add_subcommand("predict", "Run a policy on an episode's frames and write the action chunk");
+  CLI::App* cmd = app.add_subcommand(
+      "predict", "Run a policy on an episode's frames or on views already made and write the action chunk");
   cmd->add_option("--model", o->model, "the policy (.rmap)")->required()->check(CLI::ExistingFile);
-  cmd->add_option("--episode", o->episode, "episode JSON")->required()->check(CLI::ExistingFile);
+  CLI::Option* episode = cmd->add_option("--episode", o->episode, "episode JSON")->check(CLI::ExistingFile);
+  CLI::Option* views = cmd->add_option("--views", o->views,
+                  "folder of views already made: DIR/0/, DIR/1/, ... (oldest first), each one KEY.npy per "
+                  "published obs key (xy_plane.npy, pmp_xy_plane.npy, ..., agent_pos.npy)")
+      ->check(CLI::ExistingDirectory)
+      ->excludes(episode);
   cmd->add_option("--frames", o->frames, "frames to observe in order, e.g. 3,4 (default: the last n_obs_steps)")
-      ->delimiter(',');
-  cmd->add_option("--noise", o->noise, "float32 .npy of draws (draws, horizon, action_dim), REFERENCE.md 3's order")
-      ->check(CLI::ExistingFile);
-  cmd->add_option("--seed", o->seed, "seed of our Gaussian generator when no --noise is given");
-  cmd->add_option("--sampler", o->sampler, "ddpm: the checkpoint's trained scheduler; ddim: DDIM with --steps")
-      ->check(CLI::IsMember({"ddpm", "ddim"}));
-  cmd->add_option("--steps", o->steps, "DDIM steps")->check(CLI::Range(1, 1000));
-  cmd->add_option("--threads", o->threads, "worker threads")->check(CLI::Range(1, 256));
-  cmd->add_option("--weights", o->weights,
-                  "f32 (published), bf16 (matrices stored bf16) or bf16-dot "
-                  "(also bf16 activations in every GEMM and conv; AVX512-BF16)")
-      ->check(CLI::IsMember({"f32", "bf16", "bf16-dot"}));
+      ->delimiter(',')
+      ->needs(episode);
+  add_sampling_options(cmd, o->run);
   cmd->add_flag("--discard-out-of-view", o->discard_out_of_view,
-                "drop points outside a virtual view instead of clamping them to its border (not published)");
+                "drop points outside a virtual view instead of clamping them to its border (not published)")
+      ->excludes(views);
   cmd->add_option("--out", o->out, "executed chunk .npy (n_action_steps x action_dim)")->required();
   cmd->add_option("--out-horizon", o->out_horizon, "whole horizon .npy (horizon x action_dim)");
   cmd->add_option("--out-features", o->out_features, "frame features .npy (n_obs_steps x feature_dim)");
