@@ -4,6 +4,9 @@ foreach(size small published)
     ARGS ${REMAPDP_TEST_DATA}/policy ${PROJECT_SOURCE_DIR} ${size} FIXTURE policy_goldens_${size})
 endforeach()
 set_tests_properties(policy_goldens_published PROPERTIES TIMEOUT 1200)
+remapdp_add_python_step(policy_replay_dataset SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/make_replay_dataset.py
+  ARGS ${REMAPDP_TEST_DATA}/policy/replay ${REMAPDP_TEST_DATA}/policy/small FIXTURE policy_replay_dataset
+  FIXTURES policy_goldens_small)
 
 # The area's tests build as one program (see remapdp_add_test_program); tests/reliability's join it.
 remapdp_add_test_program(policy_tests)
@@ -13,3 +16,5 @@ remapdp_add_test(policy_cli SOURCES test_cli_predict.cpp PROGRAM policy_tests GT
                  DEPENDS remapdp_cli FIXTURES policy_goldens_small policy_goldens_published)
 remapdp_add_test(policy_demo_cli SOURCES test_cli_demo.cpp PROGRAM policy_tests GTEST_FILTER DemoCli.*
                  DEPENDS remapdp_cli FIXTURES policy_goldens_small)
+remapdp_add_test(policy_replay_cli SOURCES test_cli_replay.cpp PROGRAM policy_tests GTEST_FILTER ReplayCli.*
+                 DEPENDS remapdp_cli FIXTURES policy_goldens_small policy_replay_dataset)

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "../support/cli_test.hpp"
 #include "../support/test_support.hpp"
 #include "remapdp/io/npy.hpp"
 
@@ -17,6 +18,7 @@ namespace remapdp {
 namespace {
 
 using ::testing::HasSubstr;
+using test::expect_one_line_error;
 
 // Predicts frames 1,2 of the size's golden episode with the reference noise, writing into `dir`.
 test::CliResult predict(const std::string& size, const std::string& dir, const std::string& extra = "") {
@@ -39,12 +41,7 @@ void expect_matches_golden(const std::string& size, const std::string& dir, cons
 
 class PredictCli : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = test::test_data(std::string("policy_cli_") +
-                           ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    std::filesystem::remove_all(dir_);
-    std::filesystem::create_directories(dir_);
-  }
+  void SetUp() override { dir_ = test::fresh_dir_for_this_test("policy_cli_"); }
   // The small golden episode with `edit` applied, written into the test's directory.
   std::string edited_episode(const std::function<void(nlohmann::json&)>& edit) const {
     std::ifstream in(test::test_data("policy/small/episode.json"));
@@ -57,11 +54,6 @@ class PredictCli : public ::testing::Test {
   test::CliResult predict_episode(const std::string& episode, const std::string& extra = "") const {
     return test::run_cli("predict --model " + test::test_data("policy/small/model.rmap") + " --episode " + episode +
                          " --out " + dir_ + "/action.npy " + extra);
-  }
-  void expect_one_line_error(const test::CliResult& result, const std::string& message) const {
-    EXPECT_NE(result.status, 0);
-    EXPECT_EQ(test::line_count(result.output), 1) << result.output;
-    EXPECT_THAT(result.output, HasSubstr(message));
   }
 
   std::string dir_;
@@ -109,7 +101,7 @@ TEST_F(PredictCli, TooFewNoiseDrawsAreNamed) {
   const std::vector<float> draws(3 * 16 * 14, 0.f);
   io::write_npy(dir_ + "/noise.npy", draws.data(), {3, 16, 14});
   expect_one_line_error(predict_episode(test::test_data("policy/small/episode.json"), "--noise " + dir_ + "/noise.npy"),
-                        "draws are used up");
+                        "holds 3 draws, too few: trained scheduler uses 100 per prediction");
 }
 
 TEST_F(PredictCli, FrameIndexPastTheEpisodeIsNamed) {
