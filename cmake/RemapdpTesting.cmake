@@ -10,6 +10,14 @@ set(REMAPDP_TEST_ENV
   "PYTHONPATH=${PROJECT_SOURCE_DIR}/tools/reference:${PROJECT_SOURCE_DIR}/tools"
   "PYTHONDONTWRITEBYTECODE=1")
 
+# The main of every GoogleTest executable (tests/support/test_main.cpp): it exits with this code
+# when a test skipped and none failed, and SKIP_RETURN_CODE makes CTest report that as skipped.
+# GoogleTest's own main exits 0 then, which CTest reports as passed.
+set(REMAPDP_TEST_SKIP_EXIT_CODE 77)
+add_library(remapdp_test_main STATIC ${PROJECT_SOURCE_DIR}/tests/support/test_main.cpp)
+target_link_libraries(remapdp_test_main PUBLIC GTest::gtest GTest::gmock PRIVATE remapdp_build_flags)
+target_compile_definitions(remapdp_test_main PRIVATE REMAPDP_TEST_SKIP_EXIT_CODE=${REMAPDP_TEST_SKIP_EXIT_CODE})
+
 # remapdp_add_test(NAME SOURCES src... [PROGRAM program GTEST_FILTER pattern...] [DEPENDS target...]
 #                  [FIXTURES fixture...] [LABELS label...])
 # One CTest test running the GoogleTest tests of SOURCES; FIXTURES names Python setup steps it needs.
@@ -26,14 +34,15 @@ function(remapdp_add_test name)
     set(target ${ARG_PROGRAM})
   else()
     add_executable(${name} ${ARG_SOURCES})
-    target_link_libraries(${name} PRIVATE remapdp::remapdp remapdp_build_flags GTest::gtest_main GTest::gmock)
+    target_link_libraries(${name} PRIVATE remapdp::remapdp remapdp_build_flags remapdp_test_main)
     add_test(NAME ${name} COMMAND ${name})
     set(target ${name})
   endif()
   if(ARG_DEPENDS)
     add_dependencies(${target} ${ARG_DEPENDS})
   endif()
-  set_tests_properties(${name} PROPERTIES ENVIRONMENT "${REMAPDP_TEST_ENV}" LABELS "${ARG_LABELS}")
+  set_tests_properties(${name} PROPERTIES ENVIRONMENT "${REMAPDP_TEST_ENV}" LABELS "${ARG_LABELS}"
+                       SKIP_RETURN_CODE ${REMAPDP_TEST_SKIP_EXIT_CODE})
   if(ARG_FIXTURES)
     set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED "${ARG_FIXTURES}")
   endif()
@@ -53,7 +62,7 @@ function(remapdp_add_test_program name)
     return()
   endif()
   add_executable(${name})
-  target_link_libraries(${name} PRIVATE remapdp::remapdp remapdp_build_flags GTest::gtest_main GTest::gmock)
+  target_link_libraries(${name} PRIVATE remapdp::remapdp remapdp_build_flags remapdp_test_main)
   set_target_properties(${name} PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE BATCH UNITY_BUILD_BATCH_SIZE 0)
   add_test(NAME ${name}_runs_every_test COMMAND ${name} --gtest_list_tests
            "--gtest_filter=-$<JOIN:$<TARGET_PROPERTY:${name},REMAPDP_GTEST_FILTERS>,:>")

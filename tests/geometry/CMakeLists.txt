@@ -24,4 +24,5 @@ target_compile_options(geometry_observation_parity PRIVATE -march=native -ffp-co
 # The same comparison through the scalar reference kernels.
 add_test(NAME geometry_observation_parity_scalar COMMAND geometry_observation_parity)
 set_tests_properties(geometry_observation_parity_scalar PROPERTIES
-  ENVIRONMENT "${REMAPDP_TEST_ENV};REMAPDP_ISA=scalar" FIXTURES_REQUIRED geometry_goldens)
+  ENVIRONMENT "${REMAPDP_TEST_ENV};REMAPDP_ISA=scalar" FIXTURES_REQUIRED geometry_goldens
+  SKIP_RETURN_CODE ${REMAPDP_TEST_SKIP_EXIT_CODE})
