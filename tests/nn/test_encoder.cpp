@@ -253,7 +253,7 @@ TEST(ObservationEncoder, Bf16WeightsStayCloseToFloat32) {
 }
 
 TEST(ObservationEncoder, Bf16DotStaysCloseToFloat32) {
-  if (!weight_format_supported(WeightFormat::kBF16Dot, cpu_features().best_isa())) return;  // no AVX512-BF16
+  if (!weight_format_supported(WeightFormat::kBF16Dot, cpu_features().best_isa())) GTEST_SKIP() << "no AVX512-BF16";
   const double diff = bf16_feature_error(WeightFormat::kBF16Dot);
   EXPECT_LE(diff, 1e-2);
   EXPECT_GT(diff, 1e-6);

@@ -75,7 +75,7 @@ TEST(Microkernel, EveryTileShapeMatchesTheScalarReference) {
 }
 
 TEST(Microkernel, Bf16DotTilesMatchTheirScalarReference) {
-  if (!weight_format_supported(WeightFormat::kBF16Dot, Isa::kAvx512)) return;  // no AVX512-BF16 here
+  if (!weight_format_supported(WeightFormat::kBF16Dot, Isa::kAvx512)) GTEST_SKIP() << "no AVX512-BF16";
   const int mr = kernels::tile_shape(Isa::kAvx512).mr;
   const int nr = kernels::tile_shape(Isa::kAvx512).nr;
   for (std::size_t kc : {2u, 8u, 64u}) {
