@@ -63,6 +63,13 @@ class RecordedNoise final : public NoiseSource {
                 draws.shape[2] == std::size_t(action_dim),
             what, ": expected shape (draws, ", horizon, ", ", action_dim, "), got ", shape_text(draws.shape));
     values_ = draws.to_vector<float>(what);
+    // A NaN or infinity here would reach every action the sampler makes from it.
+    for (std::size_t i = 0; i < values_.size(); ++i) {
+      const std::size_t in_draw = i % draw_size_;
+      require(std::isfinite(values_[i]), what, ": draw ", i / draw_size_, " holds ", values_[i], " at horizon step ",
+              in_draw / std::size_t(action_dim), ", action dimension ", in_draw % std::size_t(action_dim),
+              "; every draw must be finite");
+    }
   }
   static RecordedNoise from_file(const std::string& path, int horizon, int action_dim) {
     return RecordedNoise(io::read_npy(path), horizon, action_dim, path);
