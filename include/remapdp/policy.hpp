@@ -147,7 +147,8 @@ class Policy {
     encode_history();
   }
 
-  // Samples an action chunk conditioned on the last n_obs_steps frames.
+  // Samples an action chunk conditioned on the last n_obs_steps frames; throws rather than return a
+  // non-finite action.
   const ActionChunk& predict(diffusion::NoiseSource& noise, const SamplerOptions& options = {}) {
     require(observed_ > 0, "predict: no frame observed yet; call observe() first");
     const auto start = Clock::now();
@@ -360,6 +361,9 @@ class Policy {
         const std::size_t i = static_cast<std::size_t>(t * action_dim_ + d);
         chunk_.trajectory[i] = (sample_[i] - action_offset_[static_cast<std::size_t>(d)]) /
                                action_scale_[static_cast<std::size_t>(d)];
+        // A robot must never be handed a NaN: refuse the chunk instead.
+        require(std::isfinite(chunk_.trajectory[i]), "predict: the sampled action at horizon row ", t,
+                ", dimension ", d, " is ", chunk_.trajectory[i], ", not a finite value");
       }
     }
     const auto first = chunk_.trajectory.begin() + (n_obs_steps_ - 1) * action_dim_;
