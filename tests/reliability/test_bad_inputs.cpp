@@ -3,6 +3,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <functional>
@@ -416,6 +417,49 @@ TEST_F(BadEpisode, NonFiniteIntrinsicsInTheFileAreRefused) {
   json["frames"][0]["cameras"][0]["K"][0][0] = 0.0;
   EXPECT_THAT([&] { io::episode_from_json(json, "e.json"); },
               ThrowsMessage<Error>(HasSubstr("e.json: frames[0].cameras[0].K: expected [[fx, 0, cx]")));
+}
+
+// ---- noise draws and the actions sampled from them ----------------------------------------------
+
+void expect_noise_file_refused(float bad, const std::string& shown) {
+  const std::string path = test::small_noise_with(bad, test::scratch_dir());
+  EXPECT_THAT([&] { diffusion::RecordedNoise::from_file(path, 16, 14); },
+              ThrowsMessage<Error>(HasSubstr(test::small_noise_refusal(path, shown))));
+}
+
+TEST(BadNoise, NaNDrawInARecordedFileIsRefusedWithItsPosition) { expect_noise_file_refused(kNaN, "nan"); }
+TEST(BadNoise, InfiniteDrawInARecordedFileIsRefusedWithItsPosition) { expect_noise_file_refused(-kInf, "-inf"); }
+
+// A caller's own source is not checked as it draws: predict's check of the actions stops its NaNs.
+class NaNNoise final : public diffusion::NoiseSource {
+ public:
+  void draw(float* out, std::size_t n) override { std::fill(out, out + n, kNaN); }
+};
+
+// `policy` after observing the small episode's frame 0.
+Policy& observed_first_frame(Policy& policy) {
+  const io::Episode episode = io::load_episode(small_golden("episode.json"));
+  const io::LoadedFrame frame = io::load_frame(episode, 0);
+  policy.observe(frame.cameras, frame.state.data(), frame.state.size());
+  return policy;
+}
+
+TEST(BadNoise, NaNDrawsFromTheCallersSourceGiveNoActionsButAnError) {
+  Policy policy(small_golden("model.rmap"), PolicyOptions{});
+  NaNNoise noise;
+  EXPECT_THAT([&] { observed_first_frame(policy).predict(noise); },
+              ThrowsMessage<Error>(HasSubstr("predict: the sampled action at horizon row 0, dimension 0 is nan")));
+}
+
+// The loader takes any non-zero scale; one this small sends dimension 3 past the float range.
+TEST_F(BadModelFile, ActionScaleThatOverflowsUnnormalisingIsRefusedByPredictAtItsDimension) {
+  const std::string path = rewritten([](nlohmann::json& metadata, std::vector<Entry>&) {
+    metadata["model"]["normalizer"]["action"]["scale"][3] = std::numeric_limits<float>::denorm_min();
+  });
+  Policy policy(path, PolicyOptions{});
+  diffusion::GaussianNoise noise(0);
+  EXPECT_THAT([&] { observed_first_frame(policy).predict(noise); },
+              ThrowsMessage<Error>(HasSubstr("predict: the sampled action at horizon row 0, dimension 3 is ")));
 }
 
 // ---- virtual cameras and rigs -------------------------------------------------------------------

@@ -2,6 +2,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <string>
 
 #include "reliability_test_util.hpp"
@@ -82,6 +83,12 @@ TEST_F(BadCliInput, ThreadCountZeroIsRefused) {
   const test::CliResult result = predict(small_golden("model.rmap"), small_golden("episode.json"), "--threads 0");
   EXPECT_NE(result.status, 0);
   EXPECT_THAT(result.output, HasSubstr("--threads"));
+}
+
+TEST_F(BadCliInput, NaNInTheRecordedNoiseIsNamed) {
+  const std::string noise = test::small_noise_with(std::numeric_limits<float>::quiet_NaN(), dir_);
+  expect_one_line_error(predict(small_golden("model.rmap"), small_golden("episode.json"), "--noise " + noise),
+                        test::small_noise_refusal(noise, "nan"));
 }
 
 TEST_F(BadCliInput, DegenerateRigIsNamed) {
