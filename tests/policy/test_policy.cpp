@@ -3,6 +3,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -149,22 +151,52 @@ TEST_F(PolicyParity, DdimTenStepsMatchesReference) {
   expect_close(chunk.trajectory, golden("ddim10_horizon.npy"), 1e-4f);
 }
 
-// Fast mode (bf16-dot weights and activations, DDIM-10) against the float32 reference: bf16's
-// 8-bit mantissa moved the actions by 0.036 (of a scale of 1 or more) when this test was written.
-TEST_F(PolicyParity, FastModeStaysNearTheReferenceDdimTenSteps) {
-  if (!nn::weight_format_supported(nn::WeightFormat::kBF16Dot, cpu_features().best_isa())) {
-    GTEST_SKIP() << "no AVX512-BF16";
-  }
+// Fast mode (`weights` and DDIM-10) against the float32 reference: the largest error of each action
+// dimension over the horizon, in normalised units (action * scale + offset with the model's action
+// normaliser, where every dimension spans about [-1, 1]), so that no dimension hides under another's.
+std::vector<float> fast_mode_error_per_dimension(nn::WeightFormat weights, const io::Episode& episode,
+                                                 diffusion::RecordedNoise& noise) {
   PolicyOptions options;
   options.threads = 2;
-  options.weights = nn::WeightFormat::kBF16Dot;
-  policy_.emplace(golden("model.rmap"), options);
-  observe(1);
-  observe(2);
+  options.weights = weights;
+  Policy policy(golden("model.rmap"), options);
+  for (std::size_t f : {1, 2}) {
+    const io::LoadedFrame loaded = io::load_frame(episode, f);
+    policy.observe(loaded.cameras, loaded.state.data(), loaded.state.size());
+  }
   SamplerOptions ddim;
   ddim.kind = SamplerKind::kDdim;
   ddim.steps = 10;
-  expect_close(predict(ddim).executed, golden("ddim10_action.npy"), 0.1f);
+  noise.rewind();
+  const std::vector<float>& ours = policy.predict(noise, ddim).trajectory;
+  const std::string file = golden("ddim10_horizon.npy");
+  const std::vector<float> reference = io::read_npy(file).to_vector<float>(file);
+  const auto scale = policy.model_config().at("normalizer").at("action").at("scale").get<std::vector<float>>();
+  EXPECT_EQ(ours.size(), reference.size()) << file;
+  std::vector<float> error(scale.size(), 0.0f);
+  for (std::size_t i = 0; i < std::min(ours.size(), reference.size()); ++i) {
+    const std::size_t d = i % scale.size();
+    error[d] = std::max(error[d], std::fabs((ours[i] - reference[i]) * scale[d]));  // the offsets cancel
+  }
+  return error;
+}
+
+void expect_every_dimension_within(const std::vector<float>& error, float tolerance) {
+  for (std::size_t d = 0; d < error.size(); ++d) EXPECT_LE(error[d], tolerance) << "action dimension " << d;
+}
+
+TEST_F(PolicyParity, FastModeWithBf16WeightsStaysNearTheReferenceInEveryDimension) {
+  // Three times the worst dimension's error when this bound was set (its commit has the figures).
+  expect_every_dimension_within(fast_mode_error_per_dimension(nn::WeightFormat::kBF16, episode_, noise_), 0.15f);
+}
+
+TEST_F(PolicyParity, FastModeWithBf16DotStaysNearTheReferenceInEveryDimension) {
+  if (!nn::weight_format_supported(nn::WeightFormat::kBF16Dot, cpu_features().best_isa())) {
+    GTEST_SKIP() << "no AVX512-BF16";
+  }
+  // Twice the bf16 bound, as bf16 activations about doubled bf16's error in action units; not yet
+  // measured per dimension on a machine with AVX512-BF16.
+  expect_every_dimension_within(fast_mode_error_per_dimension(nn::WeightFormat::kBF16Dot, episode_, noise_), 0.3f);
 }
 
 TEST_F(PolicyParity, SameInputsGiveBitIdenticalActionsForAnyThreadCount) {
