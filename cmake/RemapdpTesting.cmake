@@ -18,33 +18,59 @@ add_library(remapdp_test_main STATIC ${PROJECT_SOURCE_DIR}/tests/support/test_ma
 target_link_libraries(remapdp_test_main PUBLIC GTest::gtest GTest::gmock PRIVATE remapdp_build_flags)
 target_compile_definitions(remapdp_test_main PRIVATE REMAPDP_TEST_SKIP_EXIT_CODE=${REMAPDP_TEST_SKIP_EXIT_CODE})
 
+# Whether any GoogleTest test of `sources` has Bf16Dot in its name (they need AVX512-BF16).
+function(remapdp_sources_have_bf16_dot_tests out)
+  set(found FALSE)
+  foreach(source ${ARGN})
+    file(READ ${CMAKE_CURRENT_SOURCE_DIR}/${source} text)
+    if(text MATCHES "TEST(_F|_P)?\\([A-Za-z0-9_]+, *[A-Za-z0-9_]*Bf16Dot")
+      set(found TRUE)
+    endif()
+  endforeach()
+  set(${out} ${found} PARENT_SCOPE)
+endfunction()
+
 # remapdp_add_test(NAME SOURCES src... [PROGRAM program GTEST_FILTER pattern...] [DEPENDS target...]
 #                  [FIXTURES fixture...] [LABELS label...])
 # One CTest test running the GoogleTest tests of SOURCES; FIXTURES names Python setup steps it needs.
 # Without PROGRAM, SOURCES make an executable of the test's own. With PROGRAM (see
 # remapdp_add_test_program), they are compiled into that program, and the test runs the program's
 # tests that match the GTEST_FILTER patterns: the suites of SOURCES, as Suite.* or Prefix/Suite.*.
+# Tests named *Bf16Dot* (AVX512-BF16 only) run as a CTest test of their own, NAME_bf16_dot, so that
+# on a CPU without it that one reports skipped and NAME still reports what ran.
 function(remapdp_add_test name)
   cmake_parse_arguments(ARG "" "PROGRAM" "SOURCES;GTEST_FILTER;DEPENDS;FIXTURES;LABELS" ${ARGN})
+  if(NOT ARG_PROGRAM OR REMAPDP_SANITIZE)
+    set(ARG_GTEST_FILTER "*")
+  endif()
+  list(JOIN ARG_GTEST_FILTER ":" filter)
+  list(TRANSFORM ARG_GTEST_FILTER APPEND "Bf16Dot*" OUTPUT_VARIABLE bf16_dot_patterns)
+  list(JOIN bf16_dot_patterns ":" bf16_dot_filter)
   if(ARG_PROGRAM AND NOT REMAPDP_SANITIZE)
     target_sources(${ARG_PROGRAM} PRIVATE ${ARG_SOURCES})
     set_property(TARGET ${ARG_PROGRAM} APPEND PROPERTY REMAPDP_GTEST_FILTERS ${ARG_GTEST_FILTER})
-    list(JOIN ARG_GTEST_FILTER ":" filter)
-    add_test(NAME ${name} COMMAND ${ARG_PROGRAM} --gtest_filter=${filter})
     set(target ${ARG_PROGRAM})
   else()
     add_executable(${name} ${ARG_SOURCES})
     target_link_libraries(${name} PRIVATE remapdp::remapdp remapdp_build_flags remapdp_test_main)
-    add_test(NAME ${name} COMMAND ${name})
     set(target ${name})
+  endif()
+  set(tests ${name})
+  remapdp_sources_have_bf16_dot_tests(has_bf16_dot ${ARG_SOURCES})
+  if(has_bf16_dot)
+    add_test(NAME ${name} COMMAND ${target} "--gtest_filter=${filter}-*Bf16Dot*")
+    add_test(NAME ${name}_bf16_dot COMMAND ${target} "--gtest_filter=${bf16_dot_filter}")
+    list(APPEND tests ${name}_bf16_dot)
+  else()
+    add_test(NAME ${name} COMMAND ${target} "--gtest_filter=${filter}")
   endif()
   if(ARG_DEPENDS)
     add_dependencies(${target} ${ARG_DEPENDS})
   endif()
-  set_tests_properties(${name} PROPERTIES ENVIRONMENT "${REMAPDP_TEST_ENV}" LABELS "${ARG_LABELS}"
+  set_tests_properties(${tests} PROPERTIES ENVIRONMENT "${REMAPDP_TEST_ENV}" LABELS "${ARG_LABELS}"
                        SKIP_RETURN_CODE ${REMAPDP_TEST_SKIP_EXIT_CODE})
   if(ARG_FIXTURES)
-    set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED "${ARG_FIXTURES}")
+    set_tests_properties(${tests} PROPERTIES FIXTURES_REQUIRED "${ARG_FIXTURES}")
   endif()
 endfunction()
 

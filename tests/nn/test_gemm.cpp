@@ -177,7 +177,7 @@ TEST(Gemm, PackingKByNEqualsPackingTheTransposedWeight) {
 }
 
 // Attention packs its K and V from bf16 copies: the same bytes as packing their float values.
-TEST(Gemm, PackingBf16OperandsEqualsPackingTheirFloatValues) {
+TEST(Gemm, Bf16DotPackingOfBf16OperandsEqualsPackingTheirFloatValues) {
   if (!weight_format_supported(WeightFormat::kBF16Dot, Isa::kAvx512)) GTEST_SKIP() << "no AVX512-BF16";
   auto expect_same = [](const PackedMatrix& got, const PackedMatrix& want, const std::string& what) {
     ASSERT_EQ(got.bytes(), want.bytes()) << what;

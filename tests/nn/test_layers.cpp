@@ -206,7 +206,7 @@ TEST(Layers, Bf16DotAttentionStaysNearFloat32ForAnyThreadCount) {
 
 // LayerNorm and GELU writing the bf16 copy for the next bf16-dot Linear give the bits of that
 // Linear rounding its input itself, for an even and an odd width (the odd one's pad column).
-TEST(Layers, ProducerRoundedInputGivesTheBitsOfTheGemmsOwnRounding) {
+TEST(Layers, Bf16DotProducerRoundedInputGivesTheBitsOfTheGemmsOwnRounding) {
   if (!weight_format_supported(WeightFormat::kBF16Dot, cpu_features().best_isa())) GTEST_SKIP() << "no AVX512-BF16";
   const PackingOptions dot{cpu_features().best_isa(), WeightFormat::kBF16Dot};
   for (std::size_t width : {384, 77}) {
