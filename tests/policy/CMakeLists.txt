@@ -29,5 +29,5 @@ foreach(size small published)
   set_tests_properties(published_model_${size} PROPERTIES FIXTURES_SETUP published_model_${size})
 endforeach()
 remapdp_add_test(policy_published SOURCES test_published_parity.cpp PROGRAM policy_tests
-                 GTEST_FILTER Sizes/PublishedParity.* DEPENDS remapdp_cli
+                 GTEST_FILTER Sizes/PublishedParity.* PublishedReplay.* DEPENDS remapdp_cli
                  FIXTURES published_model_small published_model_published)

@@ -181,6 +181,22 @@ TEST_P(PublishedParity, CameraFramesGiveThePublishedFeaturesAndActionsUpToDepthT
   }
 }
 
+// The published dataset class's training samples of episode 1 of a ReplayBuffer the published code
+// wrote (zarr-python, blosc), through the published predict_action, 100 recorded draws a step.
+TEST(PublishedReplay, ReplayGivesThePublishedActionsOfEveryTrainingSample) {
+  const std::string data = test::source_path("tests/data/published/small/");
+  const std::string out = test::test_data("published/small/replay_actions.npy");
+  const test::CliResult result = test::run_cli_interleaved(
+      "replay --model " + test::test_data("published/small/model.rmap") + " --dataset " + data + "replay.zarr" +
+      " --episode 1 --from 0 --count 3 --threads 2 --noise " + data + "replay_noise.npy --out " + out);
+  ASSERT_EQ(result.status, 0) << result.output;
+  const std::vector<float> ours = io::read_npy(out).to_vector<float>(out);
+  const std::vector<float> published =
+      io::read_npy(data + "replay_actions.npy").to_vector<float>(data + "replay_actions.npy");
+  ASSERT_EQ(ours.size(), published.size());
+  EXPECT_LE(test::max_abs_difference(ours.data(), published.data(), ours.size()), kActionTolerance);
+}
+
 INSTANTIATE_TEST_SUITE_P(Sizes, PublishedParity, ::testing::Values(kSmall, kPublished),
                          [](const ::testing::TestParamInfo<ModelSize>& info) { return info.param.name; });
 
