@@ -22,7 +22,9 @@ Eigen::Isometry3d translation(double x, double y, double z) {
   return pose;
 }
 
-TEST(Fusion, BackProjectsEveryPixelWithThePublishedFloat32Arithmetic) {
+// z = depth / 1000 in float32; x and y in double (an integer pixel minus a float64 intrinsic, as
+// numpy computes it); the world point in double, rounded to float32.
+TEST(Fusion, BackProjectsEveryPixelWithThePublishedArithmetic) {
   const auto owned = constant_frame(4, 3, 1234, {10, 20, 30}, kIntrinsics4x3, translation(0.5, -0.25, 1.0));
   PointCloud cloud;
   fuse_frames({owned.frame}, WorkspaceBounds::everywhere(), cloud);
@@ -30,8 +32,8 @@ TEST(Fusion, BackProjectsEveryPixelWithThePublishedFloat32Arithmetic) {
   const float z = 1234.0f / 1000.0f;  // millimetres: exactly depth / 1000 in float32
   for (int v = 0, i = 0; v < 3; ++v) {
     for (int u = 0; u < 4; ++u, ++i) {  // row-major
-      EXPECT_EQ(cloud.x[i], float(double((float(u) - 1.5f) * z / 100.0f) + 0.5)) << i;
-      EXPECT_EQ(cloud.y[i], float(double((float(v) - 1.0f) * z / 100.0f) - 0.25)) << i;
+      EXPECT_EQ(cloud.x[i], float((double(u) - 1.5) * double(z) / 100.0 + 0.5)) << i;
+      EXPECT_EQ(cloud.y[i], float((double(v) - 1.0) * double(z) / 100.0 - 0.25)) << i;
       EXPECT_EQ(cloud.z[i], float(double(z) + 1.0)) << i;
       EXPECT_EQ(cloud.red(i), 10);
       EXPECT_EQ(cloud.green(i), 20);
@@ -99,12 +101,13 @@ TEST(Fusion, ConcatenatesCamerasInOrderAndReusesStorage) {
   EXPECT_EQ(cloud.x.data(), storage);
 }
 
-TEST(Fusion, WorkspaceCropIsInclusive) {
+// The published projection widens the float32 points to double before comparing them.
+TEST(Fusion, WorkspaceCropIsInclusiveInDouble) {
   PointCloud cloud;
-  cloud.push_back(0.6f, 0, 1, 1, 1, 1);        // on the x bound: kept
-  cloud.push_back(0.6000001f, 0, 1, 2, 2, 2);  // just past it: dropped
-  cloud.push_back(0, -0.5f, 0.6f, 3, 3, 3);    // on two lower bounds: kept
-  cloud.push_back(0, 0, 1.5f, 4, 4, 4);        // on the upper z bound: kept
+  cloud.push_back(0.59999996f, 0, 1, 1, 1, 1);  // the float below 0.6: kept
+  cloud.push_back(0.6f, 0, 1, 2, 2, 2);         // 0.600000024 as a double, past the bound: dropped
+  cloud.push_back(0, -0.5f, 0.6f, 3, 3, 3);     // on -0.5 exactly, and above 0.6 as a double: kept
+  cloud.push_back(0, 0, 1.5f, 4, 4, 4);         // on the upper z bound: kept
   crop_to_workspace(cloud, WorkspaceBounds::robotwin());
   ASSERT_EQ(cloud.size(), 3u);
   EXPECT_EQ(cloud.red(0), 1);

@@ -58,10 +58,10 @@ def convert(policy, out, name, source, published=False):
 
 
 def decisions_case(policy, views, frames, noise, out, source):
-    """An rgb normaliser fitted on [0, 0.8]: a dark frame alone stays <= 1 after it, a bright one
-    goes above, so the batch's "max > 1" decision flips when the bright frame joins the history."""
+    """An rgb normaliser fitted on raw values [0, 204]: a dark frame alone stays <= 1 after it, a
+    bright one goes above, so the batch's "max > 1" decision flips when the bright frame joins."""
     for key in policy.rgb_keys:
-        policy.normalizer.set_params(key, *range_normalizer([0, 0, 0], [0.8, 0.8, 0.8]))
+        policy.normalizer.set_params(key, *range_normalizer([0, 0, 0], [204, 204, 204]))
     policy.model_cfg["normalizer"] = policy.normalizer.to_config()
     convert(policy, out, "decisions_model", source)
     dark = {name: dict(view, rgb=(view["rgb"] // 2)) for name, view in views[0].items()}
