@@ -31,16 +31,21 @@ function(remapdp_sources_have_bf16_dot_tests out)
 endfunction()
 
 # remapdp_add_test(NAME SOURCES src... [PROGRAM program GTEST_FILTER pattern...] [DEPENDS target...]
-#                  [FIXTURES fixture...] [LABELS label...])
+#                  [FIXTURES fixture...] [LABELS label...] [NOT_SANITIZED])
 # One CTest test running the GoogleTest tests of SOURCES; FIXTURES names Python setup steps it needs.
 # Without PROGRAM, SOURCES make an executable of the test's own. With PROGRAM (see
 # remapdp_add_test_program), they are compiled into that program, and the test runs the program's
 # tests that match the GTEST_FILTER patterns: the suites of SOURCES, as Suite.* or Prefix/Suite.*.
 # Tests named *Bf16Dot* (AVX512-BF16 only) run as a CTest test of their own, NAME_bf16_dot, so that
-# on a CPU without it that one reports skipped and NAME still reports what ran.
+# on a CPU without it that one reports skipped and NAME still reports what ran. A sanitised build
+# (REMAPDP_SANITIZE) builds neither the tests labelled published_size nor those NOT_SANITIZED
+# (whose code paths other sanitised tests already run).
 function(remapdp_add_test name)
-  cmake_parse_arguments(ARG "" "PROGRAM" "SOURCES;GTEST_FILTER;DEPENDS;FIXTURES;LABELS" ${ARGN})
-  if(NOT ARG_PROGRAM OR REMAPDP_SANITIZE)
+  cmake_parse_arguments(ARG "NOT_SANITIZED" "PROGRAM" "SOURCES;GTEST_FILTER;DEPENDS;FIXTURES;LABELS" ${ARGN})
+  if(REMAPDP_SANITIZE AND (ARG_NOT_SANITIZED OR "published_size" IN_LIST ARG_LABELS))
+    return()  # left out of the sanitised run, so not built there either
+  endif()
+  if(NOT ARG_GTEST_FILTER)
     set(ARG_GTEST_FILTER "*")
   endif()
   list(JOIN ARG_GTEST_FILTER ":" filter)
