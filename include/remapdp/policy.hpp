@@ -10,8 +10,8 @@
 //
 // Every workspace is allocated when the policy is built (and the first time a frame size or a
 // sampler is seen): observe() and predict() after warm-up do not touch the heap. The first touch
-// of that memory is slow on some machines (a fresh fast-mode policy's first call took 356 ms, its
-// third 188 ms, on the project's VM): warm_up(cameras, sampler) before the episode pays it.
+// of that memory is slow on some machines (page faults): warm_up(cameras, sampler) before the
+// episode pays it.
 #pragma once
 
 #include <algorithm>

@@ -40,9 +40,9 @@ class ThreadPool {
   }
 
   // How long an idle worker polls for the next task before it sleeps. Waking a sleeping worker
-  // took 20-50 us on the project's VM, several percent of a U-Net step's 0.3 ms convolutions;
-  // a model's parallel regions follow each other within this window, so its workers never sleep
-  // mid-call (docs/benchmarks.md), and a worker left idle burns at most this long.
+  // costs a sizeable share of a U-Net convolution on a VM; a model's parallel regions follow each
+  // other within this window, so its workers never sleep mid-call, and a worker left idle burns at
+  // most this long.
   static constexpr std::chrono::microseconds kSpinBeforeSleep{2000};
 
   static int default_thread_count() {

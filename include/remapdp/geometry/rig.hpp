@@ -119,8 +119,7 @@ class ObservationBuilder {
 
  private:
   // A cloud holds at most one point per camera pixel (its capacity) and one voxel per point, so a
-  // frame with more points or voxels than the last does not reallocate. Reallocating them for one
-  // such frame cost 16-19 ms on this VM, mostly in the page faults of the fresh buffers.
+  // frame with more points or voxels than the last does not reallocate (and fault in fresh pages).
   void reserve(std::size_t points) {
     voxel_grid_.reserve(points);
     voxels_.reserve(points);
