@@ -14,27 +14,26 @@ remapdp_add_test(policy_parity SOURCES test_policy.cpp PROGRAM policy_tests GTES
                  FIXTURES policy_goldens_small)
 remapdp_add_test(policy_cli SOURCES test_cli_predict.cpp PROGRAM policy_tests GTEST_FILTER PredictCli.*
                  DEPENDS remapdp_cli FIXTURES policy_goldens_small policy_goldens_published)
-remapdp_add_test(policy_demo_cli SOURCES test_cli_demo.cpp PROGRAM policy_tests GTEST_FILTER DemoCli.*
-                 DEPENDS remapdp_cli FIXTURES policy_goldens_small)
 remapdp_add_test(policy_replay_cli SOURCES test_cli_replay.cpp PROGRAM policy_tests GTEST_FILTER ReplayCli.*
                  DEPENDS remapdp_cli FIXTURES policy_goldens_small policy_replay_dataset)
 
 # The whole policy against the published code's own outputs (tests/data/published, written by
 # tools/published/make_published_goldens.py): the seeded weights those runs used, regenerated here.
-# Not sanitised: PolicyParity and the replay tests run the same code paths under the sanitisers.
-if(NOT REMAPDP_SANITIZE)
-  foreach(size small published)
-    file(MAKE_DIRECTORY ${REMAPDP_TEST_DATA}/published/${size})
-    add_test(NAME published_model_${size}
-             COMMAND remapdp_cli init-model --config ${PROJECT_SOURCE_DIR}/tests/data/published/${size}/model_config.json
-                     --seed 7 --out ${REMAPDP_TEST_DATA}/published/${size}/model.rmap)
-    set_tests_properties(published_model_${size} PROPERTIES FIXTURES_SETUP published_model_${size})
-  endforeach()
-  set_tests_properties(published_model_published PROPERTIES LABELS published_size)
-endif()
+# The parity tests are not sanitised: PolicyParity and the replay tests run the same code paths
+# under the sanitisers. The demo's test is.
+foreach(size small published)
+  file(MAKE_DIRECTORY ${REMAPDP_TEST_DATA}/published/${size})
+  add_test(NAME published_model_${size}
+           COMMAND remapdp_cli init-model --config ${PROJECT_SOURCE_DIR}/tests/data/published/${size}/model_config.json
+                   --seed 7 --out ${REMAPDP_TEST_DATA}/published/${size}/model.rmap)
+  set_tests_properties(published_model_${size} PROPERTIES FIXTURES_SETUP published_model_${size})
+endforeach()
+set_tests_properties(published_model_published PROPERTIES LABELS published_size)
 remapdp_add_test(policy_published SOURCES test_published_parity.cpp PROGRAM policy_tests
                  GTEST_FILTER Sizes/PublishedParity.*/small PublishedReplay.* DEPENDS remapdp_cli
                  FIXTURES published_model_small NOT_SANITIZED)
+remapdp_add_test(policy_demo_cli SOURCES test_cli_demo.cpp PROGRAM policy_tests GTEST_FILTER DemoCli.*
+                 DEPENDS remapdp_cli FIXTURES published_model_small)
 remapdp_add_test(policy_published_size SOURCES test_published_parity.cpp PROGRAM policy_tests
                  GTEST_FILTER Sizes/PublishedParity.*/published DEPENDS remapdp_cli
                  FIXTURES published_model_published LABELS published_size)

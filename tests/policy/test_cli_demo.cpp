@@ -1,4 +1,6 @@
-// `remapdp demo`, the main job, on the small golden model: every stage runs and every picture is written.
+// `remapdp demo`, the main job, on the small published model: every stage runs, every picture is
+// written, and its actions are the published code's on the frames the demo films
+// (tools/published/make_published_goldens.py ran that control loop with the same noise).
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -15,11 +17,20 @@ namespace {
 
 using ::testing::HasSubstr;
 
-TEST(DemoCli, RunsEveryStageAndWritesViewsAndTrajectory) {
+// The demo's frames have depth ties, which the published code orders differently (the small model's
+// bound in test_published_parity.cpp).
+constexpr float kActionTolerance = 0.2f;
+
+std::string published_golden(const std::string& name) {
+  return test::source_path("tests/data/published/small/" + name);
+}
+
+TEST(DemoCli, RunsEveryStageAndGivesThePublishedActions) {
   const std::string out = test::test_data("policy_demo");
   std::filesystem::remove_all(out);
-  const auto result = test::run_cli("demo --model " + test::test_data("policy/small/model.rmap") +
-                                        " --steps 2 --threads 2 --out " + out,
+  const auto result = test::run_cli("demo --model " + test::test_data("published/small/model.rmap") +
+                                        " --frames 2 --threads 2 --noise " + published_golden("demo_noise.npy") +
+                                        " --out " + out,
                                     /*keep_stderr=*/false);
   ASSERT_EQ(result.status, 0) << result.output;
   EXPECT_THAT(result.output, HasSubstr("reproject"));
@@ -31,14 +42,18 @@ TEST(DemoCli, RunsEveryStageAndWritesViewsAndTrajectory) {
   }
   EXPECT_FALSE(cv::imread(out + "/trajectory.png").empty());
   const io::NpyArray actions = io::read_npy(out + "/actions.npy");
-  EXPECT_EQ(actions.shape, (std::vector<std::size_t>{8, 14}));
+  const io::NpyArray published = io::read_npy(published_golden("demo_action.npy"));
+  ASSERT_EQ(actions.shape, published.shape);
+  const std::vector<float> ours = actions.to_vector<float>("actions.npy");
+  const std::vector<float> theirs = published.to_vector<float>("demo_action.npy");
+  EXPECT_LE(test::max_abs_difference(ours.data(), theirs.data(), ours.size()), kActionTolerance);
 }
 
-TEST(DemoCli, ZeroStepsIsRefused) {
-  const auto result = test::run_cli("demo --model " + test::test_data("policy/small/model.rmap") + " --steps 0 --out " +
-                                    test::test_data("policy_demo_zero"));
+TEST(DemoCli, ZeroFramesIsRefused) {
+  const auto result = test::run_cli("demo --model " + test::test_data("published/small/model.rmap") +
+                                    " --frames 0 --out " + test::test_data("policy_demo_zero"));
   EXPECT_NE(result.status, 0);
-  EXPECT_THAT(result.output, HasSubstr("--steps must be at least 1"));
+  EXPECT_THAT(result.output, HasSubstr("--frames must be at least 1"));
 }
 
 }  // namespace

@@ -21,14 +21,16 @@
 #include "remapdp/io/seeded_model.hpp"
 #include "remapdp/policy.hpp"
 #include "sample_cameras.hpp"
+#include "sampling_options.hpp"
 #include "view_pictures.hpp"
 
 namespace remapdp::cli {
 namespace {
 
 struct DemoOptions {
-  std::string out = "out/demo", model, data, weights = "f32", sampler = "ddpm";
-  int steps = 3, ddim_steps = 10, threads = ThreadPool::default_thread_count();
+  std::string out = "out/demo", model, data;
+  int frames = 3;
+  SamplingOptions run;
 };
 
 // The bundled data: --data, else the source tree's examples/data, else the installed copy.
@@ -78,28 +80,23 @@ cv::Mat trajectory_picture(const ActionChunk& chunk, int n_obs_steps) {
 }
 
 void run_demo(const DemoOptions& o) {
-  require(o.steps >= 1, "--steps must be at least 1, got ", o.steps);
+  require(o.frames >= 1, "--frames must be at least 1, got ", o.frames);
   std::filesystem::create_directories(o.out);
   const std::string data = data_dir(o);
   const std::string model = demo_model(o, data);
 
-  PolicyOptions options;
-  options.threads = o.threads;
-  options.weights = weight_format(o.weights);
   const auto load_start = std::chrono::steady_clock::now();
-  Policy policy(model, options);
+  Policy policy(model, o.run.policy());
   std::printf("policy loaded in %.0f ms (%s weights, %d threads)\n",
               std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - load_start).count(),
-              o.weights.c_str(), o.threads);
+              o.run.weights.c_str(), o.run.threads);
+  const std::unique_ptr<diffusion::NoiseSource> noise = o.run.noise_for(policy, static_cast<std::size_t>(o.frames));
 
   const geometry::Scene scene = geometry::Scene::load(data + "/scene/tabletop.obj");
   const geometry::PinholeIntrinsics intrinsics = sample_intrinsics();
-  SamplerOptions sampler;
-  sampler.kind = o.sampler == "ddim" ? SamplerKind::kDdim : SamplerKind::kTrained;
-  sampler.steps = o.ddim_steps;
   std::vector<cv::Mat> colors(3), depths(3);
   std::printf("%-5s %10s %10s %10s %10s\n", "step", "render", "reproject", "encode", "sample");
-  for (int t = 0; t < o.steps; ++t) {
+  for (int t = 0; t < o.frames; ++t) {
     const auto render_start = std::chrono::steady_clock::now();
     const auto poses = sample_camera_poses(t);
     std::vector<geometry::RgbdFrame> cameras;
@@ -114,11 +111,10 @@ void run_demo(const DemoOptions& o) {
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - render_start).count();
     const std::vector<float> state = sample_state(t);
     policy.observe(cameras, state.data(), state.size());
-    diffusion::GaussianNoise noise(static_cast<std::uint64_t>(t));
-    const ActionChunk& chunk = policy.predict(noise, sampler);
+    const ActionChunk& chunk = policy.predict(*noise, o.run.sampling());
     const StageTimings& s = policy.timings();
     std::printf("%-5d %8.1fms %8.1fms %8.1fms %8.1fms\n", t, render_ms, s.reproject_ms, s.encode_ms, s.sample_ms);
-    if (t + 1 == o.steps) {
+    if (t + 1 == o.frames) {
       for (const geometry::RenderedView& view : policy.last_views())
         write_view(view, policy.rig().channel_order, o.out);
       require(cv::imwrite(o.out + "/trajectory.png", trajectory_picture(chunk, policy.n_obs_steps())), o.out,
@@ -137,15 +133,11 @@ void add_demo_command(CLI::App& app) {
   auto o = std::make_shared<DemoOptions>();
   CLI::App* cmd = app.add_subcommand("demo", "The main job: a rendered tabletop scene through a published-size policy");
   cmd->add_option("--out", o->out, "output folder")->capture_default_str();
-  cmd->add_option("--steps", o->steps, "control steps")->capture_default_str();
+  cmd->add_option("--frames", o->frames, "control steps, one camera frame each")->capture_default_str();
   cmd->add_option("--model", o->model, "a .rmap policy (default: a seeded, untrained published-size model)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--data", o->data, "the bundled data folder (scene, model config)");
-  cmd->add_option("--threads", o->threads, "worker threads")->check(CLI::Range(1, 256));
-  cmd->add_option("--weights", o->weights, "f32 (published), bf16 or bf16-dot (fast modes)")
-      ->check(CLI::IsMember({"f32", "bf16", "bf16-dot"}));
-  cmd->add_option("--sampler", o->sampler, "ddpm (trained) or ddim")->check(CLI::IsMember({"ddpm", "ddim"}));
-  cmd->add_option("--ddim-steps", o->ddim_steps, "DDIM steps")->check(CLI::Range(1, 1000));
+  add_sampling_options(cmd, o->run);
   cmd->callback([o] { run_demo(*o); });
 }
 

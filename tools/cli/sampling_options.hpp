@@ -1,4 +1,4 @@
-// The options `predict` and `replay` share: how the policy is built, how it samples, its noise.
+// The options `predict`, `replay` and `demo` share: how the policy is built, how it samples, its noise.
 #pragma once
 
 #include <cstdint>

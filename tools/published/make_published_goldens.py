@@ -26,7 +26,8 @@ views/F/KEY.npy (the published obs of frame F, as `remapdp predict --views` read
 call_C_{action,horizon,features}.npy for call C of the loop (frames calls.json[C], oldest first),
 and, at the small size, replay.zarr (two episodes written by the published ReplayBuffer), with
 replay_actions.npy (the executed chunks of every training sample of episode 1, through the
-published dataset class) and replay_noise.npy (100 draws a step).
+published dataset class) and replay_noise.npy (100 draws a step), and demo_action.npy, the last
+executed chunk of `remapdp demo`'s control loop with demo_noise.npy.
 """
 import argparse
 import collections
@@ -106,10 +107,10 @@ def compose_cfg(size):
     return cfg
 
 
-def read_episode():
+def read_episode(path=EPISODE):
     """Per frame, (cameras, state); each camera with its name in the episode."""
     from remapdp_reference.episode import read_episode as read
-    episode, frames = read(EPISODE)
+    episode, frames = read(path)
     for frame, (cameras, _) in zip(episode["frames"], frames):
         for cam, entry in zip(cameras, frame["cameras"]):
             cam["name"] = entry["name"]
@@ -295,23 +296,45 @@ def save(out, name, array):
     np.save(path, np.ascontiguousarray(array))
 
 
-def control_loop(deploy, policy, cfg, views, noise, out):
+def control_loop(deploy, policy, cfg, views, draws_of_call, records):
     """Call C observes frame C through PolicyWrapper (which pads the history with the first
-    frame, as eval() feeds it) and predicts with the recorded noise."""
+    frame, as eval() feeds it) and predicts with draws_of_call(C); returns the calls' records."""
     wrapper = deploy.PolicyWrapper(policy, cfg, torch.device("cpu"))
-    records = recording_predictions(policy)
-    calls = []
+    first = len(records)
     for c, frame_views in enumerate(views):
         wrapper.update_obs(frame_views)
-        with recorded_randn(noise), torch.no_grad():
+        with recorded_randn(draws_of_call(c)), torch.no_grad():
             wrapper.get_action()
-        calls.append([max(c - i, 0) for i in reversed(range(cfg.n_obs_steps))])
-        result = records[-1]
+    return records[first:]
+
+
+def save_calls(out, cfg, calls):
+    for c, result in enumerate(calls):
         save(out, f"call_{c}_action.npy", result["action"][0].numpy().astype(np.float32))
         save(out, f"call_{c}_horizon.npy", result["action_pred"][0].numpy().astype(np.float32))
         save(out, f"call_{c}_features.npy", result["features"].numpy().astype(np.float32))
     with open(os.path.join(out, "calls.json"), "w") as f:
-        json.dump(calls, f)
+        json.dump([[max(c - i, 0) for i in reversed(range(cfg.n_obs_steps))] for c in range(len(calls))], f)
+
+
+# `remapdp demo --frames 2`: the bundled scene filmed by the sample cameras less the front one.
+DEMO_FRAMES = 2
+DEMO_CAMERAS = ("head", "left_wrist", "right_wrist")
+
+
+def demo(deploy, policy, cfg, cli, records, noise, out):
+    """The control loop of `remapdp demo --frames DEMO_FRAMES --noise demo_noise.npy`: the frames it
+    renders (here by `remapdp render-episode`, which films the same poses), 100 draws a step."""
+    with tempfile.TemporaryDirectory() as tmp:
+        run_cli(cli, "render-episode", "--scene", os.path.join(SOURCE, "examples", "data", "scene", "tabletop.obj"),
+                "--frames", str(DEMO_FRAMES), "--out", tmp)
+        frames = [([c for c in cameras if c["name"] in DEMO_CAMERAS], state)
+                  for cameras, state in read_episode(os.path.join(tmp, "episode.json"))]
+    image = cfg.task.shape_meta.obs.xy_plane.shape[0]
+    views = [published_views(deploy, frame, image) for frame in frames]
+    calls = control_loop(deploy, policy, cfg, views, lambda c: noise[100 * c:100 * (c + 1)], records)
+    save(out, "demo_noise.npy", noise)
+    save(out, "demo_action.npy", calls[-1]["action"][0].numpy().astype(np.float32))
 
 
 # The replay dataset: two episodes of the sample episode's views cycled (the published sampler
@@ -359,7 +382,7 @@ def replay(policy, cfg, zarr_path, noise_per_step, out):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", choices=["small", "published"], required=True)
-    parser.add_argument("--cli", required=True, help="the remapdp command (init-model)")
+    parser.add_argument("--cli", required=True, help="the remapdp command (init-model, render-episode)")
     parser.add_argument("--convert", default=os.path.join(SOURCE, "tools", "convert_checkpoint.py"),
                         help="remapdp-convert (default: this tree's)")
     parser.add_argument("--out", required=True)
@@ -393,13 +416,16 @@ def main():
     policy.eval()
     noise = rng.standard_normal((100, cfg.horizon, cfg.task.shape_meta.action.shape[0])).astype(np.float32)
     save(out, "noise.npy", noise)
-    control_loop(deploy, policy, cfg, views, noise, out)
+    records = recording_predictions(policy)
+    save_calls(out, cfg, control_loop(deploy, policy, cfg, views, lambda c: noise, records))
     if args.size != "small":
         return
     action_dim = cfg.task.shape_meta.action.shape[0]
     recorded_actions = rng.uniform(-1.5, 1.5, (sum(REPLAY_EPISODE_LENGTHS), action_dim)).astype(np.float32)
     replay_noise = rng.standard_normal((100 * REPLAY_EPISODE_LENGTHS[REPLAY_EPISODE], cfg.horizon, action_dim))
     replay(policy, cfg, write_replay_dataset(views, recorded_actions, out), replay_noise.astype(np.float32), out)
+    demo_noise = rng.standard_normal((100 * DEMO_FRAMES, cfg.horizon, action_dim)).astype(np.float32)
+    demo(deploy, policy, cfg, args.cli, records, demo_noise, out)
 
 
 if __name__ == "__main__":
