@@ -7,7 +7,7 @@
 #include <benchmark/benchmark.h>
 
 #include "bench_support.hpp"
-#include "remapdp/geometry/rig.hpp"
+#include "remapdp/geometry/observation_builder.hpp"
 #include "remapdp/io/episode.hpp"
 
 namespace {

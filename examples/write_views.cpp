@@ -7,7 +7,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <remapdp/geometry/rig.hpp>
+#include <remapdp/geometry/observation_builder.hpp>
 #include <remapdp/io/episode.hpp>
 
 int main(int argc, char** argv) try {

@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "remapdp/core/error.hpp"
-#include "remapdp/geometry/rig.hpp"
+#include "remapdp/geometry/observation_builder.hpp"
 #include "remapdp/io/rig_json.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

@@ -9,7 +9,7 @@
 
 #include "../support/test_support.hpp"
 #include "geometry_test_util.hpp"
-#include "remapdp/geometry/rig.hpp"
+#include "remapdp/geometry/observation_builder.hpp"
 #include "remapdp/io/episode.hpp"
 #include "remapdp/io/npy.hpp"
 #include "remapdp/io/rig_json.hpp"

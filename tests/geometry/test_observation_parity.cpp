@@ -6,7 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "geometry_test_util.hpp"
-#include "remapdp/geometry/rig.hpp"
+#include "remapdp/geometry/observation_builder.hpp"
 #include "remapdp/io/episode.hpp"
 #include "remapdp/io/npy.hpp"
 

@@ -20,7 +20,7 @@
 #include "reliability_test_util.hpp"
 #include "remapdp/diffusion/noise.hpp"
 #include "remapdp/geometry/camera.hpp"
-#include "remapdp/geometry/rig.hpp"
+#include "remapdp/geometry/observation_builder.hpp"
 #include "remapdp/io/episode.hpp"
 #include "remapdp/io/model_spec.hpp"
 #include "remapdp/io/rig_json.hpp"

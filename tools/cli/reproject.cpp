@@ -14,7 +14,7 @@
 
 #include "commands.hpp"
 #include "view_pictures.hpp"
-#include "remapdp/geometry/rig.hpp"
+#include "remapdp/geometry/observation_builder.hpp"
 #include "remapdp/io/episode.hpp"
 #include "remapdp/io/npy.hpp"
 #include "remapdp/io/ply.hpp"

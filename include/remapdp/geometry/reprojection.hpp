@@ -28,22 +28,11 @@
 #include "remapdp/core/error.hpp"
 #include "remapdp/geometry/camera.hpp"
 #include "remapdp/geometry/exact_float.hpp"
+#include "remapdp/geometry/reprojection_options.hpp"
 #include "remapdp/geometry/rgbd_frame.hpp"
 #include "remapdp/geometry/voxel_grid.hpp"
 
 namespace remapdp::geometry {
-
-// What happens to points whose rounded pixel falls outside the image.
-enum class OutOfView {
-  kClampToBorder,  // published (QUIRK): moved to the nearest border pixel
-  kDiscard,        // dropped
-};
-
-struct ReprojectionOptions {
-  int point_size = 2;  // splat half-width r = point_size / 2
-  ChannelOrder channel_order = ChannelOrder::kRgb;
-  OutOfView out_of_view = OutOfView::kClampToBorder;
-};
 
 // One rendered view; the Mats are allocated once (allocate) and rewritten by each render.
 struct RenderedView {

@@ -1,4 +1,4 @@
-// The fusion stage shared by all views (published-semantics.md §2, prefix obs_encoder.):
+// Fusion: the modality fusion stage shared by all views (published-semantics.md §2, prefix obs_encoder.):
 //   x = [rgb_proj(rgb tokens) + modality_embed[0, 0] | pmp_proj(pmp tokens) + modality_embed[0, 1]]
 //   x = fusion_transformer(x)   (post-norm nn.TransformerEncoderLayer blocks)
 //   feature = mean of x over its tokens.

@@ -42,7 +42,7 @@
 
 #include "remapdp/core/aligned_buffer.hpp"
 #include "remapdp/io/weights.hpp"
-#include "remapdp/nn/fusion.hpp"
+#include "remapdp/nn/modality_fusion.hpp"
 #include "remapdp/nn/layers.hpp"
 #include "remapdp/nn/rgb_chain.hpp"
 #include "remapdp/nn/tensor.hpp"
