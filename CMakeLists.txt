@@ -28,6 +28,12 @@ target_include_directories(remapdp INTERFACE
 target_compile_features(remapdp INTERFACE cxx_std_17)
 target_link_libraries(remapdp INTERFACE ${REMAPDP_DEPENDENCY_TARGETS})
 
+# The SDK with geometry/scene.hpp's assimp (the mesh scenes of the demo, tools and tests).
+add_library(remapdp_scene INTERFACE)
+add_library(remapdp::scene ALIAS remapdp_scene)
+set_target_properties(remapdp_scene PROPERTIES EXPORT_NAME scene)
+target_link_libraries(remapdp_scene INTERFACE remapdp assimp::assimp)
+
 # The SDK with io/zarr.hpp's libblosc, so that only zarr readers need it.
 add_library(remapdp_zarr INTERFACE)
 add_library(remapdp::zarr ALIAS remapdp_zarr)
@@ -42,6 +48,16 @@ if(REMAPDP_SANITIZE)
   target_compile_options(remapdp_build_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
                          -fno-sanitize-recover=undefined $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
   target_link_options(remapdp_build_flags INTERFACE -fsanitize=address,undefined)
+endif()
+
+# The Policy's implementation compiled once for this project's own programs, which include
+# policy.hpp with REMAPDP_SEPARATE_IMPLEMENTATION (as a consumer may, docs/getting-started.md).
+if(REMAPDP_BUILD_TOOLS OR REMAPDP_BUILD_TESTS OR REMAPDP_BUILD_BENCHMARKS OR REMAPDP_BUILD_EXAMPLES)
+  set(policy_unit ${CMAKE_CURRENT_BINARY_DIR}/generated/policy_implementation.cpp)
+  file(CONFIGURE OUTPUT ${policy_unit} CONTENT "#include \"remapdp/policy_implementation.hpp\"\n")
+  add_library(remapdp_policy_implementation STATIC ${policy_unit})
+  target_compile_definitions(remapdp_policy_implementation PUBLIC REMAPDP_SEPARATE_IMPLEMENTATION)
+  target_link_libraries(remapdp_policy_implementation PUBLIC remapdp PRIVATE remapdp_build_flags)
 endif()
 
 if(REMAPDP_BUILD_TOOLS)

@@ -3,7 +3,8 @@ find_package(benchmark REQUIRED)
 # remapdp_add_benchmark(NAME src...): a Google Benchmark program built with the SDK's flags.
 function(remapdp_add_benchmark name)
   add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE remapdp::remapdp remapdp_build_flags benchmark::benchmark)
+  target_link_libraries(${name} PRIVATE remapdp::remapdp remapdp_policy_implementation remapdp_build_flags
+                        benchmark::benchmark)
   target_compile_options(${name} PRIVATE -march=native)
   target_compile_definitions(${name} PRIVATE REMAPDP_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/examples/data")
 endfunction()

@@ -18,9 +18,11 @@
 #include <vector>
 
 #include "bench_support.hpp"
+#include "remapdp/core/cpu_features.hpp"
 #include "remapdp/diffusion/noise.hpp"
 #include "remapdp/io/episode.hpp"
 #include "remapdp/io/seeded_model.hpp"
+#include "remapdp/nn/kernels/packed_matrix.hpp"
 #include "remapdp/policy.hpp"
 
 namespace {

@@ -54,7 +54,7 @@ std::string published_weights() {
   static const std::string path = [] {
     const std::string p = (std::filesystem::temp_directory_path() / "remapdp_bench_unet_published.rmap").string();
     try {
-      nn::UnetConfig::from_model_config(io::Weights::open(p).model_config());
+      io::UnetConfig::parse(io::ConfigReader(io::Weights::open(p).model_config()));
     } catch (const Error&) {
       write_published_weights(p);
     }
@@ -241,7 +241,7 @@ void BM_UnetStep(benchmark::State& state) {
     const io::Weights weights = io::Weights::open(published_weights());
     unet = std::make_unique<nn::ConditionalUnet1D>(weights, format, pool);
   }
-  const nn::UnetConfig& c = unet->config();
+  const io::UnetConfig& c = unet->config();
   std::vector<float> cond(std::size_t(c.global_cond_dim), 0.5f), x(std::size_t(c.horizon) * c.input_dim, 0.1f),
       eps(x.size());
   unet->set_global_condition(cond.data());

@@ -38,6 +38,11 @@ const io::Weights& published_encoder_weights() {
   return weights;
 }
 
+const io::ModelConfig& published_encoder_config() {
+  static const io::ModelConfig config = io::ModelConfig::parse(published_encoder_weights().model_config());
+  return config;
+}
+
 void set_rates(benchmark::State& state, double flops_per_iteration) {
   state.SetItemsProcessed(state.iterations());
   state.counters["GFLOP/s"] =
@@ -76,8 +81,9 @@ void run_view(benchmark::State& state, const Vit& vit, const nn::PackingOptions&
 void BM_DinoV2View(benchmark::State& state) {
   const nn::PackingOptions packing = packing_for(state, 1);
   if (state.error_occurred()) return;
-  run_view(state, nn::load_dinov2(nn::WeightLoader(published_encoder_weights(), packing), "xy_plane"), packing,
-           -2.0f, 2.0f);
+  const io::Weights& weights = published_encoder_weights();
+  run_view(state, nn::load_dinov2(nn::WeightLoader(weights, packing), "xy_plane", published_encoder_config()),
+           packing, -2.0f, 2.0f);
 }
 BENCHMARK(BM_DinoV2View)->ArgsProduct({{1, 2}, {0, 2}})->ArgNames({"threads", "format"})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
@@ -85,7 +91,9 @@ BENCHMARK(BM_DinoV2View)->ArgsProduct({{1, 2}, {0, 2}})->ArgNames({"threads", "f
 void BM_PointMapViTView(benchmark::State& state) {
   const nn::PackingOptions packing = packing_for(state, 1);
   if (state.error_occurred()) return;
-  run_view(state, nn::load_pointmap_vit(nn::WeightLoader(published_encoder_weights(), packing), "pmp_xy_plane"),
+  const io::Weights& weights = published_encoder_weights();
+  run_view(state,
+           nn::load_pointmap_vit(nn::WeightLoader(weights, packing), "pmp_xy_plane", published_encoder_config()),
            packing, -1.0f, 1.0f);
 }
 BENCHMARK(BM_PointMapViTView)->ArgsProduct({{1, 2}, {0, 2}})->ArgNames({"threads", "format"})
@@ -152,10 +160,11 @@ void BM_FusionView(benchmark::State& state) {
   if (state.error_occurred()) return;
   const io::Weights& weights = published_encoder_weights();
   const nn::WeightLoader loader(weights, packing);
-  const nn::VitShape rgb = nn::load_dinov2(loader, "xy_plane").shape();
-  const nn::VitShape pmp = nn::load_pointmap_vit(loader, "pmp_xy_plane").shape();
-  const nn::FusionShape s = nn::Fusion::shape_from_config(weights.model_config().at("fusion"), rgb.patches(),
-                                                          rgb.width, pmp.patches(), pmp.width);
+  const io::ModelConfig& config = published_encoder_config();
+  const auto height = std::size_t(config.image_height), width = std::size_t(config.image_width);
+  const nn::VitShape rgb = nn::VitShape::of(config.dino, height, width);
+  const nn::VitShape pmp = nn::VitShape::of(config.pointmap_vit, height, width);
+  const nn::FusionShape s = nn::Fusion::shape_of(config.fusion, rgb.patches(), rgb.width, pmp.patches(), pmp.width);
   const nn::Fusion fusion(loader, s);
   nn::FusionWorkspace ws(s, packing);
   const auto rgb_tokens = bench::uniform_values(s.rgb_tokens * s.rgb_width, -2.0f, 2.0f, 3);

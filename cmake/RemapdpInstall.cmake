@@ -1,11 +1,17 @@
-# Install rules: headers, the INTERFACE target with its package config, and the default data.
+# Install rules: headers, the INTERFACE targets with their package config, and the default data.
 include(CMakePackageConfigHelpers)
 
 install(DIRECTORY include/remapdp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(TARGETS remapdp EXPORT remapdpTargets)
 install(EXPORT remapdpTargets NAMESPACE remapdp:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/remapdp)
-install(TARGETS remapdp_zarr EXPORT remapdpZarrTargets)
-install(EXPORT remapdpZarrTargets NAMESPACE remapdp:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/remapdp)
+# The components, each with the one dependency it adds: scene (assimp), zarr (libblosc).
+foreach(component scene zarr)
+  string(SUBSTRING ${component} 0 1 first)
+  string(TOUPPER ${first} first)
+  string(SUBSTRING ${component} 1 -1 rest)
+  install(TARGETS remapdp_${component} EXPORT remapdp${first}${rest}Targets)
+  install(EXPORT remapdp${first}${rest}Targets NAMESPACE remapdp:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/remapdp)
+endforeach()
 
 configure_package_config_file(cmake/remapdpConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/remapdpConfig.cmake

@@ -11,5 +11,7 @@ foreach(source ${example_sources})
   get_filename_component(name ${source} NAME_WE)
   add_executable(example_${name} ${source})
   set_target_properties(example_${name} PROPERTIES OUTPUT_NAME ${name})
-  target_link_libraries(example_${name} PRIVATE remapdp::remapdp $<TARGET_NAME_IF_EXISTS:remapdp_build_flags>)
+  # In-tree they share the project's compiled policy; against a package they include it whole.
+  target_link_libraries(example_${name} PRIVATE remapdp::remapdp $<TARGET_NAME_IF_EXISTS:remapdp_build_flags>
+                        $<TARGET_NAME_IF_EXISTS:remapdp_policy_implementation>)
 endforeach()

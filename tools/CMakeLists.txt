@@ -4,7 +4,8 @@ find_package(CLI11 REQUIRED)
 file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(remapdp_cli ${cli_sources})
 set_target_properties(remapdp_cli PROPERTIES OUTPUT_NAME remapdp)
-target_link_libraries(remapdp_cli PRIVATE remapdp::zarr remapdp_build_flags CLI11::CLI11)
+target_link_libraries(remapdp_cli PRIVATE remapdp::scene remapdp::zarr remapdp_policy_implementation remapdp_build_flags
+                      CLI11::CLI11)
 target_compile_definitions(remapdp_cli PRIVATE
   REMAPDP_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/examples/data"
   REMAPDP_INSTALLED_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/remapdp")

@@ -12,32 +12,39 @@
 // sampler is seen): observe() and predict() after warm-up do not touch the heap. The first touch
 // of that memory is slow on some machines (page faults): warm_up(cameras, sampler) before the
 // episode pays it.
+//
+// Header-only by default. A project that includes this header in many files can compile the
+// policy's implementation once instead: define REMAPDP_SEPARATE_IMPLEMENTATION in all of them and
+// include "remapdp/policy_implementation.hpp" in exactly one (docs/getting-started.md).
 #pragma once
 
-#include <algorithm>
-#include <chrono>
-#include <cmath>
 #include <cstddef>
+#include <memory>
 #include <optional>
 #include <string>
-#include <utility>
 #include <vector>
 
+#include <nlohmann/json_fwd.hpp>
 #include <opencv2/core.hpp>
 
-#include "remapdp/core/error.hpp"
 #include "remapdp/core/thread_pool.hpp"
 #include "remapdp/diffusion/noise.hpp"
-#include "remapdp/diffusion/sampler.hpp"
-#include "remapdp/diffusion/scheduler.hpp"
+#include "remapdp/geometry/reprojection_options.hpp"
+#include "remapdp/geometry/rgbd_frame.hpp"
 #include "remapdp/geometry/rig.hpp"
-#include "remapdp/io/model_spec.hpp"
-#include "remapdp/io/rig_json.hpp"
-#include "remapdp/io/weights.hpp"
-#include "remapdp/nn/observation_encoder.hpp"
-#include "remapdp/nn/unet1d.hpp"
+#include "remapdp/nn/weight_format.hpp"
 
 namespace remapdp {
+
+namespace geometry {
+struct RenderedView;
+}
+namespace io {
+struct ModelConfig;
+}
+namespace detail {
+class PolicyEngine;
+}
 
 struct PolicyOptions {
   int threads = ThreadPool::default_thread_count();
@@ -76,326 +83,51 @@ struct StageTimings {
 
 class Policy {
  public:
-  explicit Policy(const std::string& model_path, PolicyOptions options = {})
-      : weights_(io::Weights::open(model_path)),
-        model_(checked_config(weights_)),
-        pool_(options.threads),
-        context_{&pool_, cpu_features().best_isa()},
-        builder_(network_rig(options.rig ? *options.rig : io::rig_from_json(model_.at("rig"), model_path + ": rig")),
-                 options.out_of_view),
-        encoder_(weights_, nn::PackingOptions{context_.isa, options.weights}),
-        unet_(weights_, options.weights, pool_),
-        trained_(diffusion::SchedulerConfig::from_model_config(model_), unet_.config().horizon,
-                 unet_.config().input_dim) {
-    horizon_ = unet_.config().horizon;
-    action_dim_ = unet_.config().input_dim;
-    n_obs_steps_ = model_.at("n_obs_steps").get<int>();
-    n_action_steps_ = model_.at("n_action_steps").get<int>();
-    const nlohmann::json& action = model_.at("normalizer").at("action");
-    action_scale_ = action.at("scale").get<std::vector<float>>();
-    action_offset_ = action.at("offset").get<std::vector<float>>();
-    map_views_to_keys(model_path);
-    for (std::size_t d : lowdim_dims_) state_dim_ += d;
-    allocate();
-  }
+  explicit Policy(const std::string& model_path, PolicyOptions options = {});
+  ~Policy();
+  Policy(Policy&&) noexcept;
+  Policy& operator=(Policy&&) noexcept;
 
-  Policy(const Policy&) = delete;  // holds views into its own mapped weights
-  Policy& operator=(const Policy&) = delete;
-
-  int horizon() const { return horizon_; }
-  int n_obs_steps() const { return n_obs_steps_; }
-  int n_action_steps() const { return n_action_steps_; }
-  int action_dim() const { return action_dim_; }
-  std::size_t state_dim() const { return state_dim_; }
-  std::size_t feature_dim() const { return encoder_.feature_dim(); }
-  const geometry::Rig& rig() const { return builder_.rig(); }
-  const nlohmann::json& model_config() const { return model_; }
-  const StageTimings& timings() const { return timings_; }
+  int horizon() const;
+  int n_obs_steps() const;
+  int n_action_steps() const;
+  int action_dim() const;
+  std::size_t state_dim() const;
+  std::size_t feature_dim() const;
+  const geometry::Rig& rig() const;
+  const io::ModelConfig& config() const;        // the parsed model configuration
+  const nlohmann::json& model_config() const;   // the same, as the file holds it
+  const StageTimings& timings() const;
   // The views made by the last observe() from camera frames, in the rig's order.
-  const std::vector<geometry::RenderedView>& last_views() const { return builder_.views(); }
+  const std::vector<geometry::RenderedView>& last_views() const;
 
   // Forgets the observation history (a new episode).
-  void reset() { observed_ = 0; }
+  void reset();
 
   // Runs whole control steps on `cameras` (every history slot, then one chunk with `sampler`) and
   // forgets them, so that each workspace is written once before the episode. Its noise is its own
   // (the caller's source is not drawn from); the history is left empty, as reset() leaves it.
-  void warm_up(const std::vector<geometry::RgbdFrame>& cameras, const SamplerOptions& sampler = {}) {
-    const std::vector<float> state(state_dim_, 0.0f);
-    for (std::size_t slot = 0; slot < history_.size(); ++slot) observe(cameras, state.data(), state.size());
-    diffusion::GaussianNoise noise(0);
-    predict(noise, sampler);
-    reset();
-  }
+  void warm_up(const std::vector<geometry::RgbdFrame>& cameras, const SamplerOptions& sampler = {});
 
   // One control step: the cameras are fused and reprojected, the frame encoded and kept.
-  void observe(const std::vector<geometry::RgbdFrame>& cameras, const float* state, std::size_t state_size) {
-    const auto start = Clock::now();
-    const std::vector<geometry::RenderedView>& views = builder_.build(cameras, &pool_);
-    store_views(views, push_frame(state, state_size));
-    timings_.reproject_ms = elapsed_ms(start);
-    encode_history();
-  }
+  void observe(const std::vector<geometry::RgbdFrame>& cameras, const float* state, std::size_t state_size);
 
   // One control step from views the caller made, one per rig view in the rig's order.
-  void observe_views(const std::vector<ViewImages>& views, const float* state, std::size_t state_size) {
-    require(views.size() == rig().views.size(), "observe_views: got ", views.size(), " views, the rig has ",
-            rig().views.size());
-    for (std::size_t v = 0; v < views.size(); ++v) check_view(views[v], rig().views[v].name);
-    store_views(views, push_frame(state, state_size));
-    timings_.reproject_ms = 0;
-    encode_history();
-  }
+  void observe_views(const std::vector<ViewImages>& views, const float* state, std::size_t state_size);
 
   // Samples an action chunk conditioned on the last n_obs_steps frames; throws rather than return a
   // non-finite action.
-  const ActionChunk& predict(diffusion::NoiseSource& noise, const SamplerOptions& options = {}) {
-    require(observed_ > 0, "predict: no frame observed yet; call observe() first");
-    const auto start = Clock::now();
-    for (int i = 0; i < n_obs_steps_; ++i) {
-      const float* feature = history_feature(static_cast<std::size_t>(i));
-      std::copy(feature, feature + feature_dim(), condition_.begin() + static_cast<std::ptrdiff_t>(i * feature_dim()));
-    }
-    unet_.set_global_condition(condition_.data());
-    diffusion::Sampler& sampler = sampler_for(options);
-    sampler.sample(noise, [this](const float* x, int t, float* eps) { unet_.predict_noise(x, t, eps); },
-                   sample_.data());
-    unnormalize_actions();
-    timings_.sample_ms = elapsed_ms(start);
-    return chunk_;
-  }
+  const ActionChunk& predict(diffusion::NoiseSource& noise, const SamplerOptions& options = {});
 
   // Feature of history slot i (0 = oldest of the n_obs_steps frames the next predict() uses).
-  const float* history_feature(std::size_t i) const { return record_at(i).feature.data(); }
+  const float* history_feature(std::size_t i) const;
 
  private:
-  using Clock = std::chrono::steady_clock;
-
-  struct FrameRecord {
-    std::vector<AlignedBuffer<float>> rgb;        // per rgb key (sorted): (3, H, W) raw 0..255 values
-    std::vector<AlignedBuffer<float>> pointmaps;  // per pointmap key: (3, H, W)
-    std::vector<float> state;
-    std::vector<nn::RgbStatistics> statistics;    // per rgb key
-    std::vector<nn::RgbDecisions> decisions;      // what `feature` was encoded with
-    std::vector<float> feature;
-    bool encoded = false;
-  };
-
-  static double elapsed_ms(Clock::time_point start) {
-    return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-  }
-
-  static const nlohmann::json& checked_config(const io::Weights& weights) {
-    io::check_model_tensors(weights);
-    const nlohmann::json& model = weights.model_config();
-    require(model.contains("rig"), weights.path(), ": the model config has no rig");
-    return model;
-  }
-
-  // The network reads images in the checkpoint's channel order, whatever the rig file says.
-  geometry::Rig network_rig(geometry::Rig rig) const {
-    const std::string order = model_.at("preprocess").at("channel_order").get<std::string>();
-    rig.channel_order = order == "bgr" ? geometry::ChannelOrder::kBgr : geometry::ChannelOrder::kRgb;
-    const auto size = model_.at("image_size").get<std::vector<int>>();  // [height, width]
-    require(rig.height == size[0] && rig.width == size[1], "rig: image_size ", rig.width, "x", rig.height,
-            " differs from the model's ", size[1], "x", size[0]);
-    return rig;
-  }
-
-  // Rig view NAME feeds keys NAME_plane and pmp_NAME_plane; the encoder takes keys sorted.
-  void map_views_to_keys(const std::string& model_path) {
-    const auto& views = builder_.rig().views;
-    const auto& rgb_keys = encoder_.rgb_keys();
-    require(views.size() == rgb_keys.size(), model_path, ": the rig has ", views.size(), " views, the model ",
-            rgb_keys.size(), " rgb keys");
-    for (const geometry::RigView& view : views) {
-      const auto key = std::find(rgb_keys.begin(), rgb_keys.end(), view.name + "_plane");
-      require(key != rgb_keys.end(), model_path, ": rig view '", view.name, "' feeds no rgb key (expected '",
-              view.name, "_plane')");
-      const std::size_t k = static_cast<std::size_t>(key - rgb_keys.begin());
-      require(encoder_.pointmap_keys()[k] == "pmp_" + *key, model_path, ": rgb key '", *key,
-              "' is paired with pointmap key '", encoder_.pointmap_keys()[k], "', expected 'pmp_", *key, "'");
-      key_of_view_.push_back(k);
-    }
-    for (int d : model_.at("lowdim_dims").get<std::vector<int>>()) lowdim_dims_.push_back(static_cast<std::size_t>(d));
-  }
-
-  void allocate() {
-    const std::size_t planes = 3 * encoder_.image_pixels();
-    history_.resize(static_cast<std::size_t>(n_obs_steps_));
-    for (FrameRecord& r : history_) {
-      r.rgb.resize(encoder_.views());
-      r.pointmaps.resize(encoder_.views());
-      for (auto& b : r.rgb) b.resize(planes);
-      for (auto& b : r.pointmaps) b.resize(planes);
-      r.state.resize(state_dim_);
-      r.statistics.resize(encoder_.views());
-      r.decisions.resize(encoder_.views());
-      r.feature.resize(encoder_.feature_dim());
-    }
-    window_decisions_.resize(encoder_.views());
-    condition_.resize(static_cast<std::size_t>(n_obs_steps_) * encoder_.feature_dim());
-    sample_.resize(static_cast<std::size_t>(horizon_ * action_dim_));
-    chunk_.n_action_steps = n_action_steps_;
-    chunk_.horizon = horizon_;
-    chunk_.action_dim = action_dim_;
-    chunk_.executed.resize(static_cast<std::size_t>(n_action_steps_ * action_dim_));
-    chunk_.trajectory.resize(sample_.size());
-    observation_.rgb.resize(encoder_.views());
-    observation_.pointmaps.resize(encoder_.views());
-    observation_.lowdim.resize(encoder_.lowdim_keys().size());
-  }
-
-  // History slot i of the window (0 = oldest); slots before the first frame repeat it.
-  std::size_t slot(std::size_t i) const {
-    const std::size_t n = static_cast<std::size_t>(n_obs_steps_);
-    const std::size_t missing = observed_ < n ? n - observed_ : 0;
-    const std::size_t age = i < missing ? 0 : i - missing;  // frames after the oldest available
-    const std::size_t oldest = observed_ < n ? 0 : observed_ - n;
-    return (oldest + age) % n;
-  }
-  const FrameRecord& record_at(std::size_t i) const { return history_[slot(i)]; }
-
-  FrameRecord& push_frame(const float* state, std::size_t state_size) {
-    require(state != nullptr || state_size == 0, "observe: state pointer is null");
-    require(state_size == state_dim_, "observe: the state has ", state_size, " values, the model expects ", state_dim_);
-    for (std::size_t i = 0; i < state_size; ++i) {
-      require(std::isfinite(state[i]), "observe: state[", i, "] is not finite");
-    }
-    FrameRecord& record = history_[observed_ % history_.size()];
-    ++observed_;
-    std::copy(state, state + state_size, record.state.begin());
-    record.encoded = false;
-    return record;
-  }
-
-  void check_view(const ViewImages& view, const std::string& name) const {
-    const int w = rig().width, h = rig().height;
-    require(view.rgb.type() == CV_8UC3 && view.rgb.cols == w && view.rgb.rows == h, "observe_views: view '", name,
-            "': rgb must be CV_8UC3 ", w, "x", h);
-    require(view.pointmap.type() == CV_32FC3 && view.pointmap.cols == w && view.pointmap.rows == h,
-            "observe_views: view '", name, "': pointmap must be CV_32FC3 ", w, "x", h);
-  }
-
-  // HxWx3 interleaved images -> the encoder's (3, H, W) planes; rgb as its raw 0..255 values, which
-  // the published normaliser is fitted on and applied to.
-  // Every view into the record's planes, views in parallel (each writes its own key's planes).
-  template <typename View>
-  void store_views(const std::vector<View>& views, FrameRecord& record) {
-    pool_.parallel_for(views.size(), [&](std::size_t begin, std::size_t end) {
-      for (std::size_t v = begin; v < end; ++v) store_view(views[v].rgb, views[v].pointmap, v, record);
-    });
-  }
-
-  void store_view(const cv::Mat& rgb, const cv::Mat& pointmap, std::size_t view, FrameRecord& record) const {
-    const std::size_t key = key_of_view_[view];
-    const std::size_t pixels = encoder_.image_pixels();
-    float* rgb_planes = record.rgb[key].data();
-    float* pmp_planes = record.pointmaps[key].data();
-    for (int r = 0; r < rgb.rows; ++r) {
-      const std::uint8_t* c = rgb.ptr<std::uint8_t>(r);
-      const float* p = pointmap.ptr<float>(r);
-      for (int x = 0; x < rgb.cols; ++x) {
-        const std::size_t at = static_cast<std::size_t>(r * rgb.cols + x);
-        for (std::size_t ch = 0; ch < 3; ++ch) {
-          rgb_planes[ch * pixels + at] = static_cast<float>(c[3 * x + ch]);
-          pmp_planes[ch * pixels + at] = p[3 * x + ch];
-        }
-      }
-    }
-  }
-
-  nn::FrameObservation& observation_of(const FrameRecord& record) {
-    for (std::size_t k = 0; k < encoder_.views(); ++k) {
-      observation_.rgb[k] = record.rgb[k].data();
-      observation_.pointmaps[k] = record.pointmaps[k].data();
-    }
-    const float* state = record.state.data();
-    for (std::size_t k = 0; k < encoder_.lowdim_keys().size(); ++k) {
-      observation_.lowdim[k] = state;
-      state += lowdim_dims_[k];
-    }
-    return observation_;
-  }
-
-  // The published code takes the RGB chain's "max > 1" decisions over all frames of the window,
-  // so the newest frame is encoded with the window's decisions, and a cached frame is encoded
-  // again only when the window's decisions differ from those it was encoded with.
-  void encode_history() {
-    const auto start = Clock::now();
-    FrameRecord& newest = history_[(observed_ - 1) % history_.size()];
-    encoder_.statistics(observation_of(newest), newest.statistics.data());
-    const std::size_t window = std::min(observed_, history_.size());
-    for (std::size_t k = 0; k < encoder_.views(); ++k) {
-      nn::RgbStatistics merged;
-      for (std::size_t i = 0; i < window; ++i) merged = merged.merged(history_[i].statistics[k]);
-      window_decisions_[k] = merged.decisions();
-    }
-    timings_.frames_reencoded = 0;
-    for (std::size_t i = 0; i < window; ++i) {
-      FrameRecord& record = history_[i];
-      if (record.encoded && record.decisions == window_decisions_) continue;
-      if (record.encoded) ++timings_.frames_reencoded;
-      encoder_.encode_frame(observation_of(record), window_decisions_.data(), record.feature.data(), context_);
-      record.decisions = window_decisions_;
-      record.encoded = true;
-    }
-    timings_.encode_ms = elapsed_ms(start);
-  }
-
-  diffusion::Sampler& sampler_for(const SamplerOptions& options) {
-    if (options.kind == SamplerKind::kTrained) return trained_;
-    require(options.steps >= 1 && options.steps <= trained_.scheduler().config().num_train_timesteps,
-            "predict: DDIM steps must be in [1, ", trained_.scheduler().config().num_train_timesteps, "], got ",
-            options.steps);
-    if (!ddim_ || ddim_steps_ != options.steps) {
-      ddim_.emplace(trained_.scheduler().config().ddim(options.steps), horizon_, action_dim_);
-      ddim_steps_ = options.steps;
-    }
-    return *ddim_;
-  }
-
-  // (x - offset) / scale per action dimension, as the reference un-normalises.
-  void unnormalize_actions() {
-    for (int t = 0; t < horizon_; ++t) {
-      for (int d = 0; d < action_dim_; ++d) {
-        const std::size_t i = static_cast<std::size_t>(t * action_dim_ + d);
-        chunk_.trajectory[i] = (sample_[i] - action_offset_[static_cast<std::size_t>(d)]) /
-                               action_scale_[static_cast<std::size_t>(d)];
-        // A robot must never be handed a NaN: refuse the chunk instead.
-        require(std::isfinite(chunk_.trajectory[i]), "predict: the sampled action at horizon row ", t,
-                ", dimension ", d, " is ", chunk_.trajectory[i], ", not a finite value");
-      }
-    }
-    const auto first = chunk_.trajectory.begin() + (n_obs_steps_ - 1) * action_dim_;
-    std::copy(first, first + n_action_steps_ * action_dim_, chunk_.executed.begin());
-  }
-
-  io::Weights weights_;
-  const nlohmann::json& model_;
-  ThreadPool pool_;
-  nn::Context context_;
-  geometry::ObservationBuilder builder_;
-  nn::ObservationEncoder encoder_;
-  nn::ConditionalUnet1D unet_;
-  diffusion::Sampler trained_;
-  std::optional<diffusion::Sampler> ddim_;
-  int ddim_steps_ = 0;
-
-  int horizon_ = 0, action_dim_ = 0, n_obs_steps_ = 0, n_action_steps_ = 0;
-  std::size_t state_dim_ = 0;
-  std::vector<float> action_scale_, action_offset_;
-  std::vector<std::size_t> key_of_view_;  // rig view v feeds rgb/pointmap key key_of_view_[v]
-  std::vector<std::size_t> lowdim_dims_;
-
-  std::vector<FrameRecord> history_;  // ring of n_obs_steps frames
-  std::size_t observed_ = 0;          // frames observed since reset()
-  std::vector<nn::RgbDecisions> window_decisions_;
-  nn::FrameObservation observation_;
-  AlignedBuffer<float> condition_;
-  AlignedBuffer<float> sample_;
-  ActionChunk chunk_;
-  StageTimings timings_;
+  std::unique_ptr<detail::PolicyEngine> engine_;
 };
 
 }  // namespace remapdp
+
+#ifndef REMAPDP_SEPARATE_IMPLEMENTATION
+#include "remapdp/policy_implementation.hpp"
+#endif

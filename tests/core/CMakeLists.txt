@@ -11,7 +11,7 @@ endforeach()
 file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/headers_alone/main.cpp
      CONTENT "// Each other source of this program includes one public header and nothing else.\nint main() { return 0; }\n")
 add_executable(core_every_header_compiles_alone ${CMAKE_CURRENT_BINARY_DIR}/headers_alone/main.cpp ${header_sources})
-target_link_libraries(core_every_header_compiles_alone PRIVATE remapdp::remapdp remapdp_build_flags)
+target_link_libraries(core_every_header_compiles_alone PRIVATE remapdp::scene remapdp::zarr remapdp_build_flags)
 # Parsing is what is tested: skip optimisation, the slow part of building ~50 heavy translation units.
 # A host stack may build with -Wpedantic -Werror: a header must not warn there.
 target_compile_options(core_every_header_compiles_alone PRIVATE -O0 -Wpedantic -Werror)

@@ -73,14 +73,14 @@ TEST(SchedulerConfig, ReadsTheModelConfigAndRejectsWhatItDoesNotImplement) {
                            {{"type", "ddpm"}, {"num_train_timesteps", 100}, {"beta_schedule", "squaredcos_cap_v2"},
                             {"clip_sample", true}, {"clip_sample_range", 1.0}, {"prediction_type", "epsilon"},
                             {"variance_type", "fixed_small"}, {"num_inference_steps", 100}}}};
-  const SchedulerConfig c = SchedulerConfig::from_model_config(model);
+  const SchedulerConfig c = SchedulerConfig::parse(io::ConfigReader(model));
   EXPECT_EQ(c.type, SchedulerType::kDdpm);
   EXPECT_EQ(c.num_inference_steps, 100);
   model["scheduler"]["prediction_type"] = "sample";
-  EXPECT_THROW(SchedulerConfig::from_model_config(model), Error);
+  EXPECT_THROW(SchedulerConfig::parse(io::ConfigReader(model)), Error);
   model["scheduler"]["prediction_type"] = "epsilon";
   model["scheduler"]["beta_schedule"] = "linear";
-  EXPECT_THROW(SchedulerConfig::from_model_config(model), Error);
+  EXPECT_THROW(SchedulerConfig::parse(io::ConfigReader(model)), Error);
 }
 
 TEST(RecordedNoise, HandsOutDrawsInOrderAndFailsWhenExhausted) {

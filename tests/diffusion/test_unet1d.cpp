@@ -68,8 +68,8 @@ TEST(ConditionalUnet1D, HundredStepDdpmSampleWithTorchNoiseMatchesTorchActions) 
   const Golden g = load("small");
   ThreadPool pool(2);
   ConditionalUnet1D unet(g.weights, WeightFormat::kF32, pool);
-  const UnetConfig& c = unet.config();
-  diffusion::Sampler sampler(diffusion::SchedulerConfig::from_model_config(g.weights.model_config()), c.horizon,
+  const io::UnetConfig& c = unet.config();
+  diffusion::Sampler sampler(diffusion::SchedulerConfig::parse(io::ConfigReader(g.weights.model_config())), c.horizon,
                              c.input_dim);
   auto noise = diffusion::RecordedNoise::from_file(path("small.noise.npy"), c.horizon, c.input_dim);
   std::vector<float> actions(sampler.sample_size());
@@ -83,7 +83,7 @@ TEST(ConditionalUnet1D, ConditioningPredictingAndSamplingDoNotAllocateAfterConst
   const Golden g = load("small");
   ThreadPool pool(2);
   ConditionalUnet1D unet(g.weights, WeightFormat::kF32, pool);
-  diffusion::Sampler sampler(diffusion::SchedulerConfig::from_model_config(g.weights.model_config()),
+  diffusion::Sampler sampler(diffusion::SchedulerConfig::parse(io::ConfigReader(g.weights.model_config())),
                              unet.config().horizon, unet.config().input_dim);
   diffusion::GaussianNoise noise(1);
   std::vector<float> actions(sampler.sample_size());

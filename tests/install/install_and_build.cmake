@@ -1,4 +1,6 @@
-# cmake -P script: install, configure and build the consumer and the examples, run the consumer.
+# cmake -P script: install, configure and build the consumer and the examples, run the consumer on a
+# seeded model of MODEL_CONFIG. Prints how long the consumer's file that includes policy.hpp (with
+# REMAPDP_SEPARATE_IMPLEMENTATION) takes to build once the policy's own file is built.
 function(run)
   execute_process(COMMAND ${ARGN} RESULT_VARIABLE status OUTPUT_VARIABLE out ERROR_VARIABLE out)
   if(NOT status EQUAL 0)
@@ -22,7 +24,14 @@ foreach(project consumer examples)
   endif()
   run(${CMAKE_COMMAND} -S ${source} -B ${WORK}/${project} -DCMAKE_PREFIX_PATH=${PREFIX}
       -DCMAKE_BUILD_TYPE=Release)
-  run(${CMAKE_COMMAND} --build ${WORK}/${project} -j2)
 endforeach()
-run(${WORK}/consumer/consumer ${WORK}/consumer/roundtrip.npy)
+run(${CMAKE_COMMAND} --build ${WORK}/consumer --target consumer_policy)
+string(TIMESTAMP start "%s")
+run(${CMAKE_COMMAND} --build ${WORK}/consumer --target consumer)
+string(TIMESTAMP end "%s")
+math(EXPR seconds "${end} - ${start}")
+message(STATUS "consumer: main.cpp (includes remapdp/policy.hpp) compiled and linked in ${seconds} s at -O3")
+run(${CMAKE_COMMAND} --build ${WORK}/examples -j2)
+run(${PREFIX}/bin/remapdp init-model --config ${MODEL_CONFIG} --seed 7 --out ${WORK}/consumer/model.rmap)
+run(${WORK}/consumer/consumer ${WORK}/consumer/model.rmap ${WORK}/consumer/roundtrip.npy)
 message(STATUS "consumer and examples built against ${PREFIX}")

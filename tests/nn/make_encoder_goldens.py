@@ -60,6 +60,8 @@ def normalizers(cfg, rng):
         out[key] = (scale, offset)
     cfg["normalizer"] = {k: {"scale": [float(v) for v in s], "offset": [float(v) for v in o]}
                          for k, (s, o) in out.items()}
+    # The encoder reads no action normaliser, but a model file holds one: identity.
+    cfg["normalizer"]["action"] = {"scale": [1.0] * cfg["action_dim"], "offset": [0.0] * cfg["action_dim"]}
     return out
 
 
@@ -159,6 +161,9 @@ def make_exact_one(out):
 def main(out):
     published = model_config("published")
     published.update({"rgb_keys": ["xy_plane"], "pointmap_keys": ["pmp_xy_plane"]})
+    # One view: the U-Net's condition (not encoded here) shrinks with it, as the config checks.
+    frame = len(published["rgb_keys"]) * published["fusion"]["d_model"] + sum(published["lowdim_dims"])
+    published["unet"]["global_cond_dim"] = published["n_obs_steps"] * frame
     encoder, norms = make_case(os.path.join(out, "published_view"), published, frames=2, seed=1)
     add_real_views(os.path.join(out, "published_view"), encoder, published, norms)
 

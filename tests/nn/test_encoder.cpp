@@ -46,12 +46,16 @@ ConstMatrixRef frame_matrix(const Golden& g, std::size_t f) {
 struct Case {
   std::string name;
   io::Weights weights;
-  explicit Case(const std::string& n) : name(n), weights(io::Weights::open(case_dir(n) + "model.rmap")) {}
+  io::ModelConfig config;
+  explicit Case(const std::string& n)
+      : name(n),
+        weights(io::Weights::open(case_dir(n) + "model.rmap")),
+        config(io::ModelConfig::parse(weights.model_config())) {}
 };
 
 TEST(DinoV2, PublishedSizeMatchesPyTorch) {
   const Case c("published_view");
-  const DinoV2 dino = load_dinov2(WeightLoader(c.weights, {}), "xy_plane");
+  const DinoV2 dino = load_dinov2(WeightLoader(c.weights, {}), "xy_plane", c.config);
   VitWorkspace ws(dino.shape(), PackingOptions{});
   const Golden image = golden(c.name, "view0_rgb_chain");
   const Golden want = golden(c.name, "view0_rgb_tokens");
@@ -66,11 +70,11 @@ TEST(DinoV2, PublishedSizeMatchesPyTorch) {
 TEST(PointMapViT, MatchesPyTorchPostNormEncoder) {
   const Case c("published_view");
   const WeightLoader loader(c.weights, {});
-  const PointMapViT vit = load_pointmap_vit(loader, "pmp_xy_plane");
+  const PointMapViT vit = load_pointmap_vit(loader, "pmp_xy_plane", c.config);
   VitWorkspace ws(vit.shape(), PackingOptions{});
   const Golden raw = golden(c.name, "pmp_xy_plane");
   const Golden want = golden(c.name, "view0_pointmap_tokens");
-  const Normalizer norm = Normalizer::from_config(c.weights.model_config(), "pmp_xy_plane", 3);
+  const Normalizer norm = Normalizer::of(c.config.normalizer("pmp_xy_plane"));
   std::vector<float> image(raw.values.size() / 2);
   Tensor tokens{vit.shape().patches(), vit.shape().width};
   norm.apply_planes(frame_of(raw, 0), image.size() / 3, image.data());
@@ -85,8 +89,8 @@ TEST(Fusion, MatchesPyTorchOnTheReferenceTokens) {
   const Golden rgb = golden(c.name, "view0_rgb_tokens");
   const Golden pmp = golden(c.name, "view0_pointmap_tokens");
   const Golden want = golden(c.name, "view0_fused");
-  const Fusion fusion(loader, Fusion::shape_from_config(c.weights.model_config().at("fusion"), rgb.shape[1],
-                                                         rgb.shape[2], pmp.shape[1], pmp.shape[2]));
+  const Fusion fusion(loader, Fusion::shape_of(c.config.fusion, rgb.shape[1], rgb.shape[2], pmp.shape[1],
+                                               pmp.shape[2]));
   FusionWorkspace ws(fusion.shape(), PackingOptions{});
   std::vector<float> feature(2 * fusion.width());
   for (std::size_t f = 0; f < 2; ++f)
@@ -160,13 +164,12 @@ TEST(ObservationEncoder, RgbChainIsBitExactWithPyTorch) {
   const Case c("three_views");
   ObservationEncoder enc(c.weights);
   const Inputs in(c.name, enc);
-  const nlohmann::json& model = c.weights.model_config();
   for (std::size_t v = 0; v < enc.views(); ++v) {
     const WeightLoader loader(c.weights, {});
     const std::string prefix = "obs_encoder.key_model_map." + enc.rgb_keys()[v] + ".";
     const auto mean = loader.values(prefix + "mean", {1, 3, 1, 1});
     const auto std_ = loader.values(prefix + "std", {1, 3, 1, 1});
-    const RgbChain chain(Normalizer::from_config(model, enc.rgb_keys()[v], 3), {mean[0], mean[1], mean[2]},
+    const RgbChain chain(Normalizer::of(c.config.normalizer(enc.rgb_keys()[v])), {mean[0], mean[1], mean[2]},
                          {std_[0], std_[1], std_[2]});
     RgbStatistics batch;
     for (std::size_t f = 0; f < in.frames(); ++f)

@@ -19,7 +19,7 @@ using ::testing::HasSubstr;
 
 // The demo's frames have depth ties, which the published code orders differently (the small model's
 // bound in test_published_parity.cpp).
-constexpr float kActionTolerance = 0.2f;
+constexpr float kDemoActionTolerance = 0.2f;
 
 std::string published_golden(const std::string& name) {
   return test::source_path("tests/data/published/small/" + name);
@@ -46,7 +46,7 @@ TEST(DemoCli, RunsEveryStageAndGivesThePublishedActions) {
   ASSERT_EQ(actions.shape, published.shape);
   const std::vector<float> ours = actions.to_vector<float>("actions.npy");
   const std::vector<float> theirs = published.to_vector<float>("demo_action.npy");
-  EXPECT_LE(test::max_abs_difference(ours.data(), theirs.data(), ours.size()), kActionTolerance);
+  EXPECT_LE(test::max_abs_difference(ours.data(), theirs.data(), ours.size()), kDemoActionTolerance);
 }
 
 TEST(DemoCli, ZeroFramesIsRefused) {

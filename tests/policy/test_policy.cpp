@@ -12,9 +12,11 @@
 #include <nlohmann/json.hpp>
 
 #include "../support/test_support.hpp"
+#include "remapdp/core/cpu_features.hpp"
 #include "remapdp/diffusion/noise.hpp"
 #include "remapdp/io/episode.hpp"
 #include "remapdp/io/npy.hpp"
+#include "remapdp/nn/kernels/packed_matrix.hpp"
 #include "remapdp/policy.hpp"
 
 namespace remapdp {

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -15,6 +16,8 @@
 
 #include "../support/test_support.hpp"
 #include "remapdp/diffusion/noise.hpp"
+#include "remapdp/geometry/camera.hpp"
+#include "remapdp/geometry/reprojection.hpp"
 #include "remapdp/io/episode.hpp"
 #include "remapdp/io/npy.hpp"
 #include "remapdp/policy.hpp"
@@ -159,8 +162,10 @@ TEST_P(PublishedParity, CameraFramesGiveThePublishedViewsOutsideDepthTies) {
       const int f = static_cast<int>(frame);
       const ViewDifference d = compare_view(policy_->last_views()[v], camera, frame_array(f, view.name + "_plane"),
                                             frame_array(f, "pmp_" + view.name + "_plane"));
-      EXPECT_EQ(d.not_ties, 0u) << "frame " << frame << " view " << view.name << ": " << d.differing << " of "
-                                << d.valid << " valid pixels differ";
+      // Printed for docs/published-semantics.md's "Depth ties" table (ctest -V shows it).
+      std::printf("frame %zu view %s: %zu of %zu valid pixels differ, %zu of them not depth ties\n", frame,
+                  view.name.c_str(), d.differing, d.valid, d.not_ties);
+      EXPECT_EQ(d.not_ties, 0u) << "frame " << frame << " view " << view.name;
     }
   }
 }
@@ -175,9 +180,11 @@ TEST_P(PublishedParity, CameraFramesGiveThePublishedFeaturesAndActionsUpToDepthT
     }
     const ActionChunk& chunk = predict();
     const std::string prefix = "call_" + std::to_string(call);
-    EXPECT_LE(difference(history_features(), prefix + "_features.npy"), GetParam().feature_tolerance_from_frames)
-        << prefix;
-    EXPECT_LE(difference(chunk.executed, prefix + "_action.npy"), GetParam().action_tolerance_from_frames) << prefix;
+    const float features = difference(history_features(), prefix + "_features.npy");
+    const float actions = difference(chunk.executed, prefix + "_action.npy");
+    std::printf("%s: features differ by up to %.3g, actions by up to %.3g\n", prefix.c_str(), features, actions);
+    EXPECT_LE(features, GetParam().feature_tolerance_from_frames) << prefix;
+    EXPECT_LE(actions, GetParam().action_tolerance_from_frames) << prefix;
   }
 }
 

@@ -10,6 +10,7 @@
 #include <opencv2/core.hpp>
 
 #include "remapdp/core/error.hpp"
+#include "remapdp/io/model_config.hpp"
 #include "remapdp/io/npy.hpp"
 #include "remapdp/policy.hpp"
 
@@ -48,8 +49,8 @@ inline std::vector<ViewImages> frame_views(const Policy& policy, const FrameArra
 
 // The state: the model's lowdim keys (float32 vectors), concatenated in the config's order.
 inline std::vector<float> frame_state(const Policy& policy, const FrameArray& array, const std::string& what) {
-  const auto keys = policy.model_config().at("lowdim_keys").get<std::vector<std::string>>();
-  const auto dims = policy.model_config().at("lowdim_dims").get<std::vector<std::size_t>>();
+  const std::vector<std::string>& keys = policy.config().lowdim_keys;
+  const std::vector<std::size_t>& dims = policy.config().lowdim_dims;
   std::vector<float> state;
   for (std::size_t k = 0; k < keys.size(); ++k) {
     const io::NpyArray values = array(keys[k]);

@@ -10,6 +10,7 @@
 #include "commands.hpp"
 #include "remapdp/diffusion/noise.hpp"
 #include "remapdp/diffusion/scheduler.hpp"
+#include "remapdp/io/model_config.hpp"
 #include "remapdp/policy.hpp"
 
 namespace remapdp::cli {
@@ -41,7 +42,7 @@ struct SamplingOptions {
     if (noise.empty()) return std::make_unique<diffusion::GaussianNoise>(seed);
     auto draws = std::make_unique<diffusion::RecordedNoise>(
         diffusion::RecordedNoise::from_file(noise, policy.horizon(), policy.action_dim()));
-    diffusion::SchedulerConfig config = diffusion::SchedulerConfig::from_model_config(policy.model_config());
+    diffusion::SchedulerConfig config = policy.config().scheduler;
     if (sampler == "ddim") config = config.ddim(steps);
     const std::size_t per_prediction = static_cast<std::size_t>(diffusion::Scheduler(config).noise_draws());
     require(draws->draws() >= predictions * per_prediction, noise, ": holds ", draws->draws(),

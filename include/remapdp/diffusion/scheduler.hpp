@@ -18,11 +18,10 @@
 #include <string>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
 #include "remapdp/core/error.hpp"
 #include "remapdp/diffusion/noise_schedule.hpp"
 #include "remapdp/geometry/exact_float.hpp"
+#include "remapdp/io/config_reader.hpp"
 
 namespace remapdp::diffusion {
 
@@ -36,29 +35,27 @@ struct SchedulerConfig {
   float clip_sample_range = 1.0f;
 
   // From the model config's "scheduler" block (docs/model-config.md); only what we implement passes.
-  static SchedulerConfig from_model_config(const nlohmann::json& model) {
+  static SchedulerConfig parse(const io::ConfigReader& cfg) {
     SchedulerConfig c;
-    try {
-      const nlohmann::json& s = model.at("scheduler");
-      const std::string type = s.at("type").get<std::string>();
-      require(type == "ddpm" || type == "ddim", "model config: scheduler.type must be ddpm or ddim, got ", type);
-      c.type = type == "ddpm" ? SchedulerType::kDdpm : SchedulerType::kDdim;
-      const std::string betas = s.at("beta_schedule").get<std::string>();
-      require(betas == "squaredcos_cap_v2", "model config: scheduler.beta_schedule must be squaredcos_cap_v2, got ",
-              betas);
-      const std::string prediction = s.at("prediction_type").get<std::string>();
-      require(prediction == "epsilon", "model config: scheduler.prediction_type must be epsilon, got ", prediction);
-      if (c.type == SchedulerType::kDdpm && s.contains("variance_type")) {
-        const std::string variance = s.at("variance_type").get<std::string>();
-        require(variance == "fixed_small", "model config: scheduler.variance_type must be fixed_small, got ", variance);
-      }
-      c.num_train_timesteps = s.at("num_train_timesteps").get<int>();
-      c.num_inference_steps = s.at("num_inference_steps").get<int>();
-      c.clip_sample = s.at("clip_sample").get<bool>();
-      c.clip_sample_range = s.value("clip_sample_range", 1.0f);
-    } catch (const nlohmann::json::exception& e) {
-      throw Error(std::string("model config: scheduler: ") + e.what());
+    const std::string type = cfg.string("scheduler.type");
+    require(type == "ddpm" || type == "ddim", "model config: scheduler.type must be ddpm or ddim, got ", type);
+    c.type = type == "ddpm" ? SchedulerType::kDdpm : SchedulerType::kDdim;
+    const std::string betas = cfg.string("scheduler.beta_schedule");
+    require(betas == "squaredcos_cap_v2", "model config: scheduler.beta_schedule must be squaredcos_cap_v2, got ",
+            betas);
+    const std::string prediction = cfg.string("scheduler.prediction_type");
+    require(prediction == "epsilon", "model config: scheduler.prediction_type must be epsilon, got ", prediction);
+    if (c.type == SchedulerType::kDdpm && cfg.contains("scheduler.variance_type")) {
+      const std::string variance = cfg.string("scheduler.variance_type");
+      require(variance == "fixed_small", "model config: scheduler.variance_type must be fixed_small, got ", variance);
     }
+    c.num_train_timesteps = cfg.positive_int("scheduler.num_train_timesteps");
+    c.num_inference_steps = cfg.positive_int("scheduler.num_inference_steps");
+    require(c.num_inference_steps <= c.num_train_timesteps,
+            "model config: scheduler.num_inference_steps exceeds num_train_timesteps");
+    c.clip_sample = cfg.boolean("scheduler.clip_sample");
+    c.clip_sample_range =
+        cfg.contains("scheduler.clip_sample_range") ? float(cfg.number("scheduler.clip_sample_range")) : 1.0f;
     return c;
   }
 

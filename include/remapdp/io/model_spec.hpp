@@ -2,7 +2,6 @@
 // Weights file against them: every name present, every shape right, nothing unknown, before any compute.
 #pragma once
 
-#include <cmath>
 #include <cstdint>
 #include <string>
 #include <unordered_set>
@@ -11,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "remapdp/core/error.hpp"
+#include "remapdp/io/model_config.hpp"
 #include "remapdp/io/weights.hpp"
 
 namespace remapdp::io {
@@ -28,61 +28,6 @@ inline bool is_matrix(const std::string& name, const std::vector<std::int64_t>& 
 }
 
 namespace detail {
-
-// Reads model-config fields by dotted path, with errors that name the field.
-class ConfigReader {
- public:
-  explicit ConfigReader(const nlohmann::json& model) : model_(model) {}
-
-  const nlohmann::json& at(const std::string& dotted) const {
-    const nlohmann::json* node = &model_;
-    std::size_t begin = 0;
-    while (begin <= dotted.size()) {
-      const std::size_t end = std::min(dotted.find('.', begin), dotted.size());
-      const std::string key = dotted.substr(begin, end - begin);
-      require(node->is_object() && node->contains(key), "model config: missing \"", dotted, "\"");
-      node = &(*node)[key];
-      begin = end + 1;
-    }
-    return *node;
-  }
-  std::int64_t positive(const std::string& dotted) const {
-    const nlohmann::json& v = at(dotted);
-    require(v.is_number_integer() && v.get<std::int64_t>() >= 1, "model config: \"", dotted,
-            "\" must be a positive integer, got ", v.dump());
-    return v.get<std::int64_t>();
-  }
-  std::vector<std::int64_t> positive_list(const std::string& dotted) const {
-    const nlohmann::json& v = at(dotted);
-    require(v.is_array() && !v.empty(), "model config: \"", dotted, "\" must be a non-empty list");
-    std::vector<std::int64_t> out;
-    for (const auto& item : v) {
-      require(item.is_number_integer() && item.get<std::int64_t>() >= 1, "model config: \"", dotted,
-              "\" must hold positive integers, got ", v.dump());
-      out.push_back(item.get<std::int64_t>());
-    }
-    return out;
-  }
-  std::vector<std::string> strings(const std::string& dotted) const {
-    const nlohmann::json& v = at(dotted);
-    require(v.is_array(), "model config: \"", dotted, "\" must be a list of names");
-    std::vector<std::string> out;
-    for (const auto& item : v) {
-      require(item.is_string() && !item.get<std::string>().empty(), "model config: \"", dotted,
-              "\" must hold non-empty names, got ", v.dump());
-      out.push_back(item.get<std::string>());
-    }
-    return out;
-  }
-  std::string string(const std::string& dotted) const {
-    const nlohmann::json& v = at(dotted);
-    require(v.is_string(), "model config: \"", dotted, "\" must be a string, got ", v.dump());
-    return v.get<std::string>();
-  }
-
- private:
-  const nlohmann::json& model_;
-};
 
 class SpecList {
  public:
@@ -123,93 +68,20 @@ class SpecList {
   std::vector<TensorSpec> specs;
 };
 
-inline void check_normalizer(const ConfigReader& cfg, const std::string& key, std::int64_t dim) {
-  for (const char* field : {"scale", "offset"}) {
-    const std::string dotted = "normalizer." + key + "." + field;
-    const nlohmann::json& v = cfg.at(dotted);
-    require(v.is_array() && static_cast<std::int64_t>(v.size()) == dim, "model config: \"", dotted, "\" must hold ",
-            dim, " numbers, got ", v.is_array() ? std::to_string(v.size()) : v.dump());
-    for (const auto& x : v) {
-      require(x.is_number() && std::isfinite(x.get<double>()), "model config: \"", dotted,
-              "\" must hold finite numbers, got ", x.dump());
-      require(std::string(field) != "scale" || x.get<double>() != 0.0, "model config: \"", dotted,
-              "\" holds a zero scale, which un-normalising would divide by");
-    }
-  }
-}
-
 }  // namespace detail
 
 // Checks the configuration's sizes against each other; throws naming the first inconsistent field.
-inline void check_model_config(const nlohmann::json& model) {
-  const detail::ConfigReader cfg(model);
-  const auto rgb = cfg.strings("rgb_keys");
-  const auto pmp = cfg.strings("pointmap_keys");
-  const auto lowdim = cfg.strings("lowdim_keys");
-  const auto lowdim_dims = cfg.positive_list("lowdim_dims");
-  require(!rgb.empty() && rgb.size() == pmp.size(), "model config: ", rgb.size(), " rgb_keys and ", pmp.size(),
-          " pointmap_keys; each view needs one of each");
-  require(lowdim.size() == lowdim_dims.size(), "model config: ", lowdim.size(), " lowdim_keys but ",
-          lowdim_dims.size(), " lowdim_dims");
-  const auto image = cfg.positive_list("image_size");
-  require(image.size() == 2, "model config: \"image_size\" must be [height, width]");
-  for (const char* net : {"dino", "pointmap_vit"}) {
-    const std::int64_t patch = cfg.positive(std::string(net) + ".patch_size");
-    require(image[0] % patch == 0 && image[1] % patch == 0, "model config: image_size ", shape_string(image),
-            " is not a multiple of ", net, ".patch_size ", patch);
-  }
-  for (const char* width : {"dino.embed_dim", "pointmap_vit.embed_dim", "fusion.d_model"}) {
-    const std::string net = std::string(width).substr(0, std::string(width).find('.'));
-    const std::int64_t heads = cfg.positive(net + ".num_heads");
-    require(cfg.positive(width) % heads == 0, "model config: \"", width, "\" ", cfg.positive(width),
-            " is not divisible by ", net, ".num_heads ", heads);
-  }
-  const std::int64_t action_dim = cfg.positive("action_dim");
-  require(cfg.positive("unet.input_dim") == action_dim, "model config: unet.input_dim ", cfg.positive("unet.input_dim"),
-          " differs from action_dim ", action_dim);
-  std::int64_t frame_width = static_cast<std::int64_t>(rgb.size()) * cfg.positive("fusion.d_model");
-  for (std::int64_t d : lowdim_dims) frame_width += d;
-  const std::int64_t n_obs = cfg.positive("n_obs_steps");
-  require(cfg.positive("unet.global_cond_dim") == n_obs * frame_width, "model config: unet.global_cond_dim ",
-          cfg.positive("unet.global_cond_dim"), " must be n_obs_steps x frame feature = ", n_obs, " x ", frame_width);
-  const std::int64_t horizon = cfg.positive("horizon");
-  require(n_obs - 1 + cfg.positive("n_action_steps") <= horizon, "model config: n_obs_steps - 1 + n_action_steps ",
-          "must fit in horizon ", horizon);
-  const auto down = cfg.positive_list("unet.down_dims");
-  require(horizon % (std::int64_t{1} << (down.size() - 1)) == 0, "model config: horizon ", horizon,
-          " must halve evenly through ", down.size() - 1, " downsamplings");
-  const std::int64_t groups = cfg.positive("unet.n_groups");
-  for (std::int64_t d : down) {
-    require(d % groups == 0, "model config: unet.down_dims entry ", d, " is not divisible by n_groups ", groups);
-  }
-  require(cfg.positive("unet.kernel_size") % 2 == 1, "model config: unet.kernel_size must be odd");
-  require(cfg.at("unet.cond_predict_scale").is_boolean(), "model config: unet.cond_predict_scale must be a boolean");
-  const std::int64_t train_steps = cfg.positive("scheduler.num_train_timesteps");
-  require(cfg.positive("scheduler.num_inference_steps") <= train_steps,
-          "model config: scheduler.num_inference_steps exceeds num_train_timesteps");
-  const std::string order = cfg.string("preprocess.channel_order");
-  require(order == "rgb" || order == "bgr", "model config: preprocess.channel_order must be \"rgb\" or \"bgr\", got \"",
-          order, "\"");
-  // Files converted before the SDK fed raw 0..255 values to the rgb normaliser carry this field.
-  require(!model.at("preprocess").contains("rgb_input"), "model config: preprocess.rgb_input is no longer read: ",
-          "the published rgb normaliser takes raw 0..255 values; convert the checkpoint again");
-  for (const auto& key : rgb) detail::check_normalizer(cfg, key, 3);
-  for (const auto& key : pmp) detail::check_normalizer(cfg, key, 3);
-  for (std::size_t i = 0; i < lowdim.size(); ++i) detail::check_normalizer(cfg, lowdim[i], lowdim_dims[i]);
-  detail::check_normalizer(cfg, "action", action_dim);
-}
+inline void check_model_config(const nlohmann::json& model) { ModelConfig::parse(model); }
 
 // Every tensor the model reads, with its shape, in a fixed order (encoder per key, fusion, U-Net).
-inline std::vector<TensorSpec> model_tensor_specs(const nlohmann::json& model) {
-  check_model_config(model);
-  const detail::ConfigReader cfg(model);
+inline std::vector<TensorSpec> model_tensor_specs(const ModelConfig& cfg) {
   detail::SpecList s;
-  const auto image = cfg.positive_list("image_size");
+  const auto n = [](std::size_t v) { return static_cast<std::int64_t>(v); };
 
-  const std::int64_t D = cfg.positive("dino.embed_dim");
-  const std::int64_t dino_patch = cfg.positive("dino.patch_size");
-  const std::int64_t dino_tokens = 1 + (image[0] / dino_patch) * (image[1] / dino_patch);
-  for (const auto& key : cfg.strings("rgb_keys")) {
+  const std::int64_t D = n(cfg.dino.embed_dim);
+  const std::int64_t dino_patch = n(cfg.dino.patch_size);
+  const std::int64_t dino_tokens = 1 + (cfg.image_height / dino_patch) * (cfg.image_width / dino_patch);
+  for (const auto& key : cfg.rgb_keys) {
     const std::string p = "obs_encoder.key_model_map." + key + ".";
     s.add(p + "mean", {1, 3, 1, 1});
     s.add(p + "std", {1, 3, 1, 1});
@@ -217,52 +89,52 @@ inline std::vector<TensorSpec> model_tensor_specs(const nlohmann::json& model) {
     s.add(p + "backbone.pos_embed", {1, dino_tokens, D});  // already resized by the converter
     s.add(p + "backbone.patch_embed.proj.weight", {D, 3, dino_patch, dino_patch});
     s.add(p + "backbone.patch_embed.proj.bias", {D});
-    for (std::int64_t i = 0; i < cfg.positive("dino.depth"); ++i) {
+    for (std::size_t i = 0; i < cfg.dino.depth; ++i) {
       const std::string b = p + "backbone.blocks." + std::to_string(i);
       s.norm(b + ".norm1", D);
       s.linear(b + ".attn.qkv", D, 3 * D);
       s.linear(b + ".attn.proj", D, D);
       s.add(b + ".ls1.gamma", {D});
       s.norm(b + ".norm2", D);
-      s.linear(b + ".mlp.fc1", D, cfg.positive("dino.mlp_dim"));
-      s.linear(b + ".mlp.fc2", cfg.positive("dino.mlp_dim"), D);
+      s.linear(b + ".mlp.fc1", D, n(cfg.dino.hidden_dim));
+      s.linear(b + ".mlp.fc2", n(cfg.dino.hidden_dim), D);
       s.add(b + ".ls2.gamma", {D});
     }
     s.norm(p + "backbone.norm", D);
   }
 
-  const std::int64_t E = cfg.positive("pointmap_vit.embed_dim");
-  const std::int64_t pm_patch = cfg.positive("pointmap_vit.patch_size");
-  const std::int64_t pm_tokens = 1 + (image[0] / pm_patch) * (image[1] / pm_patch);
-  for (const auto& key : cfg.strings("pointmap_keys")) {
+  const std::int64_t E = n(cfg.pointmap_vit.embed_dim);
+  const std::int64_t pm_patch = n(cfg.pointmap_vit.patch_size);
+  const std::int64_t pm_tokens = 1 + (cfg.image_height / pm_patch) * (cfg.image_width / pm_patch);
+  for (const auto& key : cfg.pointmap_keys) {
     const std::string p = "obs_encoder.key_model_map." + key + ".";
     s.add(p + "patch_embed.weight", {E, 3, pm_patch, pm_patch});
     s.add(p + "patch_embed.bias", {E});
     s.add(p + "cls_token", {1, 1, E});
     s.add(p + "pos_embed", {1, pm_tokens, E});
-    for (std::int64_t i = 0; i < cfg.positive("pointmap_vit.depth"); ++i) {
-      s.torch_encoder_layer(p + "blocks.layers." + std::to_string(i), E, cfg.positive("pointmap_vit.ff_dim"));
+    for (std::size_t i = 0; i < cfg.pointmap_vit.depth; ++i) {
+      s.torch_encoder_layer(p + "blocks.layers." + std::to_string(i), E, n(cfg.pointmap_vit.hidden_dim));
     }
     s.norm(p + "norm", E);
   }
 
-  const std::int64_t F = cfg.positive("fusion.d_model");
+  const std::int64_t F = n(cfg.fusion.d_model);
   s.linear("obs_encoder.rgb_proj", D, F);
   s.linear("obs_encoder.pmp_proj", E, F);
   s.add("obs_encoder.modality_embed", {1, 2, F});
-  for (std::int64_t i = 0; i < cfg.positive("fusion.depth"); ++i) {
-    s.torch_encoder_layer("obs_encoder.fusion_transformer.layers." + std::to_string(i), F,
-                          cfg.positive("fusion.ff_dim"));
+  for (std::size_t i = 0; i < cfg.fusion.depth; ++i) {
+    s.torch_encoder_layer("obs_encoder.fusion_transformer.layers." + std::to_string(i), F, n(cfg.fusion.ff_dim));
   }
 
-  const std::int64_t step = cfg.positive("unet.step_embed_dim");
-  const std::int64_t cond = step + cfg.positive("unet.global_cond_dim");
-  const std::int64_t k = cfg.positive("unet.kernel_size");
-  const bool scale = cfg.at("unet.cond_predict_scale").get<bool>();
-  const auto down = cfg.positive_list("unet.down_dims");
+  const UnetConfig& u = cfg.unet;
+  const std::int64_t step = u.step_embed_dim;
+  const std::int64_t cond = step + u.global_cond_dim;
+  const std::int64_t k = u.kernel_size;
+  const bool scale = u.cond_predict_scale;
+  const std::vector<std::int64_t> down(u.down_dims.begin(), u.down_dims.end());
   s.linear("model.diffusion_step_encoder.1", step, 4 * step);
   s.linear("model.diffusion_step_encoder.3", 4 * step, step);
-  std::vector<std::int64_t> dims = {cfg.positive("unet.input_dim")};
+  std::vector<std::int64_t> dims = {u.input_dim};
   dims.insert(dims.end(), down.begin(), down.end());
   for (std::size_t i = 0; i + 1 < dims.size(); ++i) {
     const std::string p = "model.down_modules." + std::to_string(i);
@@ -284,22 +156,20 @@ inline std::vector<TensorSpec> model_tensor_specs(const nlohmann::json& model) {
   }
   s.conv1d("model.final_conv.0.block.0", down.front(), down.front(), k);
   s.norm("model.final_conv.0.block.1", down.front());
-  s.conv1d("model.final_conv.1", down.front(), cfg.positive("unet.input_dim"), 1);
+  s.conv1d("model.final_conv.1", down.front(), u.input_dim, 1);
   return s.specs;
 }
 
-// Checks a file against its own configuration: every tensor present with the right shape, matrices
+inline std::vector<TensorSpec> model_tensor_specs(const nlohmann::json& model) {
+  return model_tensor_specs(ModelConfig::parse(model));
+}
+
+// Checks a file against its configuration: every tensor present with the right shape, matrices
 // in f32/bf16/f16 and everything else in f32, no tensor the model does not use.
-inline void check_model_tensors(const Weights& weights) {
+inline void check_model_tensors(const Weights& weights, const ModelConfig& config) {
   const std::string& path = weights.path();
-  std::vector<TensorSpec> specs;
-  try {
-    specs = model_tensor_specs(weights.model_config());
-  } catch (const Error& e) {
-    throw Error(path + ": " + e.what());
-  }
   std::unordered_set<std::string> expected;
-  for (const TensorSpec& spec : specs) {
+  for (const TensorSpec& spec : model_tensor_specs(config)) {
     require(weights.contains(spec.name), path, ": the model needs tensor '", spec.name, "' ",
             shape_string(spec.shape), ", which the file lacks");
     const TensorView& t = weights.tensor(spec.name);
@@ -313,5 +183,19 @@ inline void check_model_tensors(const Weights& weights) {
     require(expected.count(t.name) != 0, path, ": tensor '", t.name, "' is not used by the model configuration");
   }
 }
+
+// The file's own configuration, parsed (errors name the file), and the file checked against it.
+inline ModelConfig checked_model_config(const Weights& weights) {
+  ModelConfig config;
+  try {
+    config = ModelConfig::parse(weights.model_config());
+  } catch (const Error& e) {
+    throw Error(weights.path() + ": " + e.what());
+  }
+  check_model_tensors(weights, config);
+  return config;
+}
+
+inline void check_model_tensors(const Weights& weights) { checked_model_config(weights); }
 
 }  // namespace remapdp::io

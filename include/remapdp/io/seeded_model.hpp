@@ -73,8 +73,9 @@ inline std::vector<float> seeded_values(const TensorSpec& spec, const std::strin
 inline void write_seeded_model(const nlohmann::json& model, std::uint64_t seed, DType matrix_dtype,
                                const std::string& path) {
   require(matrix_dtype == DType::kF32 || matrix_dtype == DType::kBF16, "seeded model: matrices must be f32 or bf16");
-  const std::vector<TensorSpec> specs = model_tensor_specs(model);
-  const auto rgb_keys = model.at("rgb_keys").get<std::vector<std::string>>();
+  const ModelConfig config = ModelConfig::parse(model);
+  const std::vector<TensorSpec> specs = model_tensor_specs(config);
+  const std::vector<std::string>& rgb_keys = config.rgb_keys;
   WeightsWriter writer;
   writer.set_metadata({{"format", "remapdp.rmap"}, {"model", model},
                        {"generator", {{"tool", "remapdp init-model"}, {"seed", seed}, {"trained", false}}}});

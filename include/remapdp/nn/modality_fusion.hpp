@@ -8,9 +8,8 @@
 #include <string>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
 #include "remapdp/core/aligned_buffer.hpp"
+#include "remapdp/io/model_config.hpp"
 #include "remapdp/nn/layers.hpp"
 #include "remapdp/nn/tensor.hpp"
 #include "remapdp/nn/transformer_block.hpp"
@@ -57,15 +56,10 @@ class Fusion {
   }
 
   // The "fusion" config block with the two token matrices' sizes.
-  static FusionShape shape_from_config(const nlohmann::json& fusion, std::size_t rgb_tokens, std::size_t rgb_width,
-                                       std::size_t pmp_tokens, std::size_t pmp_width) {
-    const std::size_t d = fusion.at("d_model").get<std::size_t>();
-    const std::size_t heads = fusion.at("num_heads").get<std::size_t>();
-    require(heads > 0 && d % heads == 0, "model config: fusion d_model ", d, " is not a multiple of ", heads,
-            " heads");
+  static FusionShape shape_of(const io::FusionConfig& c, std::size_t rgb_tokens, std::size_t rgb_width,
+                              std::size_t pmp_tokens, std::size_t pmp_width) {
     return FusionShape{rgb_tokens, rgb_width, pmp_tokens, pmp_width,
-                       BlockShape{rgb_tokens + pmp_tokens, d, heads, fusion.at("ff_dim").get<std::size_t>()},
-                       fusion.at("depth").get<std::size_t>(), fusion.at("ln_eps").get<float>()};
+                       BlockShape{rgb_tokens + pmp_tokens, c.d_model, c.num_heads, c.ff_dim}, c.depth, c.ln_eps};
   }
 
   const FusionShape& shape() const { return shape_; }

@@ -41,6 +41,7 @@
 #include <vector>
 
 #include "remapdp/core/aligned_buffer.hpp"
+#include "remapdp/io/model_config.hpp"
 #include "remapdp/io/weights.hpp"
 #include "remapdp/nn/modality_fusion.hpp"
 #include "remapdp/nn/layers.hpp"
@@ -60,33 +61,30 @@ struct FrameObservation {
 
 class ObservationEncoder {
  public:
-  explicit ObservationEncoder(const io::Weights& weights, const PackingOptions& packing = {}) {
+  // The encoder of a whole .rmap file, its configuration parsed here.
+  explicit ObservationEncoder(const io::Weights& weights, const PackingOptions& packing = {})
+      : ObservationEncoder(weights, io::ModelConfig::parse(weights.model_config()), packing) {}
+
+  ObservationEncoder(const io::Weights& weights, const io::ModelConfig& config, const PackingOptions& packing = {}) {
     const WeightLoader w(weights, packing);
-    const nlohmann::json& model = weights.model_config();
-    rgb_keys_ = sorted(model.at("rgb_keys").get<std::vector<std::string>>());
-    pointmap_keys_ = sorted(model.at("pointmap_keys").get<std::vector<std::string>>());
-    lowdim_keys_ = model.at("lowdim_keys").get<std::vector<std::string>>();
-    lowdim_dims_ = model.at("lowdim_dims").get<std::vector<std::size_t>>();
-    require(!rgb_keys_.empty() && rgb_keys_.size() == pointmap_keys_.size(), weights.path(), ": ", rgb_keys_.size(),
-            " rgb keys and ", pointmap_keys_.size(), " pointmap keys; each view needs one of each");
-    require(lowdim_keys_.size() == lowdim_dims_.size(), weights.path(), ": ", lowdim_keys_.size(),
-            " low-dim keys but ", lowdim_dims_.size(), " low-dim dims");
+    rgb_keys_ = sorted(config.rgb_keys);
+    pointmap_keys_ = sorted(config.pointmap_keys);
+    lowdim_keys_ = config.lowdim_keys;
+    lowdim_dims_ = config.lowdim_dims;
     for (const std::string& key : rgb_keys_) {
       const std::string prefix = "obs_encoder.key_model_map." + key + ".";
-      chains_.emplace_back(Normalizer::from_config(model, key, 3), buffer3(w, prefix + "mean"),
+      chains_.emplace_back(Normalizer::of(config.normalizer(key)), buffer3(w, prefix + "mean"),
                            buffer3(w, prefix + "std"));
-      dino_.push_back(load_dinov2(w, key));
+      dino_.push_back(load_dinov2(w, key, config));
     }
     for (const std::string& key : pointmap_keys_) {
-      pointmap_normalizers_.push_back(Normalizer::from_config(model, key, 3));
-      pointmap_vit_.push_back(load_pointmap_vit(w, key));
+      pointmap_normalizers_.push_back(Normalizer::of(config.normalizer(key)));
+      pointmap_vit_.push_back(load_pointmap_vit(w, key, config));
     }
-    for (std::size_t i = 0; i < lowdim_keys_.size(); ++i)
-      lowdim_normalizers_.push_back(Normalizer::from_config(model, lowdim_keys_[i], lowdim_dims_[i]));
+    for (const std::string& key : lowdim_keys_) lowdim_normalizers_.push_back(Normalizer::of(config.normalizer(key)));
     const VitShape& rgb = dino_[0].shape();
     const VitShape& pmp = pointmap_vit_[0].shape();
-    fusion_ = Fusion(w, Fusion::shape_from_config(model.at("fusion"), rgb.patches(), rgb.width, pmp.patches(),
-                                                  pmp.width));
+    fusion_ = Fusion(w, Fusion::shape_of(config.fusion, rgb.patches(), rgb.width, pmp.patches(), pmp.width));
     pixels_ = rgb.image_height * rgb.image_width;
     plan_steps(rgb, pmp);
     lanes_.resize(views());

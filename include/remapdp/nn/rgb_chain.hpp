@@ -18,9 +18,8 @@
 #include <utility>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
 #include "remapdp/core/error.hpp"
+#include "remapdp/io/model_config.hpp"
 
 namespace remapdp::nn {
 
@@ -42,13 +41,7 @@ struct Normalizer {
   std::vector<float> scale;
   std::vector<float> offset;
 
-  static Normalizer from_config(const nlohmann::json& model, const std::string& key, std::size_t width) {
-    const nlohmann::json& entry = model.at("normalizer").at(key);
-    Normalizer n{entry.at("scale").get<std::vector<float>>(), entry.at("offset").get<std::vector<float>>()};
-    require(n.scale.size() == width && n.offset.size() == width, "model config: normalizer '", key, "' has ",
-            n.scale.size(), " scales and ", n.offset.size(), " offsets, expected ", width);
-    return n;
-  }
+  static Normalizer of(const io::NormalizerConfig& c) { return {c.scale, c.offset}; }
   float apply(float x, std::size_t index) const { return multiply_then_add(x, scale[index], offset[index]); }
 
   // out[i] = normalised in[i] for a vector of scale.size() values.

@@ -25,73 +25,31 @@
 #include <string>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
 #include "remapdp/core/aligned_buffer.hpp"
 #include "remapdp/core/error.hpp"
 #include "remapdp/core/thread_pool.hpp"
+#include "remapdp/io/model_config.hpp"
 #include "remapdp/io/weights.hpp"
 #include "remapdp/nn/kernels/conv1d.hpp"
 #include "remapdp/nn/kernels/conv1d_groupnorm_mish.hpp"
 
 namespace remapdp::nn {
 
-// The model config entries the U-Net reads (docs/model-config.md).
-struct UnetConfig {
-  int horizon = 16;
-  int input_dim = 14;
-  int global_cond_dim = 1592;
-  int step_embed_dim = 128;
-  std::vector<int> down_dims = {512, 1024, 2048};
-  int kernel_size = 5;
-  int n_groups = 8;
-  bool cond_predict_scale = true;
-  int num_train_timesteps = 100;  // scheduler.num_train_timesteps: the timesteps tabulated
-
-  static UnetConfig from_model_config(const nlohmann::json& model) {
-    UnetConfig c;
-    try {
-      const nlohmann::json& u = model.at("unet");
-      c.horizon = model.at("horizon").get<int>();
-      c.input_dim = u.at("input_dim").get<int>();
-      c.global_cond_dim = u.at("global_cond_dim").get<int>();
-      c.step_embed_dim = u.at("step_embed_dim").get<int>();
-      c.down_dims = u.at("down_dims").get<std::vector<int>>();
-      c.kernel_size = u.at("kernel_size").get<int>();
-      c.n_groups = u.at("n_groups").get<int>();
-      c.cond_predict_scale = u.at("cond_predict_scale").get<bool>();
-      c.num_train_timesteps = model.at("scheduler").at("num_train_timesteps").get<int>();
-    } catch (const nlohmann::json::exception& e) {
-      throw Error(std::string("model config: unet: ") + e.what());
-    }
-    c.validate();
-    return c;
-  }
-
-  void validate() const {
-    require(!down_dims.empty(), "model config: unet.down_dims must not be empty");
-    require(horizon % (1 << (down_dims.size() - 1)) == 0, "model config: horizon ", horizon,
-            " must be divisible by 2^(levels - 1) = ", 1 << (down_dims.size() - 1));
-    require(step_embed_dim >= 4 && step_embed_dim % 2 == 0, "model config: unet.step_embed_dim must be even, >= 4");
-    for (int d : down_dims) {
-      require(d > 0 && d % n_groups == 0, "model config: unet.down_dims entry ", d, " must be a positive multiple of ",
-              "n_groups ", n_groups);
-    }
-    require(down_dims.front() % 8 == 0, "model config: unet.down_dims[0] ", down_dims.front(),
-            " must be a multiple of 8: the published final_conv GroupNorm always has 8 groups");
-    require(input_dim > 0 && global_cond_dim >= 0 && num_train_timesteps > 0,
-            "model config: unet sizes and scheduler.num_train_timesteps must be positive");
-  }
-};
-
 class ConditionalUnet1D {
  public:
   static constexpr int kFinalConvGroups = 8;
 
-  // Reads the U-Net tensors `prefix`* (published names) and packs them in `format`.
+  // The U-Net of a file whose configuration holds its block ("unet", "horizon",
+  // "scheduler.num_train_timesteps"), parsed here.
   ConditionalUnet1D(const io::Weights& weights, WeightFormat format, ThreadPool& pool,
                     const std::string& prefix = "model.")
-      : config_(UnetConfig::from_model_config(weights.model_config())), format_(format), pool_(pool) {
+      : ConditionalUnet1D(weights, io::UnetConfig::parse(io::ConfigReader(weights.model_config())), format, pool,
+                          prefix) {}
+
+  // Reads the U-Net tensors `prefix`* (published names) and packs them in `format`.
+  ConditionalUnet1D(const io::Weights& weights, const io::UnetConfig& config, WeightFormat format, ThreadPool& pool,
+                    const std::string& prefix = "model.")
+      : config_(config), format_(format), pool_(pool) {
     const Loader load{weights, prefix, format_, &pool_};
     const std::vector<int>& dims = config_.down_dims;
     const int levels = int(dims.size());
@@ -127,7 +85,7 @@ class ConditionalUnet1D {
     tabulate_step_film(load);
   }
 
-  const UnetConfig& config() const { return config_; }
+  const io::UnetConfig& config() const { return config_; }
   WeightFormat format() const { return format_; }
   // Conv weight bytes one predict_noise() streams (the FiLM matrices are not read per step).
   std::size_t weight_bytes_per_step() const {
@@ -461,7 +419,7 @@ class ConditionalUnet1D {
     current_ = 1 - current_;
   }
 
-  UnetConfig config_;
+  io::UnetConfig config_;
   WeightFormat format_;
   ThreadPool& pool_;
   std::vector<Level> down_, up_;

@@ -15,8 +15,7 @@
 #include <string>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
+#include "remapdp/io/model_config.hpp"
 #include "remapdp/nn/layers.hpp"
 #include "remapdp/nn/tensor.hpp"
 #include "remapdp/nn/transformer_block.hpp"
@@ -40,18 +39,9 @@ struct VitShape {
   double embed_flops() const { return 2.0 * double(patches()) * double(3 * patch * patch) * double(width); }
   double flops() const { return embed_flops() + double(depth) * block().flops(); }
 
-  // From a "dino" or "pointmap_vit" config block and the model's image_size [H, W].
-  static VitShape from_config(const nlohmann::json& vit, const nlohmann::json& image_size) {
-    const std::string hidden_key = vit.contains("mlp_dim") ? "mlp_dim" : "ff_dim";
-    VitShape s{image_size.at(0).get<std::size_t>(), image_size.at(1).get<std::size_t>(),
-               vit.at("patch_size").get<std::size_t>(), vit.at("embed_dim").get<std::size_t>(),
-               vit.at("depth").get<std::size_t>(), vit.at("num_heads").get<std::size_t>(),
-               vit.at(hidden_key).get<std::size_t>(), vit.at("ln_eps").get<float>()};
-    require(s.patch > 0 && s.image_height % s.patch == 0 && s.image_width % s.patch == 0, "model config: image ",
-            s.image_height, "x", s.image_width, " is not a multiple of patch_size ", s.patch);
-    require(s.heads > 0 && s.width % s.heads == 0, "model config: embed_dim ", s.width, " is not a multiple of ",
-            s.heads, " heads");
-    return s;
+  // A "dino" or "pointmap_vit" config block over images of height x width.
+  static VitShape of(const io::VitConfig& c, std::size_t height, std::size_t width) {
+    return VitShape{height, width, c.patch_size, c.embed_dim, c.depth, c.num_heads, c.hidden_dim, c.ln_eps};
   }
 };
 
@@ -126,17 +116,16 @@ using DinoV2 = VisionTransformer<PreNormBlock>;
 using PointMapViT = VisionTransformer<PostNormBlock>;
 
 // DINOv2 of rgb key `key`: tensors obs_encoder.key_model_map.<key>.backbone.*
-inline DinoV2 load_dinov2(const WeightLoader& w, const std::string& key) {
-  const nlohmann::json& model = w.model_config();
+inline DinoV2 load_dinov2(const WeightLoader& w, const std::string& key, const io::ModelConfig& config) {
   return DinoV2(w, "obs_encoder.key_model_map." + key + ".backbone.", VitNames{"patch_embed.proj.", "blocks."},
-                VitShape::from_config(model.at("dino"), model.at("image_size")));
+                VitShape::of(config.dino, std::size_t(config.image_height), std::size_t(config.image_width)));
 }
 
 // PointMap ViT of pointmap key `key`: tensors obs_encoder.key_model_map.<key>.*
-inline PointMapViT load_pointmap_vit(const WeightLoader& w, const std::string& key) {
-  const nlohmann::json& model = w.model_config();
+inline PointMapViT load_pointmap_vit(const WeightLoader& w, const std::string& key, const io::ModelConfig& config) {
   return PointMapViT(w, "obs_encoder.key_model_map." + key + ".", VitNames{"patch_embed.", "blocks.layers."},
-                     VitShape::from_config(model.at("pointmap_vit"), model.at("image_size")));
+                     VitShape::of(config.pointmap_vit, std::size_t(config.image_height),
+                                  std::size_t(config.image_width)));
 }
 
 }  // namespace remapdp::nn

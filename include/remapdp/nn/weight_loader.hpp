@@ -15,7 +15,6 @@ class WeightLoader {
  public:
   WeightLoader(const io::Weights& weights, PackingOptions packing) : weights_(weights), packing_(packing) {}
   const PackingOptions& packing() const { return packing_; }
-  const nlohmann::json& model_config() const { return weights_.model_config(); }
 
   // The values of `name`, which must have exactly `shape`, widened to float32.
   std::vector<float> values(const std::string& name, const std::vector<std::int64_t>& shape) const {
