@@ -60,14 +60,14 @@ constexpr long kPeakIterations = 20'000'000;
   }                                                                                                             \
   return double(flops_per_op) * 12 * double(iterations) / (thread_seconds() - start) * 1e-9;
 
-__attribute__((target("avx512f"))) double avx512_fma_peak_once() {
+REMAPDP_TARGET_AVX512 double avx512_fma_peak_once() {
   REMAPDP_PEAK_LOOP(__m512, _mm512_setzero_ps(), "vfmadd231ps", 32)
 }
-__attribute__((target("avx2,fma"))) double avx2_fma_peak_once() {
+REMAPDP_TARGET_AVX2 double avx2_fma_peak_once() {
   REMAPDP_PEAK_LOOP(__m256, _mm256_setzero_ps(), "vfmadd231ps", 16)
 }
 // vdpbf16ps: 16 lanes x 2 multiply-adds, but on Zen 5 about 1.85x the FMA's FLOP rate, not 2x.
-__attribute__((target("avx512f,avx512bf16"))) double bf16_dot_peak_once() {
+REMAPDP_TARGET_AVX512_BF16 double bf16_dot_peak_once() {
   REMAPDP_PEAK_LOOP(__m512, _mm512_setzero_ps(), "vdpbf16ps", 64)
 }
 

@@ -18,7 +18,7 @@
 #include <vector>
 
 #include "bench_support.hpp"
-#include "remapdp/core/cpu_features.hpp"
+#include "remapdp/core/isa.hpp"
 #include "remapdp/diffusion/noise.hpp"
 #include "remapdp/io/episode.hpp"
 #include "remapdp/io/seeded_model.hpp"

@@ -16,6 +16,7 @@
 #include <opencv2/core.hpp>
 
 #include "remapdp/core/error.hpp"
+#include "remapdp/core/isa.hpp"
 #include "remapdp/core/thread_pool.hpp"
 #include "remapdp/diffusion/noise.hpp"
 #include "remapdp/diffusion/sampler.hpp"

@@ -8,8 +8,8 @@
 #include <opencv2/core.hpp>
 
 #include "../support/test_support.hpp"
-#include "remapdp/core/cpu_features.hpp"
 #include "remapdp/core/error.hpp"
+#include "remapdp/core/isa.hpp"
 #include "remapdp/geometry/camera.hpp"
 #include "remapdp/geometry/point_cloud.hpp"
 #include "remapdp/geometry/reprojection.hpp"

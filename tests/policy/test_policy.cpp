@@ -12,7 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "../support/test_support.hpp"
-#include "remapdp/core/cpu_features.hpp"
+#include "remapdp/core/isa.hpp"
 #include "remapdp/diffusion/noise.hpp"
 #include "remapdp/io/episode.hpp"
 #include "remapdp/io/npy.hpp"

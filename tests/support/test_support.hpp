@@ -14,8 +14,8 @@
 #include <string>
 #include <vector>
 
-#include "remapdp/core/cpu_features.hpp"
 #include "remapdp/core/error.hpp"
+#include "remapdp/core/isa.hpp"
 #include "remapdp/io/npy.hpp"
 
 namespace remapdp::test {

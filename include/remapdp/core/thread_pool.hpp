@@ -16,7 +16,7 @@
 #include <vector>
 
 #include "remapdp/core/error.hpp"
-#include "remapdp/core/target_attributes.hpp"
+#include "remapdp/core/isa.hpp"
 
 namespace remapdp {
 

@@ -19,8 +19,8 @@
 #include <vector>
 
 #include "remapdp/core/error.hpp"
+#include "remapdp/core/isa.hpp"
 #include "remapdp/diffusion/noise_schedule.hpp"
-#include "remapdp/geometry/exact_float.hpp"
 #include "remapdp/io/config_reader.hpp"
 
 namespace remapdp::diffusion {

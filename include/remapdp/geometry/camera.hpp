@@ -15,7 +15,7 @@
 #include <Eigen/Geometry>
 
 #include "remapdp/core/error.hpp"
-#include "remapdp/geometry/exact_float.hpp"
+#include "remapdp/core/isa.hpp"
 
 namespace remapdp::geometry {
 

@@ -16,12 +16,8 @@
 #include <vector>
 
 #include <Eigen/Core>
-#if defined(__x86_64__)
-#include <immintrin.h>
-#endif
 
-#include "remapdp/core/cpu_features.hpp"
-#include "remapdp/geometry/exact_float.hpp"
+#include "remapdp/core/isa.hpp"
 #include "remapdp/geometry/point_cloud.hpp"
 #include "remapdp/geometry/rgbd_frame.hpp"
 #include "remapdp/geometry/workspace_bounds.hpp"
@@ -88,7 +84,7 @@ REMAPDP_EXACT_FLOAT inline std::size_t back_project_span(const BackProjection& k
   return n;
 }
 
-#if REMAPDP_HAVE_X86_KERNELS
+#ifdef REMAPDP_X86
 REMAPDP_X86_KERNELS_BEGIN
 // For each 8-bit mask, the lanes of its set bits packed to the front: AVX2 has no compressed
 // store, so a row kernel permutes its kept pixels to the front of a vector and stores all 8.
@@ -107,7 +103,7 @@ constexpr KeptLanes make_kept_lanes() {
 inline constexpr KeptLanes kKeptLanes = make_kept_lanes();
 
 // (m0 x + m1 y) + m2 z + m3 on 4 doubles, rounded to float32: the scalar code's order of operations.
-REMAPDP_AVX2_EXACT_FLOAT inline __m128 world_coordinate_avx2(const double* m, __m256d x, __m256d y, __m256d z) {
+REMAPDP_TARGET_AVX2_EXACT_FLOAT inline __m128 world_coordinate_avx2(const double* m, __m256d x, __m256d y, __m256d z) {
   REMAPDP_EXACT_FLOAT_BODY
   __m256d w = _mm256_add_pd(_mm256_mul_pd(_mm256_set1_pd(m[0]), x), _mm256_mul_pd(_mm256_set1_pd(m[1]), y));
   w = _mm256_add_pd(w, _mm256_mul_pd(_mm256_set1_pd(m[2]), z));
@@ -117,7 +113,7 @@ REMAPDP_AVX2_EXACT_FLOAT inline __m128 world_coordinate_avx2(const double* m, __
 // One row, 8 pixels at a time; bit-identical to back_project_span. Each step stores all 8 lanes
 // from the point count on, which stays within the capacity: every pixel up to the step's last,
 // never the row's last, could have given a point.
-REMAPDP_AVX2_EXACT_FLOAT inline std::size_t back_project_row_avx2(const BackProjection& k, const RgbdFrame& frame,
+REMAPDP_TARGET_AVX2_EXACT_FLOAT inline std::size_t back_project_row_avx2(const BackProjection& k, const RgbdFrame& frame,
                                                                   int v, PointCloud& cloud, std::size_t n) {
   REMAPDP_EXACT_FLOAT_BODY
   const std::uint8_t* rgb = frame.color.data + v * frame.color.row_stride;
@@ -174,7 +170,7 @@ REMAPDP_AVX2_EXACT_FLOAT inline std::size_t back_project_row_avx2(const BackProj
 }
 
 // (m0 x + m1 y) + m2 z + m3 on 8 doubles, rounded to float32: the scalar code's order of operations.
-REMAPDP_AVX512_EXACT_FLOAT inline __m256 world_coordinate_avx512(const double* m, __m512d x, __m512d y, __m512d z) {
+REMAPDP_TARGET_AVX512_EXACT_FLOAT inline __m256 world_coordinate_avx512(const double* m, __m512d x, __m512d y, __m512d z) {
   REMAPDP_EXACT_FLOAT_BODY
   __m512d w = _mm512_add_pd(_mm512_mul_pd(_mm512_set1_pd(m[0]), x), _mm512_mul_pd(_mm512_set1_pd(m[1]), y));
   w = _mm512_add_pd(w, _mm512_mul_pd(_mm512_set1_pd(m[2]), z));
@@ -182,7 +178,7 @@ REMAPDP_AVX512_EXACT_FLOAT inline __m256 world_coordinate_avx512(const double* m
 }
 
 // One row, 16 pixels at a time with compressed stores; bit-identical to back_project_span.
-REMAPDP_AVX512_EXACT_FLOAT inline std::size_t back_project_row_avx512(const BackProjection& k, const RgbdFrame& frame,
+REMAPDP_TARGET_AVX512_EXACT_FLOAT inline std::size_t back_project_row_avx512(const BackProjection& k, const RgbdFrame& frame,
                                                                       int v, PointCloud& cloud, std::size_t n) {
   REMAPDP_EXACT_FLOAT_BODY
   const std::uint8_t* rgb = frame.color.data + v * frame.color.row_stride;
@@ -244,7 +240,7 @@ inline void back_project_into(const RgbdFrame& frame, const WorkspaceBounds& bou
   const BackProjection k(frame, bounds);
   std::size_t n = cloud.size();
   for (int v = 0; v < k.height; ++v) {
-#if REMAPDP_HAVE_X86_KERNELS
+#ifdef REMAPDP_X86
     if (isa == Isa::kAvx512) {
       n = back_project_row_avx512(k, frame, v, cloud, n);
       continue;

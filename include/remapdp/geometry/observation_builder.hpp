@@ -12,6 +12,7 @@
 #include <utility>
 #include <vector>
 
+#include "remapdp/core/isa.hpp"
 #include "remapdp/core/thread_pool.hpp"
 #include "remapdp/geometry/camera.hpp"
 #include "remapdp/geometry/fusion.hpp"

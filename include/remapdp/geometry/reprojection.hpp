@@ -19,15 +19,11 @@
 #include <string>
 
 #include <opencv2/core.hpp>
-#if defined(__x86_64__)
-#include <immintrin.h>
-#endif
 
 #include "remapdp/core/aligned_buffer.hpp"
-#include "remapdp/core/cpu_features.hpp"
 #include "remapdp/core/error.hpp"
+#include "remapdp/core/isa.hpp"
 #include "remapdp/geometry/camera.hpp"
-#include "remapdp/geometry/exact_float.hpp"
 #include "remapdp/geometry/reprojection_options.hpp"
 #include "remapdp/geometry/rgbd_frame.hpp"
 #include "remapdp/geometry/voxel_grid.hpp"
@@ -75,7 +71,7 @@ class Reprojector {
     const std::size_t n = cloud.size();
     column_.resize(n), row_.resize(n), camera_z_.resize(n);
     const Projection k(camera, options.out_of_view == OutOfView::kDiscard);
-#if REMAPDP_HAVE_X86_KERNELS
+#ifdef REMAPDP_X86
     if (isa == Isa::kAvx512) {
       project_avx512(cloud, k);
     } else if (isa == Isa::kAvx2) {
@@ -139,20 +135,20 @@ class Reprojector {
     }
   }
 
-#if REMAPDP_HAVE_X86_KERNELS
+#ifdef REMAPDP_X86
 REMAPDP_X86_KERNELS_BEGIN
   // dx a0 + dy a1 + dz a2, left to right.
-  REMAPDP_AVX2_EXACT_FLOAT static __m256d dot(__m256d dx, __m256d dy, __m256d dz, const double* a) {
+  REMAPDP_TARGET_AVX2_EXACT_FLOAT static __m256d dot(__m256d dx, __m256d dy, __m256d dz, const double* a) {
     REMAPDP_EXACT_FLOAT_BODY
     const __m256d xy = _mm256_add_pd(_mm256_mul_pd(dx, _mm256_set1_pd(a[0])), _mm256_mul_pd(dy, _mm256_set1_pd(a[1])));
     return _mm256_add_pd(xy, _mm256_mul_pd(dz, _mm256_set1_pd(a[2])));
   }
   // The low 32 bits of each of four 64-bit lanes (a comparison's all-ones or zero).
-  __attribute__((target("avx2"))) static __m128i low_halves(__m256d lanes) {
+  REMAPDP_TARGET_AVX2_EXACT_FLOAT static __m128i low_halves(__m256d lanes) {
     const __m256i even = _mm256_setr_epi32(0, 2, 4, 6, 0, 0, 0, 0);
     return _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(_mm256_castpd_si256(lanes), even));
   }
-  REMAPDP_AVX2_EXACT_FLOAT void project_avx2(const VoxelCloud& cloud, const Projection& k) {
+  REMAPDP_TARGET_AVX2_EXACT_FLOAT void project_avx2(const VoxelCloud& cloud, const Projection& k) {
     REMAPDP_EXACT_FLOAT_BODY
     const std::size_t n = cloud.size(), full = n / 4 * 4;
     const __m256d px0 = _mm256_set1_pd(k.position[0]), py0 = _mm256_set1_pd(k.position[1]),
@@ -191,12 +187,12 @@ REMAPDP_X86_KERNELS_BEGIN
   }
 
   // The same on 8 doubles.
-  REMAPDP_AVX512_EXACT_FLOAT static __m512d dot(__m512d dx, __m512d dy, __m512d dz, const double* a) {
+  REMAPDP_TARGET_AVX512_EXACT_FLOAT static __m512d dot(__m512d dx, __m512d dy, __m512d dz, const double* a) {
     REMAPDP_EXACT_FLOAT_BODY
     const __m512d xy = _mm512_add_pd(_mm512_mul_pd(dx, _mm512_set1_pd(a[0])), _mm512_mul_pd(dy, _mm512_set1_pd(a[1])));
     return _mm512_add_pd(xy, _mm512_mul_pd(dz, _mm512_set1_pd(a[2])));
   }
-  REMAPDP_AVX512_EXACT_FLOAT void project_avx512(const VoxelCloud& cloud, const Projection& k) {
+  REMAPDP_TARGET_AVX512_EXACT_FLOAT void project_avx512(const VoxelCloud& cloud, const Projection& k) {
     REMAPDP_EXACT_FLOAT_BODY
     const std::size_t n = cloud.size(), full = n / 8 * 8;
     const __m512d px0 = _mm512_set1_pd(k.position[0]), py0 = _mm512_set1_pd(k.position[1]),
@@ -269,7 +265,7 @@ REMAPDP_X86_KERNELS_END
   void best_of_windows(const double* depth, const std::uint32_t* winner, std::size_t step, int window,
                        double* out_depth, std::uint32_t* out_winner, Isa isa) const {
     int x = 0;
-#if REMAPDP_HAVE_X86_KERNELS
+#ifdef REMAPDP_X86
     if (isa == Isa::kAvx512) x = best_of_windows_avx512(depth, winner, step, window, out_depth, out_winner);
     if (isa == Isa::kAvx2) x = best_of_windows_avx2(depth, winner, step, window, out_depth, out_winner);
 #endif
@@ -289,11 +285,11 @@ REMAPDP_X86_KERNELS_END
     }
   }
 
-#if REMAPDP_HAVE_X86_KERNELS
+#ifdef REMAPDP_X86
 REMAPDP_X86_KERNELS_BEGIN
   // 4 pixels at a time; returns how many pixels it did. AVX2 compares 32-bit integers signed only:
   // flipping the sign bits of both winners orders them unsigned.
-  __attribute__((target("avx2"))) int best_of_windows_avx2(const double* depth, const std::uint32_t* winner,
+  REMAPDP_TARGET_AVX2_EXACT_FLOAT int best_of_windows_avx2(const double* depth, const std::uint32_t* winner,
                                                           std::size_t step, int window, double* out_depth,
                                                           std::uint32_t* out_winner) const {
     const __m128i sign = _mm_set1_epi32(std::int32_t(0x80000000u));
@@ -318,7 +314,7 @@ REMAPDP_X86_KERNELS_BEGIN
   }
 
   // 8 pixels at a time; returns how many pixels it did.
-  __attribute__((target("avx512f,avx512vl"))) int best_of_windows_avx512(const double* depth,
+  REMAPDP_TARGET_AVX512_EXACT_FLOAT int best_of_windows_avx512(const double* depth,
                                                                         const std::uint32_t* winner, std::size_t step,
                                                                         int window, double* out_depth,
                                                                         std::uint32_t* out_winner) const {

@@ -17,15 +17,11 @@
 #include <limits>
 
 #include <Eigen/Core>
-#if defined(__x86_64__)
-#include <immintrin.h>
-#endif
 
 #include "remapdp/core/aligned_buffer.hpp"
-#include "remapdp/core/cpu_features.hpp"
 #include "remapdp/core/error.hpp"
+#include "remapdp/core/isa.hpp"
 #include "remapdp/core/thread_pool.hpp"
-#include "remapdp/geometry/exact_float.hpp"
 #include "remapdp/geometry/point_cloud.hpp"
 
 namespace remapdp::geometry {
@@ -105,7 +101,7 @@ class VoxelGrid {
     keys_.resize(n);
     scratch_.resize(n);
     const KeyLayout layout{anchor, voxel_size_, index_bits, y_bits + z_bits, z_bits};
-#if REMAPDP_HAVE_X86_KERNELS
+#ifdef REMAPDP_X86
     if (isa == Isa::kAvx512) {
       make_keys_avx512(cloud, layout, keys_.data());
     } else if (isa == Isa::kAvx2 && extent.maxCoeff() < 0x1p31) {
@@ -147,15 +143,15 @@ class VoxelGrid {
     }
   }
 
-#if REMAPDP_HAVE_X86_KERNELS
+#ifdef REMAPDP_X86
 REMAPDP_X86_KERNELS_BEGIN
   // AVX2 converts doubles to 32-bit integers only: the caller checks that every index fits.
-  REMAPDP_AVX2_EXACT_FLOAT static __m256i axis_index(const float* p, __m256d anchor, __m256d voxel) {
+  REMAPDP_TARGET_AVX2_EXACT_FLOAT static __m256i axis_index(const float* p, __m256d anchor, __m256d voxel) {
     REMAPDP_EXACT_FLOAT_BODY
     const __m256d q = _mm256_div_pd(_mm256_sub_pd(_mm256_cvtps_pd(_mm_loadu_ps(p)), anchor), voxel);
     return _mm256_cvtepu32_epi64(_mm256_cvttpd_epi32(_mm256_floor_pd(q)));
   }
-  REMAPDP_AVX2_EXACT_FLOAT static void make_keys_avx2(const PointCloud& cloud, const KeyLayout& k,
+  REMAPDP_TARGET_AVX2_EXACT_FLOAT static void make_keys_avx2(const PointCloud& cloud, const KeyLayout& k,
                                                       std::uint64_t* keys) {
     REMAPDP_EXACT_FLOAT_BODY
     const std::size_t n = cloud.size(), full = n / 4 * 4;
@@ -176,7 +172,7 @@ REMAPDP_X86_KERNELS_BEGIN
     }
     make_keys(cloud, k, full, n, keys);
   }
-  __attribute__((target("avx2"))) static void bounds_avx2(const float* v, std::size_t n, float& lo, float& hi) {
+  REMAPDP_TARGET_AVX2_EXACT_FLOAT static void bounds_avx2(const float* v, std::size_t n, float& lo, float& hi) {
     __m256 a = _mm256_set1_ps(v[0]), b = a;
     std::size_t i = 0;
     for (; i + 8 <= n; i += 8) {
@@ -189,12 +185,12 @@ REMAPDP_X86_KERNELS_BEGIN
     for (; i < n; ++i) lo = std::min(lo, v[i]), hi = std::max(hi, v[i]);
   }
 
-  REMAPDP_AVX512_EXACT_FLOAT static __m512i axis_index(const float* p, __m512d anchor, __m512d voxel) {
+  REMAPDP_TARGET_AVX512_EXACT_FLOAT static __m512i axis_index(const float* p, __m512d anchor, __m512d voxel) {
     REMAPDP_EXACT_FLOAT_BODY
     const __m512d q = _mm512_div_pd(_mm512_sub_pd(_mm512_cvtps_pd(_mm256_loadu_ps(p)), anchor), voxel);
     return _mm512_cvttpd_epu64(_mm512_roundscale_pd(q, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC));
   }
-  REMAPDP_AVX512_EXACT_FLOAT static void make_keys_avx512(const PointCloud& cloud, const KeyLayout& k,
+  REMAPDP_TARGET_AVX512_EXACT_FLOAT static void make_keys_avx512(const PointCloud& cloud, const KeyLayout& k,
                                                           std::uint64_t* keys) {
     REMAPDP_EXACT_FLOAT_BODY
     const std::size_t n = cloud.size(), full = n / 8 * 8;
@@ -213,7 +209,7 @@ REMAPDP_X86_KERNELS_BEGIN
     }
     make_keys(cloud, k, full, n, keys);
   }
-  __attribute__((target("avx512f"))) static void bounds_avx512(const float* v, std::size_t n, float& lo, float& hi) {
+  REMAPDP_TARGET_AVX512_EXACT_FLOAT static void bounds_avx512(const float* v, std::size_t n, float& lo, float& hi) {
     __m512 a = _mm512_set1_ps(v[0]), b = a;
     std::size_t i = 0;
     for (; i + 16 <= n; i += 16) {
@@ -229,7 +225,7 @@ REMAPDP_X86_KERNELS_END
   static void bounds(const PointCloud& cloud, float lo[3], float hi[3], Isa isa) {
     const float* axes[3] = {cloud.x.data(), cloud.y.data(), cloud.z.data()};
     for (int a = 0; a < 3; ++a) {
-#if REMAPDP_HAVE_X86_KERNELS
+#ifdef REMAPDP_X86
       if (isa == Isa::kAvx512) {
         bounds_avx512(axes[a], cloud.size(), lo[a], hi[a]);
         continue;

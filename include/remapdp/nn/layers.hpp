@@ -13,8 +13,8 @@
 #include <vector>
 
 #include "remapdp/core/aligned_buffer.hpp"
-#include "remapdp/core/cpu_features.hpp"
 #include "remapdp/core/error.hpp"
+#include "remapdp/core/isa.hpp"
 #include "remapdp/core/thread_pool.hpp"
 #include "remapdp/nn/kernels/gemm.hpp"
 #include "remapdp/nn/kernels/packed_matrix.hpp"

@@ -16,8 +16,8 @@
 
 #include "remapdp/core/aligned_buffer.hpp"
 #include "remapdp/core/bf16.hpp"
-#include "remapdp/core/cpu_features.hpp"
 #include "remapdp/core/error.hpp"
+#include "remapdp/core/isa.hpp"
 #include "remapdp/core/thread_pool.hpp"
 #include "remapdp/nn/kernels/conv1d_coded_weights.hpp"
 #include "remapdp/nn/kernels/conv1d_microkernels.hpp"

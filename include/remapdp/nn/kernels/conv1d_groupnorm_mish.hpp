@@ -10,8 +10,8 @@
 #include <cstddef>
 
 #include "remapdp/core/aligned_buffer.hpp"
-#include "remapdp/core/cpu_features.hpp"
 #include "remapdp/core/error.hpp"
+#include "remapdp/core/isa.hpp"
 #include "remapdp/nn/kernels/conv1d_microkernels.hpp"
 #include "remapdp/nn/kernels/vector_math.hpp"
 

@@ -17,7 +17,7 @@
 #include <cstring>
 #include <utility>
 
-#include "remapdp/core/target_attributes.hpp"
+#include "remapdp/core/isa.hpp"
 
 namespace remapdp::nn::conv1d_detail {
 

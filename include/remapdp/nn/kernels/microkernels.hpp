@@ -15,8 +15,7 @@
 #include <utility>
 
 #include "remapdp/core/bf16.hpp"
-#include "remapdp/core/cpu_features.hpp"
-#include "remapdp/core/target_attributes.hpp"
+#include "remapdp/core/isa.hpp"
 
 namespace remapdp::nn::kernels {
 
@@ -96,12 +95,7 @@ void microkernel_scalar(const MicroTile& t) {
 }
 
 #ifdef REMAPDP_X86
-// GCC 12's intrinsics headers initialise _mm512_undefined_* from themselves, which -Wall reports.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wuninitialized"
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#endif
+REMAPDP_X86_KERNELS_BEGIN
 
 REMAPDP_TARGET_AVX512 inline __m512 load16_avx512(const float* p) { return _mm512_loadu_ps(p); }
 REMAPDP_TARGET_AVX512 inline __m512 load16_avx512(const std::uint16_t* p) {
@@ -357,9 +351,7 @@ template <typename BType, std::size_t... Rows>
 constexpr std::array<Microkernel, sizeof...(Rows)> avx2_table(std::index_sequence<Rows...>) {
   return {&microkernel_avx2<static_cast<int>(Rows) + 1, BType>...};
 }
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
+REMAPDP_X86_KERNELS_END
 #endif  // REMAPDP_X86
 
 // The microkernel of `isa` for tiles of m rows (1 <= m <= MR); B packed as BType.

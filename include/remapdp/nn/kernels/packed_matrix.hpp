@@ -15,8 +15,8 @@
 
 #include "remapdp/core/aligned_buffer.hpp"
 #include "remapdp/core/bf16.hpp"
-#include "remapdp/core/cpu_features.hpp"
 #include "remapdp/core/error.hpp"
+#include "remapdp/core/isa.hpp"
 #include "remapdp/nn/kernels/microkernels.hpp"
 #include "remapdp/nn/tensor.hpp"
 #include "remapdp/nn/weight_format.hpp"

@@ -12,7 +12,7 @@
 #include <cstdint>
 
 #include "remapdp/core/bf16.hpp"
-#include "remapdp/core/cpu_features.hpp"
+#include "remapdp/core/isa.hpp"
 #include "remapdp/nn/kernels/microkernels.hpp"
 
 namespace remapdp::nn::kernels {
@@ -72,12 +72,7 @@ inline void residual_add_row_scalar(float* x, const float* y, const float* scale
 }
 
 #ifdef REMAPDP_X86
-// GCC 12's intrinsics headers initialise _mm512_undefined_* from themselves, which -Wall reports.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wuninitialized"
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#endif
+REMAPDP_X86_KERNELS_BEGIN
 // ---- AVX-512 rows --------------------------------------------------------------------------
 
 // Cephes' expf before its last step: x = n ln2 + r (|r| <= ln2 / 2) and e^r = 1 + r + r^2 p with
@@ -376,9 +371,7 @@ REMAPDP_TARGET_AVX2 inline void residual_add_row_avx2(float* x, const float* y, 
     store_half(x, i, n, h, _mm256_add_ps(h.values, term));
   }
 }
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
+REMAPDP_X86_KERNELS_END
 #endif  // REMAPDP_X86
 
 // ---- dispatch ------------------------------------------------------------------------------

@@ -1,0 +1,131 @@
+// The one run-time SIMD dispatch convention of the SDK.
+//
+// The SDK is built without -march: every SIMD kernel is a function with its own target attribute
+// (REMAPDP_TARGET_*, below), and each kernel family picks its functions once, from an Isa, into a
+// table of function pointers (nn/kernels/*_table, geometry/kernels/*). The Isa is chosen by the
+// caller (nn::Context, nn::PackingOptions, PackedConv1d, the geometry calls), by default
+// cpu_features().best_isa(). REMAPDP_ISA=scalar|avx2|avx512 caps what cpu_features() reports,
+// every feature bit included, so that under REMAPDP_ISA=avx2 no AVX-512 instruction runs.
+#pragma once
+
+#include <cstdlib>
+#include <cstring>
+
+namespace remapdp {
+
+enum class Isa { kScalar, kAvx2, kAvx512 };
+
+inline const char* isa_name(Isa isa) {
+  switch (isa) {
+    case Isa::kAvx512: return "avx512";
+    case Isa::kAvx2: return "avx2";
+    default: return "scalar";
+  }
+}
+
+struct CpuFeatures {
+  bool avx2_fma = false;
+  bool avx512f = false;   // with BW, DQ and VL, which our AVX-512 kernels also use
+  bool avx512_bf16 = false;
+  bool avx512_vbmi2 = false;  // with VBMI: byte permutes and expands
+
+  // What the processor executes, uncapped.
+  static CpuFeatures detect() {
+    CpuFeatures f;
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+    __builtin_cpu_init();
+    f.avx2_fma = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+    f.avx512f = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+                __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl");
+    f.avx512_bf16 = f.avx512f && __builtin_cpu_supports("avx512bf16");
+    f.avx512_vbmi2 =
+        f.avx512f && __builtin_cpu_supports("avx512vbmi") && __builtin_cpu_supports("avx512vbmi2");
+#endif
+    return f;
+  }
+
+  // These features less those above `isa`: code for `isa` uses no others.
+  CpuFeatures up_to(Isa isa) const {
+    CpuFeatures f = *this;
+    if (isa != Isa::kAvx512) f.avx512f = f.avx512_bf16 = f.avx512_vbmi2 = false;
+    if (isa == Isa::kScalar) f.avx2_fma = false;
+    return f;
+  }
+
+  // The best ISA of these features.
+  Isa best_isa() const { return avx512f ? Isa::kAvx512 : avx2_fma ? Isa::kAvx2 : Isa::kScalar; }
+};
+
+// REMAPDP_ISA=scalar|avx2|avx512 (for tests and comparisons), else kAvx512: no cap.
+inline Isa isa_cap_from_environment() {
+  const char* cap = std::getenv("REMAPDP_ISA");
+  if (cap != nullptr && std::strcmp(cap, "scalar") == 0) return Isa::kScalar;
+  if (cap != nullptr && std::strcmp(cap, "avx2") == 0) return Isa::kAvx2;
+  return Isa::kAvx512;
+}
+
+// What this process may run: the processor's features capped by REMAPDP_ISA.
+inline const CpuFeatures& cpu_features() {
+  static const CpuFeatures features = CpuFeatures::detect().up_to(isa_cap_from_environment());
+  return features;
+}
+
+// Whether code for `isa` may use AVX512-BF16 here (and with it, AVX512-VBMI2).
+inline bool runs_avx512_bf16(Isa isa) { return cpu_features().up_to(isa).avx512_bf16; }
+inline bool runs_avx512_vbmi2(Isa isa) { return cpu_features().up_to(isa).avx512_vbmi2; }
+
+}  // namespace remapdp
+
+// ---- per-function targets ------------------------------------------------------------------
+//
+// REMAPDP_X86: this compiler builds the AVX2 and AVX-512 kernels (x86-64 GCC or Clang) and
+// <immintrin.h> is included. REMAPDP_TARGET_<ISA> goes on every function that uses the ISA's
+// intrinsics; the _EXACT_FLOAT forms also keep a*b+c as two roundings (REMAPDP_EXACT_FLOAT).
+#if (defined(__GNUC__) || defined(__clang__)) && defined(__x86_64__)
+#include <immintrin.h>
+#define REMAPDP_X86 1
+#define REMAPDP_TARGET_AVX2 __attribute__((target("avx2,fma")))
+#define REMAPDP_TARGET_AVX512 __attribute__((target("avx512f,avx512bw,avx512dq,avx512vl,fma")))
+#define REMAPDP_TARGET_AVX512_BF16 __attribute__((target("avx512f,avx512bw,avx512dq,avx512vl,avx512bf16,fma")))
+#define REMAPDP_TARGET_AVX512_BF16_VBMI \
+  __attribute__((target("avx512f,avx512bw,avx512dq,avx512vl,avx512bf16,avx512vbmi,avx512vbmi2,popcnt,fma")))
+#endif
+
+// REMAPDP_EXACT_FLOAT: keeps a*b+c as two roundings inside a function, whatever the user's flags.
+// The published views are bit-exact functions of numpy's float32/float64 arithmetic; a fused
+// multiply-add (GCC contracts by default, -std=c++17 included, wherever FMA is enabled) changes
+// a last bit, which moves a point across a voxel or pixel boundary.
+#if defined(__clang__)
+// Clang: no such attribute; REMAPDP_EXACT_FLOAT_BODY (first in each such body) does it.
+// GCC never inlines a function with the attribute into one without it: put it on whole loops.
+#define REMAPDP_EXACT_FLOAT
+#define REMAPDP_EXACT_FLOAT_BODY _Pragma("clang fp contract(off)")
+#elif defined(__GNUC__)
+#define REMAPDP_EXACT_FLOAT __attribute__((optimize("fp-contract=off")))
+#define REMAPDP_EXACT_FLOAT_BODY
+#else
+#define REMAPDP_EXACT_FLOAT
+#define REMAPDP_EXACT_FLOAT_BODY
+#endif
+
+// The exact-float kernels target AVX2 and AVX-512 without FMA, so no contraction can happen.
+#if defined(REMAPDP_X86) && defined(__clang__)
+#define REMAPDP_TARGET_AVX2_EXACT_FLOAT __attribute__((target("avx2")))
+#define REMAPDP_TARGET_AVX512_EXACT_FLOAT __attribute__((target("avx512f,avx512bw,avx512dq,avx512vl")))
+#elif defined(REMAPDP_X86)
+#define REMAPDP_TARGET_AVX2_EXACT_FLOAT __attribute__((target("avx2"), optimize("fp-contract=off")))
+#define REMAPDP_TARGET_AVX512_EXACT_FLOAT \
+  __attribute__((target("avx512f,avx512bw,avx512dq,avx512vl"), optimize("fp-contract=off")))
+#endif
+
+// Around SIMD kernel definitions: GCC 12's own intrinsic headers trip -Wmaybe-uninitialized
+// (_mm512_undefined_*, GCC bug 105593) in every function that inlines them.
+#if defined(__GNUC__) && !defined(__clang__)
+#define REMAPDP_X86_KERNELS_BEGIN \
+  _Pragma("GCC diagnostic push") _Pragma("GCC diagnostic ignored \"-Wmaybe-uninitialized\"") \
+      _Pragma("GCC diagnostic ignored \"-Wuninitialized\"")
+#define REMAPDP_X86_KERNELS_END _Pragma("GCC diagnostic pop")
+#else
+#define REMAPDP_X86_KERNELS_BEGIN
+#define REMAPDP_X86_KERNELS_END
+#endif
