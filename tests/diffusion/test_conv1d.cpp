@@ -14,6 +14,7 @@
 #include "../support/test_support.hpp"
 #include "remapdp/io/npy.hpp"
 #include "remapdp/nn/kernels/conv1d.hpp"
+#include "remapdp/nn/kernels/conv1d_phase_times.hpp"
 
 namespace remapdp::nn {
 namespace {

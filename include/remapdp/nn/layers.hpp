@@ -56,8 +56,9 @@ struct RoundedRows {
 
 // Row r of an activation, rounded to bf16, into row r of `rounded` if it is wanted: the row kernels
 // below write it while their output row is in L1, so the GEMM skips its own rounding pass.
-inline void round_row_into(const float* row, std::size_t cols, RoundedRows rounded, std::size_t r) {
-  if (rounded.data != nullptr) kernels::round_row_to_bf16(row, cols, rounded.data + r * rounded.stride);
+inline void round_row_into(const kernels::VectorKernels& k, const float* row, std::size_t cols, RoundedRows rounded,
+                           std::size_t r) {
+  if (rounded.data != nullptr) k.round_row_to_bf16(row, cols, rounded.data + r * rounded.stride);
 }
 
 // y = x W^T + b, PyTorch's nn.Linear with W of out x in.
@@ -116,7 +117,8 @@ class LayerNorm {
   // `rounded` (optional): y's bf16 copy for a bf16-dot GEMM (Linear::rounded_input).
   void forward(ConstMatrixRef x, MatrixRef y, const Context& ctx, RoundedRows rounded = {}) const {
     check(x, y);
-    for_each_row(ctx, x.rows, [&](std::size_t r) { normalise_row(x.row(r), y.row(r), rounded, r, ctx.isa); });
+    const kernels::VectorKernels& k = kernels::vector_kernels(ctx.isa);
+    for_each_row(ctx, x.rows, [&](std::size_t r) { normalise_row(k, x.row(r), y.row(r), rounded, r); });
   }
 
   // x += add (times `scale` per column, as residual_add), then y = norm(x), in one pass over the
@@ -126,9 +128,10 @@ class LayerNorm {
                                   const Context& ctx, RoundedRows rounded = {}) const {
     require_residual_shape(x, add);
     check(x, y);
+    const kernels::VectorKernels& k = kernels::vector_kernels(ctx.isa);
     for_each_row(ctx, x.rows, [&](std::size_t r) {
-      kernels::residual_add_row(ctx.isa, x.row(r), add.row(r), scale, x.cols);
-      normalise_row(x.row(r), y.row(r), rounded, r, ctx.isa);
+      k.residual_add_row(x.row(r), add.row(r), scale, x.cols);
+      normalise_row(k, x.row(r), y.row(r), rounded, r);
     });
   }
 
@@ -137,9 +140,10 @@ class LayerNorm {
     require(x.cols == width() && y.cols == width() && y.rows == x.rows, "LayerNorm: input is ", x.rows, "x", x.cols,
             ", output ", y.rows, "x", y.cols, ", width ", width());
   }
-  void normalise_row(const float* in, float* out, RoundedRows rounded, std::size_t r, Isa isa) const {
-    kernels::layer_norm_row(isa, in, out, width(), gamma_.data(), beta_.data(), eps_);
-    round_row_into(out, width(), rounded, r);
+  void normalise_row(const kernels::VectorKernels& k, const float* in, float* out, RoundedRows rounded,
+                     std::size_t r) const {
+    k.layer_norm_row(in, out, width(), gamma_.data(), beta_.data(), eps_);
+    round_row_into(k, out, width(), rounded, r);
   }
 
   std::vector<float> gamma_;
@@ -149,22 +153,24 @@ class LayerNorm {
 
 // x = GELU(x), the exact (erf) form; `rounded` (optional): its bf16 copy (Linear::rounded_input).
 inline void gelu(MatrixRef x, const Context& ctx, RoundedRows rounded = {}) {
+  const kernels::VectorKernels& k = kernels::vector_kernels(ctx.isa);
   for_each_row(ctx, x.rows, [&](std::size_t r) {
-    kernels::gelu_row(ctx.isa, x.row(r), x.cols);
-    round_row_into(x.row(r), x.cols, rounded, r);
+    k.gelu_row(x.row(r), x.cols);
+    round_row_into(k, x.row(r), x.cols, rounded, r);
   });
 }
 
 // Each row of x = softmax(scale * row).
 inline void softmax_rows(MatrixRef x, float scale, const Context& ctx) {
-  for_each_row(ctx, x.rows, [&](std::size_t r) { kernels::softmax_row(ctx.isa, x.row(r), x.cols, scale); });
+  const kernels::VectorKernels& k = kernels::vector_kernels(ctx.isa);
+  for_each_row(ctx, x.rows, [&](std::size_t r) { k.softmax_row(x.row(r), x.cols, scale); });
 }
 
 // x += y, or x += scale * y with one scale per column (LayerScale) when scale is not nullptr.
 inline void residual_add(MatrixRef x, ConstMatrixRef y, const float* scale, const Context& ctx) {
   require_residual_shape(x, y);
-  for_each_row(ctx, x.rows,
-               [&](std::size_t r) { kernels::residual_add_row(ctx.isa, x.row(r), y.row(r), scale, x.cols); });
+  const kernels::VectorKernels& k = kernels::vector_kernels(ctx.isa);
+  for_each_row(ctx, x.rows, [&](std::size_t r) { k.residual_add_row(x.row(r), y.row(r), scale, x.cols); });
 }
 
 // Query rows per attention block, in microkernel tiles: one block's scores stay in L2 however
@@ -226,14 +232,14 @@ void for_each_query_block(std::size_t tokens, std::size_t row_block, Fn&& fn) {
 
 // One head in float32: out[:, head] = softmax(scale * Q K^T) V.
 inline void attention_head(ConstMatrixRef qkv, std::size_t h, const HeadColumns& c, float scale, MatrixRef out,
-                           AttentionWorkspace& ws, Isa isa) {
+                           AttentionWorkspace& ws, const kernels::VectorKernels& k) {
   const std::size_t tokens = qkv.rows;
   ws.keys[h].pack_transposed(qkv.block(0, tokens, c.k, c.width));
   ws.values[h].pack(qkv.block(0, tokens, c.v, c.width));
   for_each_query_block(tokens, ws.row_block, [&](std::size_t first, std::size_t rows) {
     const MatrixRef scores = ws.score_block(h, rows, tokens);
     gemm(qkv.block(first, rows, c.q, c.width), ws.keys[h], nullptr, scores);
-    for (std::size_t r = 0; r < rows; ++r) kernels::softmax_row(isa, scores.row(r), tokens, scale);
+    for (std::size_t r = 0; r < rows; ++r) k.softmax_row(scores.row(r), tokens, scale);
     gemm(scores, ws.values[h], nullptr, out.block(first, rows, c.q, c.width));
   });
 }
@@ -241,7 +247,8 @@ inline void attention_head(ConstMatrixRef qkv, std::size_t h, const HeadColumns&
 // The same in bf16-dot, from qkv rounded once (tokens rows of ld values); each block's
 // probabilities are rounded for the second product.
 inline void attention_head_bf16(const std::uint16_t* qkv, std::size_t ld, std::size_t tokens, std::size_t h,
-                                const HeadColumns& c, float scale, MatrixRef out, AttentionWorkspace& ws, Isa isa) {
+                                const HeadColumns& c, float scale, MatrixRef out, AttentionWorkspace& ws,
+                                const kernels::VectorKernels& k) {
   ws.keys[h].pack_transposed_bf16(qkv + c.k, ld, tokens, c.width);
   ws.values[h].pack_bf16(qkv + c.v, ld, tokens, c.width);
   const std::size_t p_stride = tokens + tokens % 2;
@@ -250,7 +257,7 @@ inline void attention_head_bf16(const std::uint16_t* qkv, std::size_t ld, std::s
     const MatrixRef scores = ws.score_block(h, rows, tokens);
     gemm_bf16_dot(qkv + first * ld + c.q, ld, rows, ws.keys[h], nullptr, scores);
     for (std::size_t r = 0; r < rows; ++r)
-      kernels::softmax_row_to_bf16(isa, scores.row(r), tokens, scale, p + r * p_stride);
+      k.softmax_row_to_bf16(scores.row(r), tokens, scale, p + r * p_stride);
     gemm_bf16_dot(p, p_stride, rows, ws.values[h], nullptr, out.block(first, rows, c.q, c.width));
   });
 }
@@ -271,18 +278,18 @@ inline void multi_head_attention(ConstMatrixRef qkv, std::size_t heads, float sc
           tokens, "x", width);
   require(ws.scores.size() >= heads && ws.max_tokens >= tokens, "attention: workspace holds ", ws.scores.size(),
           " heads of up to ", ws.max_tokens, " tokens, needs ", heads, " of ", tokens);
+  const kernels::VectorKernels& k = kernels::vector_kernels(ctx.isa);
   if (!ws.bf16_products) {
     return for_each_row(ctx, heads, [&](std::size_t h) {
-      detail::attention_head(qkv, h, detail::HeadColumns(h, width, head_dim), scale, out, ws, ctx.isa);
+      detail::attention_head(qkv, h, detail::HeadColumns(h, width, head_dim), scale, out, ws, k);
     });
   }
   const std::size_t ld = qkv.cols;
   require(ws.qkv_bf16.size() >= tokens * ld, "attention: workspace holds no bf16 copy of ", tokens, " tokens");
   std::uint16_t* qkv_bf16 = ws.qkv_bf16.data();
-  for_each_row(ctx, tokens, [&](std::size_t r) { kernels::round_row_to_bf16(qkv.row(r), ld, qkv_bf16 + r * ld); });
+  for_each_row(ctx, tokens, [&](std::size_t r) { k.round_row_to_bf16(qkv.row(r), ld, qkv_bf16 + r * ld); });
   for_each_row(ctx, heads, [&](std::size_t h) {
-    detail::attention_head_bf16(qkv_bf16, ld, tokens, h, detail::HeadColumns(h, width, head_dim), scale, out, ws,
-                                ctx.isa);
+    detail::attention_head_bf16(qkv_bf16, ld, tokens, h, detail::HeadColumns(h, width, head_dim), scale, out, ws, k);
   });
 }
 

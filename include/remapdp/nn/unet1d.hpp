@@ -32,6 +32,7 @@
 #include "remapdp/io/weights.hpp"
 #include "remapdp/nn/kernels/conv1d.hpp"
 #include "remapdp/nn/kernels/conv1d_groupnorm_mish.hpp"
+#include "remapdp/nn/kernels/conv1d_phase_times.hpp"
 
 namespace remapdp::nn {
 

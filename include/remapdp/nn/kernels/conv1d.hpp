@@ -10,8 +10,6 @@
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
-#include <map>
-#include <string>
 #include <vector>
 
 #include "remapdp/core/aligned_buffer.hpp"
@@ -62,24 +60,25 @@ class PackedConv1d {
 
   // `length` is the input length the convolution will mostly run on: it sets how many blocks are
   // interleaved (any length runs, the planned one fastest). `pool` (optional) packs the groups in
-  // parallel; `layout` applies to kBF16Dot.
+  // parallel; `layout` applies to kBF16Dot; `isa` sets the packing and which layouts run.
 
   // PyTorch Conv1d weight (out, in, K) row-major and bias (out); kind kSame or kDownsample.
   static PackedConv1d conv(const float* weight, const float* bias, int out_channels, int in_channels, int kernel,
                            Conv1dKind kind, WeightFormat format, int length, ThreadPool* pool = nullptr,
-                           Bf16Layout layout = Bf16Layout::kCompact) {
+                           Bf16Layout layout = Bf16Layout::kCompact, Isa isa = cpu_features().best_isa()) {
     require(kind != Conv1dKind::kUpsample, "PackedConv1d::conv: use conv_transpose for upsampling");
     require(kind == Conv1dKind::kSame ? (kernel == 1 || kernel == 3 || kernel == 5) : kernel == 3,
             "PackedConv1d: kernel size ", kernel, " is not supported (same: 1, 3 or 5; downsample: 3)");
-    PackedConv1d c(kind, out_channels, in_channels, kernel, format, length, layout);
+    PackedConv1d c(kind, out_channels, in_channels, kernel, format, length, layout, isa);
     c.pack(weight, bias, pool, [&](int o, int i, int k) { return (std::size_t(o) * in_channels + i) * kernel + k; });
     return c;
   }
   // PyTorch Linear weight (out, in), rows `row_stride` apart (0: in), and bias: a kernel-1 convolution.
   static PackedConv1d linear(const float* weight, const float* bias, int out_features, int in_features,
                              WeightFormat format, int length, std::size_t row_stride = 0,
-                             ThreadPool* pool = nullptr, Bf16Layout layout = Bf16Layout::kCompact) {
-    PackedConv1d c(Conv1dKind::kSame, out_features, in_features, 1, format, length, layout);
+                             ThreadPool* pool = nullptr, Bf16Layout layout = Bf16Layout::kCompact,
+                             Isa isa = cpu_features().best_isa()) {
+    PackedConv1d c(Conv1dKind::kSame, out_features, in_features, 1, format, length, layout, isa);
     const std::size_t stride = row_stride ? row_stride : std::size_t(in_features);
     c.pack(weight, bias, pool, [&](int o, int i, int) { return std::size_t(o) * stride + i; });
     return c;
@@ -87,13 +86,15 @@ class PackedConv1d {
   // PyTorch ConvTranspose1d(kernel 4, stride 2, padding 1) weight (in, out, 4) and bias (out).
   static PackedConv1d conv_transpose(const float* weight, const float* bias, int in_channels, int out_channels,
                                      WeightFormat format, int length, ThreadPool* pool = nullptr,
-                                     Bf16Layout layout = Bf16Layout::kCompact) {
-    PackedConv1d c(Conv1dKind::kUpsample, out_channels, in_channels, 4, format, length, layout);
+                                     Bf16Layout layout = Bf16Layout::kCompact, Isa isa = cpu_features().best_isa()) {
+    PackedConv1d c(Conv1dKind::kUpsample, out_channels, in_channels, 4, format, length, layout, isa);
     c.pack(weight, bias, pool, [&](int o, int i, int k) { return (std::size_t(i) * out_channels + o) * 4 + k; });
     return c;
   }
 
   Conv1dKind kind() const { return kind_; }
+  // The ISA the weights were packed for.
+  Isa isa() const { return isa_; }
   int in_channels() const { return in_; }
   int out_channels() const { return out_; }
   int kernel() const { return kernel_; }
@@ -127,10 +128,10 @@ class PackedConv1d {
   const float* bias() const { return bias_.data(); }
 
  private:
-  PackedConv1d(Conv1dKind kind, int out, int in, int kernel, WeightFormat format, int length, Bf16Layout layout)
-      : kind_(kind), out_(out), in_(in), kernel_(kernel), format_(format) {
+  PackedConv1d(Conv1dKind kind, int out, int in, int kernel, WeightFormat format, int length, Bf16Layout layout,
+               Isa isa)
+      : kind_(kind), isa_(isa), out_(out), in_(in), kernel_(kernel), format_(format) {
     require(out >= 1 && in >= 1, "PackedConv1d: channel counts must be positive, got ", out, " x ", in);
-    const Isa isa = cpu_features().best_isa();
     require(weight_format_supported(format, isa), "PackedConv1d: weight format ", weight_format_name(format),
             " needs AVX512-BF16, which this machine lacks");
     require(length >= 1, "PackedConv1d: planned length must be positive, got ", length);
@@ -138,7 +139,7 @@ class PackedConv1d {
     interleave_ = std::min(per_call, blocks());
     while (interleave_ & (interleave_ - 1)) interleave_ &= interleave_ - 1;  // a power of two
     coded_ = layout == Bf16Layout::kCompact && format == WeightFormat::kBF16Dot &&
-             conv1d_detail::codable_group(interleave_) && cpu_features().avx512_vbmi2;
+             conv1d_detail::codable_group(interleave_) && runs_avx512_vbmi2(isa);
   }
 
   bool is_bf16() const { return format_ != WeightFormat::kF32; }
@@ -210,6 +211,7 @@ class PackedConv1d {
   }
 
   Conv1dKind kind_ = Conv1dKind::kSame;
+  Isa isa_ = Isa::kScalar;
   int out_ = 0, in_ = 0, kernel_ = 1, interleave_ = 1;
   WeightFormat format_ = WeightFormat::kF32;
   bool coded_ = false;
@@ -324,35 +326,13 @@ inline int first_input(const PackedConv1d& conv, int first) {
 
 }  // namespace conv1d_detail
 
-// What the conv1d calls on a workspace spent, when it is asked to time them (benchmarks): each
-// convolution from its dispatch to its join, its threads' epilogues included, in all and by the
-// input length it ran at (a U-Net level: how fast each level streams its weights). Two clock reads
-// per call more, on the caller's thread; a length's first call allocates its entry.
-struct Conv1dPhaseTimes {
-  struct Share {
-    double seconds = 0;
-    double weight_bytes = 0;
-    std::size_t calls = 0;
-  };
-  std::map<int, Share> by_length;
+// Told the time of each conv1d call on a workspace that is asked to time them (benchmarks:
+// Conv1dPhaseTimes in conv1d_phase_times.hpp). Two clock reads per call more, on the caller's thread.
+struct Conv1dCallTimer {
+  virtual void add(int length, std::size_t weight_bytes, double seconds) = 0;
 
-  void add(int length, std::size_t weight_bytes, double seconds) {
-    Share& share = by_length[length];
-    share.seconds += seconds;
-    share.weight_bytes += double(weight_bytes);
-    ++share.calls;
-  }
-  // All lengths together.
-  double convolve_seconds() const {
-    double seconds = 0;
-    for (const auto& entry : by_length) seconds += entry.second.seconds;
-    return seconds;
-  }
-  std::size_t calls() const {
-    std::size_t calls = 0;
-    for (const auto& entry : by_length) calls += entry.second.calls;
-    return calls;
-  }
+ protected:
+  ~Conv1dCallTimer() = default;
 };
 
 namespace conv1d_detail {
@@ -372,9 +352,9 @@ inline void write_float_rows(const float* x, std::size_t x_channels, int length,
 // of a 2048-channel call.
 inline void write_pair_rows(const float* x, std::size_t x_channels, int length, std::size_t first, std::size_t end,
                             std::size_t at, int pad, std::size_t stride, std::size_t pairs, std::uint16_t* staging,
-                            std::uint32_t* rows) {
+                            std::uint32_t* rows, const kernels::GemmKernels& rounding) {
   for (int l = 0; l < length; ++l) {
-    kernels::round_row_to_bf16(x + std::size_t(l) * x_channels + first, end - first,
+    rounding.round_row_to_bf16(x + std::size_t(l) * x_channels + first, end - first,
                                staging + std::size_t(l) * 2 * pairs + at + first);
   }
   for (std::size_t j = (at + first) / 2; j < (at + end + 1) / 2; ++j) {
@@ -412,7 +392,7 @@ class Conv1dRows {
     require((at + first) % 2 == 0 && ((end - first) % 2 == 0 || at + end == channels_),
             "Conv1dRows: bf16 channel pairs are written whole, from an even channel");
     conv1d_detail::write_pair_rows(x, x_channels, length_, first, end, at, pad_, stride(), (channels_ + 1) / 2,
-                                   staging_, pair_rows_);
+                                   staging_, pair_rows_, *rounding_);
   }
 
   // Row 0 as a convolution padded by `padding` <= pad() reads it: from its first padding column.
@@ -426,6 +406,7 @@ class Conv1dRows {
   float* float_rows_ = nullptr;
   std::uint32_t* pair_rows_ = nullptr;
   std::uint16_t* staging_ = nullptr;  // the rounded input, [length][2 pairs]
+  const kernels::GemmKernels* rounding_ = nullptr;  // rounds it, by the convolution's ISA
 };
 
 // Scratch of conv1d calls: the rows of the input they read, sized by reserve() for every
@@ -433,8 +414,8 @@ class Conv1dRows {
 class Conv1dWorkspace {
  public:
   // The following calls add their phases to `times` (nullptr, the default: not timed).
-  void time_phases(Conv1dPhaseTimes* times) { phase_times_ = times; }
-  Conv1dPhaseTimes* phase_times() const { return phase_times_; }
+  void time_phases(Conv1dCallTimer* times) { phase_times_ = times; }
+  Conv1dCallTimer* phase_times() const { return phase_times_; }
 
   void reserve(const PackedConv1d& conv, int length) {
     const Sizes sizes = sizes_for(conv, length);
@@ -459,6 +440,7 @@ class Conv1dWorkspace {
     if (pairs) {
       rows_.pair_rows_ = pairs_.data();
       rows_.staging_ = staging_.data();
+      rows_.rounding_ = &kernels::gemm_kernels(conv.isa());
     } else {
       rows_.float_rows_ = padded_.data();
     }
@@ -483,7 +465,7 @@ class Conv1dWorkspace {
   AlignedBuffer<std::uint32_t> pairs_;
   AlignedBuffer<std::uint16_t> staging_;
   Conv1dRows rows_;
-  Conv1dPhaseTimes* phase_times_ = nullptr;
+  Conv1dCallTimer* phase_times_ = nullptr;
 };
 
 namespace conv1d_detail {
@@ -588,7 +570,7 @@ void conv1d(const PackedConv1d& conv, const Conv1dWorkspace& input, float* y, Th
   const std::size_t fused_unit = epilogue_unit(conv, align, std::size_t(pool.size()));
   const std::size_t unit = fused_unit != 0 ? fused_unit : 1;
   using Clock = std::chrono::steady_clock;
-  Conv1dPhaseTimes* times = input.phase_times();
+  Conv1dCallTimer* times = input.phase_times();
   const Clock::time_point dispatch = times != nullptr ? Clock::now() : Clock::time_point{};
   // Threads get whole units of groups; a microkernel call runs up to `group` blocks of one group
   // side by side.

@@ -119,6 +119,27 @@ inline void scale_shift_mish_scalar(float* x, std::size_t rows, std::size_t stri
   }
 }
 
+// A scale-shift-Mish kernel and the multiple of channels it runs on.
+struct ScaleShiftMishKernel {
+  std::size_t lanes;
+  void (*run)(float* x, std::size_t rows, std::size_t stride, std::size_t width, const float* scale,
+              const float* shift);
+};
+
+// The kernels an ISA may use, widest first, the last the scalar one (lanes 1): a range too
+// narrow for an ISA's vectors takes the next.
+inline const ScaleShiftMishKernel* scale_shift_mish_kernels(Isa isa) {
+  static constexpr ScaleShiftMishKernel scalar[] = {{1, &scale_shift_mish_scalar}};
+#if defined(REMAPDP_X86)
+  static constexpr ScaleShiftMishKernel avx2[] = {{8, &scale_shift_mish_avx2}, scalar[0]};
+  static constexpr ScaleShiftMishKernel avx512[] = {{16, &scale_shift_mish_avx512}, avx2[0], scalar[0]};
+  if (isa == Isa::kAvx512) return avx512;
+  if (isa == Isa::kAvx2) return avx2;
+#endif
+  (void)isa;
+  return scalar;
+}
+
 }  // namespace conv1d_detail
 
 // Mish in place over n values (the cond encoder's Mish; not on the per-step path).
@@ -152,18 +173,10 @@ inline void group_norm_mish(float* x, std::size_t length, std::size_t channels, 
       shift[c] = beta[c] - scale[c] * float(mean);
     }
   }
-  using namespace conv1d_detail;
   const std::size_t n = end - first;
-#if defined(REMAPDP_X86)
-  if (isa == Isa::kAvx512 && channels % 16 == 0 && n % 16 == 0) {
-    return scale_shift_mish_avx512(x + first, length, channels, n, scale + first, shift + first);
-  }
-  if (isa != Isa::kScalar && channels % 8 == 0 && n % 8 == 0) {
-    return scale_shift_mish_avx2(x + first, length, channels, n, scale + first, shift + first);
-  }
-#endif
-  (void)isa;
-  scale_shift_mish_scalar(x + first, length, channels, n, scale + first, shift + first);
+  const conv1d_detail::ScaleShiftMishKernel* kernel = conv1d_detail::scale_shift_mish_kernels(isa);
+  while (channels % kernel->lanes != 0 || n % kernel->lanes != 0) ++kernel;
+  kernel->run(x + first, length, channels, n, scale + first, shift + first);
 }
 
 // The same over every channel.

@@ -34,18 +34,16 @@ namespace detail {
 template <typename T>
 void gemm_tiles(const T* a, std::size_t lda, std::size_t m, const PackedMatrix& b, const float* bias, MatrixRef c,
                 ThreadPool* pool, bool accumulate) {
-  const kernels::TileShape tile = kernels::tile_shape(b.isa());
+  const kernels::GemmKernels& kernels = b.kernels();
+  const kernels::TileShape tile = kernels.tile;
   const std::size_t mr = static_cast<std::size_t>(tile.mr);
   const std::size_t nr = b.nr();
   const std::size_t row_tiles = (m + mr - 1) / mr;
   const int tail_rows = static_cast<int>(m - (row_tiles - 1) * mr);
-  auto pick = [&](int rows) {
-    switch (b.format()) {
-      case WeightFormat::kBF16Dot: return kernels::select_bf16_dot_microkernel(rows);
-      case WeightFormat::kBF16: return kernels::select_microkernel<std::uint16_t>(b.isa(), rows);
-      default: return kernels::select_microkernel<float>(b.isa(), rows);
-    }
-  };
+  const kernels::Microkernel* by_rows = b.format() == WeightFormat::kBF16Dot ? kernels.bf16_dot
+                                        : b.format() == WeightFormat::kBF16  ? kernels.bf16
+                                                                              : kernels.f32;
+  auto pick = [&](int rows) { return by_rows[rows - 1]; };
   const kernels::Microkernel full = pick(tile.mr);
   const kernels::Microkernel tail = pick(tail_rows);
   const std::size_t depth = b.padded_k();
@@ -118,7 +116,7 @@ inline void gemm_rounding_a(ConstMatrixRef a, const PackedMatrix& b, const float
   const std::size_t depth = b.padded_k();
   rounded.resize(a.rows * depth);
   auto round_rows = [&](std::size_t begin, std::size_t end) {
-    for (std::size_t r = begin; r < end; ++r) kernels::round_row_to_bf16(a.row(r), a.cols, rounded.data() + r * depth);
+    for (std::size_t r = begin; r < end; ++r) b.kernels().round_row_to_bf16(a.row(r), a.cols, rounded.data() + r * depth);
   };
   if (pool != nullptr && pool->size() > 1) pool->parallel_for(a.rows, round_rows);
   else round_rows(0, a.rows);

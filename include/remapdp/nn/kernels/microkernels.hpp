@@ -354,42 +354,74 @@ constexpr std::array<Microkernel, sizeof...(Rows)> avx2_table(std::index_sequenc
 REMAPDP_X86_KERNELS_END
 #endif  // REMAPDP_X86
 
-// The microkernel of `isa` for tiles of m rows (1 <= m <= MR); B packed as BType.
-template <typename BType>
-Microkernel select_microkernel(Isa isa, int m) {
-#ifdef REMAPDP_X86
-  if (isa == Isa::kAvx512) {
-    static constexpr auto table = avx512_table<BType>(std::make_index_sequence<14>());
-    return table[static_cast<std::size_t>(m - 1)];
-  }
-  if (isa == Isa::kAvx2) {
-    static constexpr auto table = avx2_table<BType>(std::make_index_sequence<6>());
-    return table[static_cast<std::size_t>(m - 1)];
-  }
-#endif
-  (void)m;
-  (void)isa;
-  return &microkernel_scalar<BType>;
-}
-
 // dst[0:n] = src[0:n] rounded to bfloat16 (to nearest even), then a zero if n is odd (even pairs).
-inline void round_row_to_bf16(const float* src, std::size_t n, std::uint16_t* dst) {
-#ifdef REMAPDP_X86
-  if (cpu_features().avx512_bf16) return round_row_to_bf16_avx512(src, n, dst);
-#endif
+inline void round_row_to_bf16_scalar(const float* src, std::size_t n, std::uint16_t* dst) {
   for (std::size_t i = 0; i < n; ++i) dst[i] = float_to_bf16(src[i]);
   if (n % 2 != 0) dst[n] = 0;
 }
 
-// The bf16-dot microkernel for tiles of m rows (1 <= m <= 14); AVX512-BF16 only.
-inline Microkernel select_bf16_dot_microkernel(int m) {
+template <typename BType, std::size_t... Rows>
+constexpr std::array<Microkernel, sizeof...(Rows)> scalar_table(std::index_sequence<Rows...>) {
+  return {(static_cast<void>(Rows), Microkernel{&microkernel_scalar<BType>})...};
+}
+
+// The GEMM kernels of one ISA, picked once from it: the microkernel of each B format by tile rows
+// (index m - 1, 1 <= m <= tile.mr), and the rounding of A's rows for bf16-dot B.
+struct GemmKernels {
+  TileShape tile;
+  const Microkernel* f32;
+  const Microkernel* bf16;
+  const Microkernel* bf16_dot;  // nullptr where AVX512-BF16 does not run
+  void (*round_row_to_bf16)(const float* src, std::size_t n, std::uint16_t* dst);
+
+  template <typename BType>
+  Microkernel microkernel(int m) const {
+    return (std::is_same_v<BType, float> ? f32 : bf16)[m - 1];
+  }
+};
+
+inline const GemmKernels& gemm_kernels(Isa isa) {
+  static constexpr auto scalar_f32 = scalar_table<float>(std::make_index_sequence<tile_shape(Isa::kScalar).mr>());
+  static constexpr auto scalar_bf16 =
+      scalar_table<std::uint16_t>(std::make_index_sequence<tile_shape(Isa::kScalar).mr>());
+  static const GemmKernels scalar{tile_shape(Isa::kScalar), scalar_f32.data(), scalar_bf16.data(), nullptr,
+                                  &round_row_to_bf16_scalar};
 #ifdef REMAPDP_X86
-  static constexpr auto table = avx512_bf16_dot_table(std::make_index_sequence<14>());
-  return table[static_cast<std::size_t>(m - 1)];
-#else
-  (void)m;
-  return nullptr;
+  static constexpr auto avx2_f32 = avx2_table<float>(std::make_index_sequence<tile_shape(Isa::kAvx2).mr>());
+  static constexpr auto avx2_bf16 = avx2_table<std::uint16_t>(std::make_index_sequence<tile_shape(Isa::kAvx2).mr>());
+  static const GemmKernels avx2{tile_shape(Isa::kAvx2), avx2_f32.data(), avx2_bf16.data(), nullptr,
+                                &round_row_to_bf16_scalar};
+  constexpr std::size_t kAvx512Rows = tile_shape(Isa::kAvx512).mr;
+  static constexpr auto avx512_f32 = avx512_table<float>(std::make_index_sequence<kAvx512Rows>());
+  static constexpr auto avx512_bf16 = avx512_table<std::uint16_t>(std::make_index_sequence<kAvx512Rows>());
+  static constexpr auto avx512_dot = avx512_bf16_dot_table(std::make_index_sequence<kAvx512Rows>());
+  static const bool dot = runs_avx512_bf16(Isa::kAvx512);
+  static const GemmKernels avx512{tile_shape(Isa::kAvx512), avx512_f32.data(), avx512_bf16.data(),
+                                  dot ? avx512_dot.data() : nullptr,
+                                  dot ? &round_row_to_bf16_avx512 : &round_row_to_bf16_scalar};
+  if (isa == Isa::kAvx512) return avx512;
+  if (isa == Isa::kAvx2) return avx2;
 #endif
+  (void)isa;
+  return scalar;
+}
+
+// The microkernel of `isa` for tiles of m rows (1 <= m <= MR); B packed as BType.
+template <typename BType>
+Microkernel select_microkernel(Isa isa, int m) {
+  return gemm_kernels(isa).microkernel<BType>(m);
+}
+
+// The bf16-dot microkernel for tiles of m rows (1 <= m <= 14); AVX512-BF16 only (else nullptr).
+inline Microkernel select_bf16_dot_microkernel(int m) {
+  const Microkernel* dot = gemm_kernels(Isa::kAvx512).bf16_dot;
+  return dot != nullptr ? dot[m - 1] : nullptr;
+}
+
+// round_row_to_bf16_scalar by `isa`'s kernel (AVX512-BF16's where it runs: denormals flush to zero).
+inline void round_row_to_bf16(const float* src, std::size_t n, std::uint16_t* dst,
+                              Isa isa = cpu_features().best_isa()) {
+  gemm_kernels(isa).round_row_to_bf16(src, n, dst);
 }
 
 }  // namespace remapdp::nn::kernels

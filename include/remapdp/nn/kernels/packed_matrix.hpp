@@ -25,14 +25,15 @@ namespace remapdp::nn {
 
 // Whether this machine runs GEMMs with weights of `format` packed for `isa`.
 inline bool weight_format_supported(WeightFormat format, Isa isa) {
-  return format != WeightFormat::kBF16Dot || (isa == Isa::kAvx512 && cpu_features().avx512_bf16);
+  return format != WeightFormat::kBF16Dot || (isa == Isa::kAvx512 && runs_avx512_bf16(isa));
 }
 
 class PackedMatrix {
  public:
   PackedMatrix() : PackedMatrix(cpu_features().best_isa(), WeightFormat::kF32) {}
   PackedMatrix(Isa isa, WeightFormat format)
-      : isa_(isa), format_(format), nr_(static_cast<std::size_t>(kernels::tile_shape(isa).nr)) {
+      : isa_(isa), format_(format), kernels_(&kernels::gemm_kernels(isa)),
+        nr_(static_cast<std::size_t>(kernels_->tile.nr)) {
     require(weight_format_supported(format, isa), "PackedMatrix: weight format ", weight_format_name(format),
             " needs AVX512-BF16 and the avx512 ISA; this is ", isa_name(isa),
             cpu_features().avx512_bf16 ? "" : " without AVX512-BF16");
@@ -125,6 +126,8 @@ class PackedMatrix {
   // K as stored: rounded up to even for kBF16Dot (the pad row is zero).
   std::size_t padded_k() const { return format_ == WeightFormat::kBF16Dot ? (k_ + 1) / 2 * 2 : k_; }
   Isa isa() const { return isa_; }
+  // The microkernels of isa(), picked at construction.
+  const kernels::GemmKernels& kernels() const { return *kernels_; }
   WeightFormat format() const { return format_; }
   // Panel p from row kk on: float* or std::uint16_t* by format().
   // kk is even for kBF16Dot.
@@ -157,6 +160,7 @@ class PackedMatrix {
 
   Isa isa_;
   WeightFormat format_;
+  const kernels::GemmKernels* kernels_;
   std::size_t nr_;
   std::size_t k_ = 0;
   std::size_t n_ = 0;

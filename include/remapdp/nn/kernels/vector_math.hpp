@@ -376,51 +376,64 @@ REMAPDP_X86_KERNELS_END
 
 // ---- dispatch ------------------------------------------------------------------------------
 
-inline void softmax_row(Isa isa, float* x, std::size_t n, float scale) {
+// softmax_row then round_row_to_bf16, for the ISAs without a fused kernel.
+template <void (*Softmax)(float*, std::size_t, float), void (*Round)(const float*, std::size_t, std::uint16_t*)>
+void softmax_then_round(float* x, std::size_t n, float scale, std::uint16_t* dst) {
+  Softmax(x, n, scale);
+  Round(x, n, dst);
+}
+
+// The row kernels of one ISA, picked once from it.
+struct VectorKernels {
+  void (*softmax_row)(float* x, std::size_t n, float scale);
+  void (*softmax_row_to_bf16)(float* x, std::size_t n, float scale, std::uint16_t* dst);
+  void (*gelu_row)(float* x, std::size_t n);
+  void (*layer_norm_row)(const float* x, float* y, std::size_t n, const float* gamma, const float* beta, float eps);
+  void (*residual_add_row)(float* x, const float* y, const float* scale, std::size_t n);
+  void (*round_row_to_bf16)(const float* src, std::size_t n, std::uint16_t* dst);
+};
+
+inline const VectorKernels& vector_kernels(Isa isa) {
+  static const VectorKernels scalar{&softmax_row_scalar,        &softmax_then_round<&softmax_row_scalar,
+                                                                                    &round_row_to_bf16_scalar>,
+                                    &gelu_row_scalar,           &layer_norm_row_scalar,
+                                    &residual_add_row_scalar,   &round_row_to_bf16_scalar};
 #ifdef REMAPDP_X86
-  if (isa == Isa::kAvx512) return softmax_row_avx512(x, n, scale);
-  if (isa == Isa::kAvx2) return softmax_row_avx2(x, n, scale);
+  static const VectorKernels avx2{&softmax_row_avx2,      &softmax_then_round<&softmax_row_avx2, &round_row_to_bf16_scalar>,
+                                  &gelu_row_avx2,         &layer_norm_row_avx2,
+                                  &residual_add_row_avx2, &round_row_to_bf16_scalar};
+  static const bool bf16 = runs_avx512_bf16(Isa::kAvx512);
+  static const VectorKernels avx512{
+      &softmax_row_avx512,
+      bf16 ? &softmax_row_to_bf16_avx512 : &softmax_then_round<&softmax_row_avx512, &round_row_to_bf16_scalar>,
+      &gelu_row_avx512,
+      &layer_norm_row_avx512,
+      &residual_add_row_avx512,
+      bf16 ? &round_row_to_bf16_avx512 : &round_row_to_bf16_scalar};
+  if (isa == Isa::kAvx512) return avx512;
+  if (isa == Isa::kAvx2) return avx2;
 #endif
   (void)isa;
-  softmax_row_scalar(x, n, scale);
+  return scalar;
 }
+
+inline void softmax_row(Isa isa, float* x, std::size_t n, float scale) { vector_kernels(isa).softmax_row(x, n, scale); }
 
 // softmax_row, then the probabilities rounded to bf16 into dst (round_row_to_bf16's layout: a
 // zero completes an odd last pair). x is scratch: what it holds afterwards is unspecified.
 inline void softmax_row_to_bf16(Isa isa, float* x, std::size_t n, float scale, std::uint16_t* dst) {
-#ifdef REMAPDP_X86
-  if (isa == Isa::kAvx512 && cpu_features().avx512_bf16) return softmax_row_to_bf16_avx512(x, n, scale, dst);
-#endif
-  softmax_row(isa, x, n, scale);
-  round_row_to_bf16(x, n, dst);
+  vector_kernels(isa).softmax_row_to_bf16(x, n, scale, dst);
 }
 
-inline void gelu_row(Isa isa, float* x, std::size_t n) {
-#ifdef REMAPDP_X86
-  if (isa == Isa::kAvx512) return gelu_row_avx512(x, n);
-  if (isa == Isa::kAvx2) return gelu_row_avx2(x, n);
-#endif
-  (void)isa;
-  gelu_row_scalar(x, n);
-}
+inline void gelu_row(Isa isa, float* x, std::size_t n) { vector_kernels(isa).gelu_row(x, n); }
 
 inline void layer_norm_row(Isa isa, const float* x, float* y, std::size_t n, const float* gamma, const float* beta,
                            float eps) {
-#ifdef REMAPDP_X86
-  if (isa == Isa::kAvx512) return layer_norm_row_avx512(x, y, n, gamma, beta, eps);
-  if (isa == Isa::kAvx2) return layer_norm_row_avx2(x, y, n, gamma, beta, eps);
-#endif
-  (void)isa;
-  layer_norm_row_scalar(x, y, n, gamma, beta, eps);
+  vector_kernels(isa).layer_norm_row(x, y, n, gamma, beta, eps);
 }
 
 inline void residual_add_row(Isa isa, float* x, const float* y, const float* scale, std::size_t n) {
-#ifdef REMAPDP_X86
-  if (isa == Isa::kAvx512) return residual_add_row_avx512(x, y, scale, n);
-  if (isa == Isa::kAvx2) return residual_add_row_avx2(x, y, scale, n);
-#endif
-  (void)isa;
-  residual_add_row_scalar(x, y, scale, n);
+  vector_kernels(isa).residual_add_row(x, y, scale, n);
 }
 
 }  // namespace remapdp::nn::kernels
