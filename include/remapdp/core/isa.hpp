@@ -1,8 +1,9 @@
 // The one run-time SIMD dispatch convention of the SDK.
 //
 // The SDK is built without -march: every SIMD kernel is a function with its own target attribute
-// (REMAPDP_TARGET_*, below), and each kernel family picks its functions once, from an Isa, into a
-// table of function pointers (nn/kernels/*_table, geometry/kernels/*). The Isa is chosen by the
+// (REMAPDP_TARGET_*, below). The nn kernel families pick their functions once, from an Isa, into
+// tables of function pointers (gemm_kernels, vector_kernels, scale_shift_mish_kernels); the
+// geometry kernels branch on the Isa they are given. The Isa is chosen by the
 // caller (nn::Context, nn::PackingOptions, PackedConv1d, the geometry calls), by default
 // cpu_features().best_isa(). REMAPDP_ISA=scalar|avx2|avx512 caps what cpu_features() reports,
 // every feature bit included, so that under REMAPDP_ISA=avx2 no AVX-512 instruction runs.
