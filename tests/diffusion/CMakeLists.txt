@@ -1,14 +1,9 @@
-# Action head: conv1d kernels, the ConditionalUnet1D, the DDPM/DDIM schedulers and the sampler.
+# Action head: the ConditionalUnet1D, the DDPM/DDIM schedulers and the sampler.
 set(here ${CMAKE_CURRENT_SOURCE_DIR})
 
 # The area's tests build as one program: see remapdp_add_test_program. test_unet1d.cpp's counting
 # operator new serves the whole program.
 remapdp_add_test_program(diffusion_tests)
-
-remapdp_add_python_step(diffusion_conv1d_goldens SCRIPT ${here}/make_conv1d_goldens.py ARGS conv1d
-                        FIXTURE conv1d_goldens)
-remapdp_add_test(test_conv1d SOURCES test_conv1d.cpp PROGRAM diffusion_tests GTEST_FILTER Conv1d.*
-                 FIXTURES conv1d_goldens)
 
 remapdp_add_python_step(diffusion_scheduler_goldens SCRIPT ${here}/make_scheduler_goldens.py ARGS scheduler
                         FIXTURE scheduler_goldens)

@@ -10,8 +10,6 @@ remapdp_add_test(geometry_fusion SOURCES test_fusion.cpp PROGRAM geometry_tests 
 remapdp_add_test(geometry_reprojection SOURCES test_reprojection.cpp PROGRAM geometry_tests
                  GTEST_FILTER Reprojection.*)
 remapdp_add_test(geometry_scene SOURCES test_scene.cpp PROGRAM geometry_tests GTEST_FILTER RenderRgbd.* Scene.*)
-remapdp_add_test(geometry_rig_episode_json SOURCES test_rig_episode_json.cpp PROGRAM geometry_tests
-                 GTEST_FILTER RigJson.* EpisodeFiles.*)
 remapdp_add_test(geometry_voxel_grid SOURCES test_voxel_grid.cpp PROGRAM geometry_tests
                  GTEST_FILTER VoxelGrid.* Clouds/VoxelGridVsOpen3d.* FIXTURES geometry_goldens)
 remapdp_add_test(geometry_cli SOURCES test_cli_reproject.cpp PROGRAM geometry_tests GTEST_FILTER Cli.*

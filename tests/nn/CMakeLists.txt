@@ -1,4 +1,4 @@
-# nn: GEMM kernels, layers, the three transformers and the observation encoder.
+# nn: GEMM and conv1d kernels, layers, the three transformers and the observation encoder.
 set(nn_scripts ${CMAKE_CURRENT_SOURCE_DIR})
 
 # The area's tests build as one program: see remapdp_add_test_program. test_encoder.cpp's operator
@@ -6,6 +6,10 @@ set(nn_scripts ${CMAKE_CURRENT_SOURCE_DIR})
 remapdp_add_test_program(nn_tests)
 remapdp_add_test(nn_tensor SOURCES test_tensor.cpp PROGRAM nn_tests GTEST_FILTER Tensor.*)
 remapdp_add_test(nn_gemm SOURCES test_gemm.cpp PROGRAM nn_tests GTEST_FILTER Gemm.* Microkernel.*)
+
+remapdp_add_python_step(nn_conv1d_goldens SCRIPT ${nn_scripts}/make_conv1d_goldens.py ARGS conv1d
+                        FIXTURE conv1d_goldens)
+remapdp_add_test(nn_conv1d SOURCES test_conv1d.cpp PROGRAM nn_tests GTEST_FILTER Conv1d.* FIXTURES conv1d_goldens)
 
 remapdp_add_python_step(nn_layer_goldens SCRIPT ${nn_scripts}/make_layer_goldens.py
   ARGS ${REMAPDP_TEST_DATA}/nn_layers FIXTURE nn_layer_goldens)

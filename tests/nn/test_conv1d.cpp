@@ -19,20 +19,20 @@
 namespace remapdp::nn {
 namespace {
 
-std::string golden(const std::string& name) {
+std::string conv1d_golden(const std::string& name) {
   return test::test_data("conv1d/" + name + ".npy");
 }
 
-struct Case {
+struct Conv1dCase {
   Conv1dKind kind;
   int in, out, kernel, length;
   std::vector<float> weight, bias, x;
 };
 
-Case random_case(Conv1dKind kind, int in, int out, int kernel, int length, unsigned seed) {
+Conv1dCase random_case(Conv1dKind kind, int in, int out, int kernel, int length, unsigned seed) {
   std::mt19937 rng(seed);
   std::normal_distribution<float> normal;
-  Case c{kind, in, out, kernel, length, {}, {}, {}};
+  Conv1dCase c{kind, in, out, kernel, length, {}, {}, {}};
   c.weight.resize(std::size_t(in) * out * kernel);
   c.bias.resize(std::size_t(out));
   c.x.resize(std::size_t(in) * length);
@@ -42,7 +42,7 @@ Case random_case(Conv1dKind kind, int in, int out, int kernel, int length, unsig
   return c;
 }
 
-PackedConv1d pack(const Case& c, WeightFormat format, ThreadPool* pool = nullptr,
+PackedConv1d pack(const Conv1dCase& c, WeightFormat format, ThreadPool* pool = nullptr,
                   Bf16Layout layout = Bf16Layout::kCompact) {
   if (c.kind == Conv1dKind::kUpsample) {
     return PackedConv1d::conv_transpose(c.weight.data(), c.bias.data(), c.in, c.out, format, c.length, pool, layout);
@@ -51,7 +51,7 @@ PackedConv1d pack(const Case& c, WeightFormat format, ThreadPool* pool = nullptr
                             layout);
 }
 
-std::vector<float> run(const PackedConv1d& conv, const Case& c, int threads, Isa isa = cpu_features().best_isa()) {
+std::vector<float> run(const PackedConv1d& conv, const Conv1dCase& c, int threads, Isa isa = cpu_features().best_isa()) {
   ThreadPool pool(threads);
   Conv1dWorkspace workspace;
   workspace.reserve(conv, c.length);
@@ -61,7 +61,7 @@ std::vector<float> run(const PackedConv1d& conv, const Case& c, int threads, Isa
 }
 
 // PyTorch's definitions, summed in double: the independent statement of what the kernels compute.
-std::vector<double> definition(const Case& c, const std::vector<float>& weight) {
+std::vector<double> definition(const Conv1dCase& c, const std::vector<float>& weight) {
   const bool up = c.kind == Conv1dKind::kUpsample;
   const int stride = c.kind == Conv1dKind::kSame ? 1 : 2;
   const int pad = c.kind == Conv1dKind::kSame ? c.kernel / 2 : 1;
@@ -95,7 +95,7 @@ double max_abs(const std::vector<float>& v) {
   return m;
 }
 
-std::vector<Case> random_cases() {
+std::vector<Conv1dCase> random_cases() {
   return {random_case(Conv1dKind::kSame, 21, 14, 5, 16, 1), random_case(Conv1dKind::kSame, 64, 48, 3, 8, 2),
           random_case(Conv1dKind::kSame, 17, 33, 1, 100, 3), random_case(Conv1dKind::kSame, 8, 16, 5, 1, 4),
           random_case(Conv1dKind::kSame, 30, 20, 5, 23, 5), random_case(Conv1dKind::kDownsample, 40, 24, 3, 16, 6),
@@ -109,11 +109,11 @@ TEST(Conv1d, MatchesTorchConvAndConvTransposeOnEveryGoldenCase) {
       {"same_k5_long", Conv1dKind::kSame},    {"downsample", Conv1dKind::kDownsample},
       {"upsample", Conv1dKind::kUpsample}};
   for (const auto& [name, kind] : cases) {
-    const io::NpyArray w = io::read_npy(golden(std::string(name) + ".weight"));
-    const io::NpyArray x = io::read_npy(golden(std::string(name) + ".x"));
-    const std::vector<float> expected = io::read_npy(golden(std::string(name) + ".y")).to_vector<float>();
-    Case c{kind, int(x.shape[1]), int(kind == Conv1dKind::kUpsample ? w.shape[1] : w.shape[0]), int(w.shape[2]),
-           int(x.shape[0]), w.to_vector<float>(), io::read_npy(golden(std::string(name) + ".bias")).to_vector<float>(),
+    const io::NpyArray w = io::read_npy(conv1d_golden(std::string(name) + ".weight"));
+    const io::NpyArray x = io::read_npy(conv1d_golden(std::string(name) + ".x"));
+    const std::vector<float> expected = io::read_npy(conv1d_golden(std::string(name) + ".y")).to_vector<float>();
+    Conv1dCase c{kind, int(x.shape[1]), int(kind == Conv1dKind::kUpsample ? w.shape[1] : w.shape[0]), int(w.shape[2]),
+           int(x.shape[0]), w.to_vector<float>(), io::read_npy(conv1d_golden(std::string(name) + ".bias")).to_vector<float>(),
            x.to_vector<float>()};
     const std::vector<float> y = run(pack(c, WeightFormat::kF32), c, 2);
     ASSERT_EQ(y.size(), expected.size()) << name;
@@ -123,7 +123,7 @@ TEST(Conv1d, MatchesTorchConvAndConvTransposeOnEveryGoldenCase) {
 }
 
 TEST(Conv1d, MatchesTheDefinitionInDoubleForOddSizesAndLengths) {
-  for (const Case& c : random_cases()) {
+  for (const Conv1dCase& c : random_cases()) {
     const std::vector<float> y = run(pack(c, WeightFormat::kF32), c, 1);
     const std::vector<double> expected = definition(c, c.weight);
     ASSERT_EQ(y.size(), expected.size());
@@ -135,10 +135,10 @@ TEST(Conv1d, MatchesTheDefinitionInDoubleForOddSizesAndLengths) {
 
 TEST(Conv1d, RunsAnyLengthWhateverLengthItWasPackedFor) {
   for (Conv1dKind kind : {Conv1dKind::kSame, Conv1dKind::kDownsample, Conv1dKind::kUpsample}) {
-    Case c = random_case(kind, 12, 100, kind == Conv1dKind::kUpsample ? 4 : (kind == Conv1dKind::kSame ? 5 : 3), 4, 12);
+    Conv1dCase c = random_case(kind, 12, 100, kind == Conv1dKind::kUpsample ? 4 : (kind == Conv1dKind::kSame ? 5 : 3), 4, 12);
     const PackedConv1d conv = pack(c, WeightFormat::kF32);  // packed for length 4
     for (int length : {1, 3, 4, 9, 16, 21}) {
-      Case run_case = random_case(kind, c.in, c.out, c.kernel, length, 13 + unsigned(length));
+      Conv1dCase run_case = random_case(kind, c.in, c.out, c.kernel, length, 13 + unsigned(length));
       run_case.weight = c.weight;
       run_case.bias = c.bias;
       const std::vector<float> y = run(conv, run_case, 2);
@@ -150,24 +150,22 @@ TEST(Conv1d, RunsAnyLengthWhateverLengthItWasPackedFor) {
 }
 
 TEST(Conv1d, Bf16WeightsGiveExactlyTheF32ResultOfTheRoundedWeights) {
-  for (Case c : random_cases()) {
+  for (Conv1dCase c : random_cases()) {
     const std::vector<float> from_bf16 = run(pack(c, WeightFormat::kBF16), c, 1);
     for (float& w : c.weight) w = bf16_to_float(float_to_bf16(w));
     EXPECT_EQ(from_bf16, run(pack(c, WeightFormat::kF32), c, 1)) << "in " << c.in << " out " << c.out;
   }
 }
 
-float bf16_rounded(float v) { return bf16_to_float(float_to_bf16(v)); }
-
 // vdpbf16ps multiplies bf16 weights and inputs exactly and sums in float32: the double definition
 // on the rounded operands, to float32 summation error (odd channel counts test the zero pair).
 TEST(Conv1d, Bf16DotMatchesTheDefinitionOnBf16RoundedWeightsAndInputs) {
   if (!weight_format_supported(WeightFormat::kBF16Dot, cpu_features().best_isa())) GTEST_SKIP() << "no AVX512-BF16";
-  for (Case c : random_cases()) {
+  for (Conv1dCase c : random_cases()) {
     const PackedConv1d conv = pack(c, WeightFormat::kBF16Dot);
     const std::vector<float> y = run(conv, c, 2);
     for (auto* v : {&c.weight, &c.x}) {
-      for (float& f : *v) f = bf16_rounded(f);
+      for (float& f : *v) f = bf16_to_float(float_to_bf16(f));
     }
     const std::vector<double> expected = definition(c, c.weight);
     ASSERT_EQ(y.size(), expected.size());
@@ -180,8 +178,8 @@ TEST(Conv1d, Bf16DotMatchesTheDefinitionOnBf16RoundedWeightsAndInputs) {
   }
 }
 
-void expect_every_isa_gives_the_same_bits(const std::vector<Case>& cases) {
-  for (const Case& c : cases) {
+void expect_every_isa_gives_the_same_bits(const std::vector<Conv1dCase>& cases) {
+  for (const Conv1dCase& c : cases) {
     for (WeightFormat format : {WeightFormat::kF32, WeightFormat::kBF16}) {
       const PackedConv1d conv = pack(c, format);
       const std::vector<float> reference = run(conv, c, 1, Isa::kScalar);
@@ -204,7 +202,7 @@ TEST(Conv1d, EveryIsaGivesTheSameBitsWithBlocksSideBySide) {
 }
 
 TEST(Conv1d, OneTwoAndThreeThreadsGiveTheSameBits) {
-  const Case c = random_case(Conv1dKind::kSame, 70, 100, 5, 16, 11);
+  const Conv1dCase c = random_case(Conv1dKind::kSame, 70, 100, 5, 16, 11);
   const PackedConv1d conv = pack(c, WeightFormat::kF32);
   const std::vector<float> one = run(conv, c, 1);
   EXPECT_EQ(run(conv, c, 2), one);
@@ -219,7 +217,7 @@ TEST(Conv1d, PackingOnAPoolGivesTheSameWeights) {
   if (weight_format_supported(WeightFormat::kBF16Dot, cpu_features().best_isa())) {
     formats.push_back(WeightFormat::kBF16Dot);
   }
-  for (const Case& c : random_cases()) {
+  for (const Conv1dCase& c : random_cases()) {
     for (WeightFormat format : formats) {
       const PackedConv1d serial = pack(c, format, nullptr, Bf16Layout::kPlain);
       const PackedConv1d parallel = pack(c, format, &pool, Bf16Layout::kPlain);
@@ -233,7 +231,7 @@ TEST(Conv1d, PackingOnAPoolGivesTheSameWeights) {
 // Cases whose groups are 4 or 2 blocks (planned for 4 or 8 outputs), which kBF16Dot codes where it
 // can: each kind and kernel size, last groups of fewer blocks (100 and 40 outputs), odd input
 // channels.
-std::vector<Case> coded_cases() {
+std::vector<Conv1dCase> coded_cases() {
   return {random_case(Conv1dKind::kSame, 70, 100, 5, 4, 51),
           random_case(Conv1dKind::kSame, 17, 80, 1, 4, 52),
           random_case(Conv1dKind::kSame, 64, 64, 3, 4, 53),
@@ -248,8 +246,8 @@ std::vector<Case> coded_cases() {
 
 // Weights over 60 octaves, zeros of both signs and the largest finite bf16: most units hold
 // high bytes outside their group's table (groups of 4 blocks at length 4, of 2 at 8).
-Case wide_range_case(int length) {
-  Case c = random_case(Conv1dKind::kSame, 96, 64, 5, length, 56);
+Conv1dCase wide_range_case(int length) {
+  Conv1dCase c = random_case(Conv1dKind::kSame, 96, 64, 5, length, 56);
   std::mt19937 rng(57);
   std::uniform_int_distribution<int> octave(-50, 10);
   for (std::size_t i = 0; i < c.weight.size(); ++i) c.weight[i] = std::ldexp(c.weight[i], octave(rng));
@@ -259,7 +257,7 @@ Case wide_range_case(int length) {
   return c;
 }
 
-std::vector<float> run_at_length(const PackedConv1d& conv, Case c, int length, int threads) {
+std::vector<float> run_at_length(const PackedConv1d& conv, Conv1dCase c, int length, int threads) {
   c.x = random_case(c.kind, c.in, c.out, c.kernel, length, 60 + unsigned(length)).x;
   c.length = length;
   return run(conv, c, threads);
@@ -270,10 +268,10 @@ std::vector<float> run_at_length(const PackedConv1d& conv, Case c, int length, i
 // threads, whether or not a group's weights need exceptions.
 TEST(Conv1d, CompactBf16DotWeightsGiveThePlainLayoutsBits) {
   if (!cpu_features().avx512_bf16 || !cpu_features().avx512_vbmi2) GTEST_SKIP() << "no AVX512-BF16 and VBMI2";
-  std::vector<Case> cases = coded_cases();
+  std::vector<Conv1dCase> cases = coded_cases();
   cases.push_back(wide_range_case(4));
   cases.push_back(wide_range_case(8));
-  for (const Case& c : cases) {
+  for (const Conv1dCase& c : cases) {
     const PackedConv1d plain = pack(c, WeightFormat::kBF16Dot, nullptr, Bf16Layout::kPlain);
     const PackedConv1d compact = pack(c, WeightFormat::kBF16Dot);
     ASSERT_FALSE(plain.coded());
@@ -296,7 +294,7 @@ TEST(Conv1d, CompactBf16DotWeightsGiveThePlainLayoutsBits) {
 TEST(Conv1d, CompactBf16DotStreamsThreeQuartersOfThePlainBytes) {
   if (!cpu_features().avx512_bf16 || !cpu_features().avx512_vbmi2) GTEST_SKIP() << "no AVX512-BF16 and VBMI2";
   for (int length : {4, 8}) {
-    const Case c = random_case(Conv1dKind::kSame, 256, 256, 5, length, 58);
+    const Conv1dCase c = random_case(Conv1dKind::kSame, 256, 256, 5, length, 58);
     const PackedConv1d compact = pack(c, WeightFormat::kBF16Dot);
     const PackedConv1d plain = pack(c, WeightFormat::kBF16Dot, nullptr, Bf16Layout::kPlain);
     ASSERT_TRUE(compact.coded()) << "length " << length;
@@ -313,7 +311,7 @@ TEST(Conv1d, CompactBf16DotStreamsThreeQuartersOfThePlainBytes) {
 TEST(Conv1d, CompactBf16DotPackedOnAPoolGivesTheSameResults) {
   if (!cpu_features().avx512_bf16 || !cpu_features().avx512_vbmi2) GTEST_SKIP() << "no AVX512-BF16 and VBMI2";
   ThreadPool pool(3);
-  for (const Case& c : {coded_cases()[0], coded_cases()[5], wide_range_case(4), wide_range_case(8)}) {
+  for (const Conv1dCase& c : {coded_cases()[0], coded_cases()[5], wide_range_case(4), wide_range_case(8)}) {
     const PackedConv1d serial = pack(c, WeightFormat::kBF16Dot);
     const PackedConv1d parallel = pack(c, WeightFormat::kBF16Dot, &pool);
     EXPECT_EQ(parallel.weight_bytes(), serial.weight_bytes());
@@ -325,7 +323,7 @@ TEST(Conv1d, CompactBf16DotPackedOnAPoolGivesTheSameResults) {
 // Benchmarks time a workspace's calls, in all and by input length; the timing is off by default
 // and changes no result.
 TEST(Conv1d, AWorkspaceTimesItsCallsOnlyWhenAsked) {
-  const Case c = random_case(Conv1dKind::kSame, 64, 96, 5, 16, 5);
+  const Conv1dCase c = random_case(Conv1dKind::kSame, 64, 96, 5, 16, 5);
   const PackedConv1d conv = pack(c, WeightFormat::kF32);
   ThreadPool pool(2);
   Conv1dWorkspace workspace;
@@ -361,7 +359,7 @@ struct Share {
 };
 
 // Runs conv on c.x with an epilogue that records each share and copies what y holds in it then.
-std::vector<Share> run_with_epilogue(const PackedConv1d& conv, const Case& c, int threads, std::size_t align,
+std::vector<Share> run_with_epilogue(const PackedConv1d& conv, const Conv1dCase& c, int threads, std::size_t align,
                                      std::vector<float>& y, std::vector<float>& seen) {
   ThreadPool pool(threads);
   Conv1dWorkspace workspace;
@@ -388,7 +386,7 @@ std::vector<Share> run_with_epilogue(const PackedConv1d& conv, const Case& c, in
 // split evenly (8 units of 64 channels for 3 threads; 48 channels, 11 units of 3 blocks of 16, for
 // 2), the caller gets the whole output after the join.
 TEST(Conv1d, EpiloguesGetComputedChannelsInAlignedSharesThatTileTheOutput) {
-  const Case c = random_case(Conv1dKind::kSame, 40, 512, 5, 16, 21);
+  const Conv1dCase c = random_case(Conv1dKind::kSame, 40, 512, 5, 16, 21);
   const PackedConv1d conv = pack(c, WeightFormat::kF32);
   const std::vector<float> expected = run(conv, c, 1);
   std::vector<float> y, seen;
@@ -414,8 +412,8 @@ TEST(Conv1d, RowsWrittenInPiecesAndReadWithLessPaddingGiveTheWholeInputsResult) 
     formats.push_back(WeightFormat::kBF16Dot);
   }
   const int half = 24, length = 8;
-  const Case wide = random_case(Conv1dKind::kSame, 2 * half, 32, 5, length, 31);
-  const Case narrow = random_case(Conv1dKind::kSame, 2 * half, 32, 1, length, 32);
+  const Conv1dCase wide = random_case(Conv1dKind::kSame, 2 * half, 32, 5, length, 31);
+  const Conv1dCase narrow = random_case(Conv1dKind::kSame, 2 * half, 32, 1, length, 32);
   std::vector<float> left(std::size_t(half) * length), right(left.size());
   for (int l = 0; l < length; ++l) {
     for (int i = 0; i < half; ++i) {
@@ -423,7 +421,7 @@ TEST(Conv1d, RowsWrittenInPiecesAndReadWithLessPaddingGiveTheWholeInputsResult) 
       right[std::size_t(l * half + i)] = wide.x[std::size_t(l * 2 * half + half + i)];
     }
   }
-  Case narrow_on_wide_x = narrow;
+  Conv1dCase narrow_on_wide_x = narrow;
   narrow_on_wide_x.x = wide.x;
   ThreadPool pool(2);
   for (WeightFormat format : formats) {
@@ -445,7 +443,7 @@ TEST(Conv1d, RowsWrittenInPiecesAndReadWithLessPaddingGiveTheWholeInputsResult) 
 }
 
 TEST(Conv1d, RefusesRowsThatAreNotItsInput) {
-  const Case c = random_case(Conv1dKind::kSame, 40, 32, 5, 8, 41);
+  const Conv1dCase c = random_case(Conv1dKind::kSame, 40, 32, 5, 8, 41);
   const PackedConv1d conv = pack(c, WeightFormat::kF32);
   const PackedConv1d wider = pack(random_case(Conv1dKind::kSame, 48, 32, 5, 8, 42), WeightFormat::kF32);
   const PackedConv1d k1 = pack(random_case(Conv1dKind::kSame, 40, 32, 1, 8, 43), WeightFormat::kF32);

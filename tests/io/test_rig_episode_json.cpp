@@ -8,7 +8,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
-#include "geometry_test_util.hpp"
+#include "../support/test_support.hpp"
 #include "remapdp/io/episode.hpp"
 #include "remapdp/io/rig_json.hpp"
 
@@ -27,7 +27,7 @@ std::string error_of(const std::function<void()>& action) {
 }
 
 TEST(RigJson, ShippedRoboTwinRigIsThePublishedOne) {
-  const geometry::Rig shipped = load_rig(test::source_path("examples/data/robotwin_rig.json"));
+  const geometry::Rig shipped = load_rig(remapdp::test::source_path("examples/data/robotwin_rig.json"));
   EXPECT_EQ(rig_to_json(shipped), rig_to_json(geometry::Rig::robotwin()));
   EXPECT_EQ(shipped.channel_order, geometry::ChannelOrder::kBgr);
   EXPECT_EQ(shipped.views.at(2).name, "yz");
