@@ -1,41 +1,60 @@
-"""remapdp against the PyTorch reference, stage by stage, in one run on the same weights, frames,
-noise and thread count, with the physical bound of each stage measured in the same run.
+"""remapdp against the published ReMAP-DP code (ICR-Lab/ReMAP-DP), stage by stage, in one run on
+the same weights, frames and noise, with the physical bound of each stage measured in the same run.
 
-    /usr/bin/python3 benchmarks/compare_pytorch.py --build build-perf [--threads 2] [--cache /tmp/remapdp_compare]
+    REMAPDP_PUBLISHED=/path/to/ReMAP-DP REMAPDP_DINOV2=/path/to/dinov2 /usr/bin/python3 \
+        benchmarks/compare_pytorch.py --build build-perf [--threads 2] [--cache /tmp/remapdp_compare]
 
-The published-size reference policy (checkpoint.random_policy, seed 7) is saved as a state dict and
-converted with tools/convert_checkpoint.py (cached under --cache), so both sides hold the same
-weights. Frames: the bundled sample episode and its rig. remapdp times come from bench_policy
-(whole Policy calls, Policy::timings()), bench_vit (one DINOv2 / PointMap ViT / fusion view, one
-frame), bench_unet (one U-Net step, and the read bandwidth) and bench_gemm (the FMA and vdpbf16ps
-peaks), all run here. The fast mode's weights are bf16-dot on AVX512-BF16 machines and bf16 (widened
-to float32 in the kernels) elsewhere; the FMA peak is the best ISA's (AVX-512, else AVX2).
+REMAPDP_PUBLISHED and REMAPDP_DINOV2 name checkouts of ICR-Lab/ReMAP-DP and facebookresearch/dinov2
+(tools/published/published_env.py, which also says what stands in for the packages Debian lacks:
+the DDPM scheduler is its diffusers stand-in). Besides the SDK's own Python packages this needs
+Debian's python3-torchvision, python3-termcolor, python3-pandas and python3-numba.
+
+Every PyTorch figure is the published code's. Its training workspace builds the policy at the
+published sizes and tools/published/make_published_goldens.py loads `remapdp init-model --seed 7`
+weights into it; the workspace's checkpoint, converted by tools/convert_checkpoint.py, is the .rmap
+that remapdp runs (written to --cache), so both sides hold the same weights. Frames: the bundled
+sample episode's last two, through the published deploy_policy.encode_obs and PolicyWrapper; noise:
+recorded draws, replayed through torch.randn on the PyTorch side. The PyTorch stages are timed
+inside the published calls: reprojection is encode_obs of one frame; DINOv2, PointMap ViT and
+fusion (rgb_proj, pmp_proj, fusion_transformer) are the encoder's modules during one obs_encoder
+call on one frame (3 views), best of --repeats; the U-Net step (the fastest of the steps), the
+DDPM-100 chunk (conditional_sample) and the predict call are those of predict_action on two frames,
+best of 2 calls. Each PyTorch time is the better of torch.set_num_threads(1) and (2); the table
+says which. The published policy samples with DDPM only: it has no DDIM-10 time.
+
+remapdp times come from bench_policy (whole Policy calls, Policy::timings()), bench_vit (one
+DINOv2 / PointMap ViT / fusion view, one frame), bench_unet (one U-Net step, and the read
+bandwidth) and bench_gemm (the FMA and vdpbf16ps peaks), all run here on --threads threads. The
+fast mode's weights are bf16-dot on AVX512-BF16 machines and bf16 (widened to float32 in the
+kernels) elsewhere; the FMA peak is the best ISA's (AVX-512, else AVX2).
 Bounds: FLOPs / the threads' peak for the transformers; for a U-Net step the larger of its weight
 bytes / read bandwidth and its convolutions' FLOPs / the threads' peak; reprojection: its input and
 output bytes / one thread's read bandwidth. The threads' peak is the FMA loop's rate on 2 threads at
 once (BM_FmaPeak_*_Pool) when --threads is 2, else one core's peak x threads; the vdpbf16ps peak is
 scaled by the same 2-thread factor.
-PyTorch times are the best of --repeats (the whole predict_action: best of 2).
 """
 import argparse
+import collections
+import contextlib
 import json
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
 import torch
-from omegaconf import OmegaConf
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
-sys.path.insert(0, os.path.join(ROOT, "tools", "reference"))
-from remapdp_reference import geometry  # noqa: E402
-from remapdp_reference.checkpoint import model_config, published_state_dict, random_policy, workspace_cfg  # noqa: E402
-from remapdp_reference.episode import load_episode, obs_dict  # noqa: E402
-from remapdp_reference.scheduler import DDIMScheduler, make_scheduler, sample  # noqa: E402
+sys.path.insert(0, os.path.join(ROOT, "tools", "published"))
+import make_published_goldens as published  # noqa: E402  (puts the published checkouts on sys.path)
+import deploy_policy as deploy  # noqa: E402  (the published deployment wrapper)
 
-EPISODE = os.path.join(ROOT, "examples", "data", "sample_episode", "episode.json")
+EPISODE = published.EPISODE
+CONVERT = os.path.join(ROOT, "tools", "convert_checkpoint.py")
+TORCH_THREADS = (1, 2)  # the settings each PyTorch time is the best of
 # The fast mode's weights, by what the machine runs: (name, bench_unet / bench_vit format index).
 BF16_DOT = ("bf16-dot", 2)  # bf16 weights and activations, vdpbf16ps
 BF16 = ("bf16", 1)  # bf16 weights widened to float32, float32 activations
@@ -92,20 +111,15 @@ class Results:
             return False
 
 
-def prepare_model(cache, rig):
-    """(the reference policy, the path of the same weights as .rmap)."""
-    policy = random_policy(model_config("published"), seed=7)
-    out = os.path.join(cache, "published_seed7.rmap")
-    if not os.path.exists(out):
-        state, cfg, rig_path = (os.path.join(cache, name) for name in ("state.pt", "cfg.yaml", "rig.json"))
-        torch.save(published_state_dict(policy, seed=7), state)
-        OmegaConf.save(workspace_cfg(policy.model_cfg, published_sizes=True), cfg)
-        with open(rig_path, "w") as f:
-            json.dump(rig, f)
-        subprocess.run([sys.executable, os.path.join(ROOT, "tools", "convert_checkpoint.py"), state, out,
-                        "--rig", rig_path, "--config", cfg], check=True, capture_output=True)
-        os.remove(state)
-    return policy, out
+def prepare_model(cfg, views, cli, cache):
+    """(the published policy holding the seeded weights, the path of its checkpoint as .rmap, the
+    model config)."""
+    with tempfile.TemporaryDirectory(dir=cache) as tmp:  # its checkpoints take GBs
+        policy, rmap = published.seeded_policy(cfg, views, cli, CONVERT, cache, tmp)
+        out = os.path.join(cache, "published_seed7.rmap")
+        shutil.move(rmap, out)
+    with open(os.path.join(cache, "model_config.json")) as f:
+        return policy, out, json.load(f)["model"]
 
 
 def conv_flops(model, *inputs):
@@ -126,49 +140,114 @@ def conv_flops(model, *inputs):
     return sum(flops)
 
 
-def pytorch_times(policy, frames, rig, noise, repeats):
-    """Best-of times in ms of each stage of the reference, one frame (3 views) where per frame, the
-    reference's actions, and the FLOPs of one U-Net step's convolutions."""
-    cameras = frames[-1][0]
-    views = [geometry.observation(c, rig) for c, _ in frames[-2:]]
-    obs = obs_dict(policy, [(v, s) for v, (_, s) in zip(views, frames[-2:])])
+class CapturedObs:
+    """Stands in for the policy in PolicyWrapper, to keep the obs dict that it is handed."""
+
+    def predict_action(self, obs):
+        self.obs = obs
+        return {"action": torch.zeros(1, 1)}
+
+
+def wrapper_obs(cfg, views):
+    """The obs dict the published PolicyWrapper hands predict_action for views (oldest first)."""
+    captured = CapturedObs()
+    wrapper = deploy.PolicyWrapper(captured, cfg, torch.device("cpu"))
+    for frame_views in views:
+        wrapper.update_obs(frame_views)
+    wrapper.get_action()
+    return captured.obs
+
+
+@contextlib.contextmanager
+def timed(times, stage, owner, method):
+    """While inside, every call of owner.method appends its wall time in ms to times[stage]."""
+    original = getattr(owner, method)
+
+    def call(*args, **kwargs):
+        start = time.perf_counter()
+        result = original(*args, **kwargs)
+        times[stage].append(1e3 * (time.perf_counter() - start))
+        return result
+
+    setattr(owner, method, call)
+    try:
+        yield
+    finally:
+        delattr(owner, method)
+
+
+def published_stages(policy):
+    """(stage, owner, method) of each timed part of the published policy."""
     enc = policy.obs_encoder
-    flat = {k: policy.normalizer.normalize(k, torch.as_tensor(obs[k][:, -1])) for k in policy.obs_keys()}
-    rgb_tokens = {k: enc.key_model_map[k](flat[k]) for k in enc.rgb_keys}
-    pmp_tokens = {k: enc.key_model_map[k](flat[k]) for k in enc.pointmap_keys}
-    cond = policy.global_cond(obs)
-    shape = (1, policy.horizon, policy.action_dim)
-    x = torch.as_tensor(noise[0]).reshape(shape)
-    ddim = DDIMScheduler(num_train_timesteps=100, beta_schedule="squaredcos_cap_v2", clip_sample=True,
-                         prediction_type="epsilon")
-    ddim.set_timesteps(10)
-
-    def chunk(scheduler):
-        return sample(scheduler, lambda y, t: policy.model(y, t, cond), (torch.as_tensor(n) for n in noise), shape)
-
-    t = {}
-    with torch.no_grad():
-        t["reproject"] = best_ms(lambda: geometry.observation(cameras, rig), repeats)
-        t["dino"] = best_ms(lambda: [enc.key_model_map[k](flat[k]) for k in enc.rgb_keys], repeats)
-        t["pointmap"] = best_ms(lambda: [enc.key_model_map[k](flat[k]) for k in enc.pointmap_keys], repeats)
-        t["fusion"] = best_ms(lambda: [enc.fuse(rgb_tokens[r], pmp_tokens[p])
-                                       for r, p in zip(enc.rgb_keys, enc.pointmap_keys)], repeats)
-        t["encode"] = best_ms(lambda: enc(flat), repeats)
-        t["unet_step"] = best_ms(lambda: policy.model(x, 50, cond), repeats)
-        t["ddim10"] = best_ms(lambda: chunk(ddim), repeats)
-        t["ddpm100"] = best_ms(lambda: chunk(make_scheduler(policy.model_cfg)), 1)
-        t["predict"] = best_ms(lambda: policy.predict_action(obs, noise=noise), 1)
-    return t, policy.predict_action(obs, noise=noise)["action"][0].numpy(), conv_flops(policy.model, x, 50, cond)
+    return ([("dino", enc.key_model_map[k], "forward") for k in enc.rgb_keys]
+            + [("pointmap", enc.key_model_map[k], "forward") for k in enc.pointmap_keys]
+            + [("fusion", m, "forward") for m in (enc.rgb_proj, enc.pmp_proj, enc.fusion_transformer)]
+            + [("encode", enc, "forward"), ("unet_step", policy.model, "forward"),
+               ("ddpm100", policy, "conditional_sample"), ("predict", policy, "predict_action")])
 
 
-def cli_actions(cli, model, episode, noise_path, cache, threads, weights, sampler):
-    out = os.path.join(cache, f"action_{weights}_{sampler}.npy")
-    args = [cli, "predict", "--model", model, "--episode", episode, "--noise", noise_path, "--out", out,
+def stage_times(policy, run):
+    """run()'s result, and the ms of every call of each published stage during it."""
+    times = collections.defaultdict(list)
+    with contextlib.ExitStack() as stack, torch.no_grad():
+        for stage in published_stages(policy):
+            stack.enter_context(timed(times, *stage))
+        return run(), times
+
+
+def predict(policy, obs, noise):
+    with published.recorded_randn(noise):
+        return policy.predict_action(obs)["action"][0].numpy()
+
+
+def published_run(policy, observation, obs, noise, repeats):
+    """Best ms of each stage at the current thread setting; predict_action's executed chunk."""
+    nobs = policy.normalizer.normalize(obs)  # as predict_action normalises, then the newest frame
+    frame = {k: v[:, -1] for k, v in nobs.items()}
+    best = {"reproject": best_ms(lambda: deploy.encode_obs(observation), repeats)}
+    stage_times(policy, lambda: policy.obs_encoder(frame))  # warm-up
+    encodes = [stage_times(policy, lambda: policy.obs_encoder(frame))[1] for _ in range(repeats)]
+    for stage in ("dino", "pointmap", "fusion", "encode"):
+        best[stage] = min(sum(times[stage]) for times in encodes)  # the 3 views of a call together
+    calls = [stage_times(policy, lambda: predict(policy, obs, noise)) for _ in range(2)]
+    for stage, of_call in (("unet_step", min), ("ddpm100", sum), ("predict", sum)):
+        best[stage] = min(of_call(times[stage]) for _, times in calls)
+    return best, calls[-1][0]
+
+
+def published_times(policy, observation, obs, noise, repeats):
+    """Per stage, (best ms, the torch thread setting that gave it); predict_action's executed chunk."""
+    runs = {}
+    for threads in TORCH_THREADS:
+        torch.set_num_threads(threads)
+        runs[threads], actions = published_run(policy, observation, obs, noise, repeats)
+    best = {stage: min((run[stage], threads) for threads, run in runs.items()) for stage in runs[TORCH_THREADS[0]]}
+    return best, actions
+
+
+def cli_actions(cli, model, source, noise_path, cache, threads, weights, sampler):
+    """remapdp predict's executed chunk and its load time in ms; source: the frames' option and path
+    (--episode FILE or --views DIR)."""
+    out = os.path.join(cache, f"action_{weights}_{sampler}_{source[0][2:]}.npy")
+    args = [cli, "predict", "--model", model, *source, "--noise", noise_path, "--out", out,
             "--threads", str(threads), "--weights", weights]
     args += ["--sampler", "ddim", "--steps", "10"] if sampler == "ddim10" else ["--sampler", "ddpm"]
     log = subprocess.run(args, check=True, capture_output=True, text=True).stdout
     load_ms = float(log.split("load")[1].split("ms")[0])
     return np.load(out), load_ms
+
+
+def save_views(cache, views):
+    """views (oldest first) as `remapdp predict --views DIR` reads them; returns DIR."""
+    for f, frame_views in enumerate(views):
+        for key, value in frame_views.items():
+            published.save(cache, f"views/{f}/{key}.npy", value)
+    return os.path.join(cache, "views")
+
+
+def cpu_model():
+    with open("/proc/cpuinfo") as f:
+        return next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
 
 
 def main():
@@ -179,15 +258,17 @@ def main():
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     os.makedirs(args.cache, exist_ok=True)
-    torch.set_num_threads(args.threads)
     n = args.threads
     bench = lambda name: os.path.join(args.build, "benchmarks", name)  # noqa: E731
+    cli = os.path.join(args.build, "tools", "remapdp")
 
-    with open(EPISODE) as f:
-        rig = json.load(f)["rig"]
-    frames = load_episode(EPISODE)
-    policy, model_path = prepare_model(args.cache, rig)
-    noise = np.random.default_rng(11).standard_normal((100, policy.horizon, policy.action_dim)).astype(np.float32)
+    cfg = published.compose_cfg("published")
+    frames = published.read_episode()
+    views = [published.published_views(deploy, frame, cfg.task.shape_meta.obs.xy_plane.shape[0]) for frame in frames]
+    policy, model_path, model = prepare_model(cfg, views, cli, args.cache)
+    rig = model["rig"]
+    noise = np.random.default_rng(published.SEED).standard_normal((100, policy.horizon, policy.action_dim))
+    noise = noise.astype(np.float32)
     noise_path = os.path.join(args.cache, "noise.npy")
     np.save(noise_path, noise)
     load_before = os.getloadavg()
@@ -208,29 +289,34 @@ def main():
     env = dict(os.environ, REMAPDP_POLICY_MODEL=model_path, REMAPDP_POLICY_EPISODE=EPISODE)
     pol = run_json(bench("bench_policy"),
                    f"--benchmark_filter=^BM_(PolicyLoad|Observe|Predict|Call)/(f32|{fast})/threads:{n}/", env=env)
-    torch_t, torch_action, step_flops = pytorch_times(policy, frames, rig, noise, args.repeats)
-    cli = os.path.join(args.build, "tools", "remapdp")
-    published, load_f32 = cli_actions(cli, model_path, EPISODE, noise_path, args.cache, n, "f32", "ddpm100")
-    fast_actions, load_fast = cli_actions(cli, model_path, EPISODE, noise_path, args.cache, n, fast, "ddim10")
-    f32_ddim, _ = cli_actions(cli, model_path, EPISODE, noise_path, args.cache, n, "f32", "ddim10")
+    history = views[-policy.n_obs_steps:]  # what remapdp predict observes of the episode by default
+    torch_t, torch_action = published_times(policy, published.robotwin_observation(*frames[-1]),
+                                            wrapper_obs(cfg, history), noise, args.repeats)
+    step_flops = conv_flops(policy.model, torch.zeros(1, policy.horizon, policy.action_dim), 50, None,
+                            torch.zeros(1, policy.obs_feature_dim * policy.n_obs_steps))
+    episode = ["--episode", EPISODE]
+    f32_ddpm, load_f32 = cli_actions(cli, model_path, episode, noise_path, args.cache, n, "f32", "ddpm100")
+    from_views, _ = cli_actions(cli, model_path, ["--views", save_views(args.cache, history)], noise_path, args.cache,
+                                n, "f32", "ddpm100")
+    fast_actions, load_fast = cli_actions(cli, model_path, episode, noise_path, args.cache, n, fast, "ddim10")
+    f32_ddim, _ = cli_actions(cli, model_path, episode, noise_path, args.cache, n, "f32", "ddim10")
     load_after = os.getloadavg()
 
-    cfg = policy.model_cfg
     gflops = peak * n * scaling
     step = {fmt: unet[f"BM_UnetStep/format:{i}/threads:{n}"] for fmt, i in (("f32", 0), (fast, fast_index))}
     bandwidth = step["f32"]["read_GB_per_s"]
     bandwidth_1 = bandwidth / n  # one thread's share (GB/s)
     image_bytes = sum(c["rgb"].nbytes + c["depth"].nbytes for c in frames[-1][0])
     view_bytes = len(rig["views"]) * rig["image_size"][0] * rig["image_size"][1] * (3 + 12)
-    dino_f, pmp_f = 3 * vit_flops(cfg["dino"]), 3 * vit_flops(cfg["pointmap_vit"])
-    fus_f = 3 * fusion_flops(cfg["fusion"], cfg["dino"]["embed_dim"], cfg["pointmap_vit"]["embed_dim"])
+    dino_f, pmp_f = 3 * vit_flops(model["dino"]), 3 * vit_flops(model["pointmap_vit"])
+    fus_f = 3 * fusion_flops(model["fusion"], model["dino"]["embed_dim"], model["pointmap_vit"]["embed_dim"])
     dino = 3 * vit[f"BM_DinoV2View/threads:{n}/format:0"]["real_time"]
     pmp = 3 * vit[f"BM_PointMapViTView/threads:{n}/format:0"]["real_time"]
     fusion = 3 * vit[f"BM_FusionView/threads:{n}/format:0"]["real_time"]
     rows = []
 
-    def row(stage, ours, torch_ms, bound_ms, how):
-        rows.append((stage, ours, torch_ms, bound_ms, how))
+    def row(stage, ours, torch_stage, bound_ms, how):
+        rows.append((stage, ours, *torch_t.get(torch_stage, (None, "")), bound_ms, how))
 
     fma_bound = f"FLOPs / {'AVX-512' if fma_isa == 'Avx512' else 'AVX2'} FMA peak"
     for fmt in ("f32", fast):
@@ -241,47 +327,51 @@ def main():
         # A step streams its weights and does their multiply-adds: the slower of the two bounds it.
         limit = max(step_b["limit_ms"], step_flops / arithmetic / 1e6)
         if fmt == "f32":
-            row("reprojection (1 frame, 3 views)", obs_b["reproject_ms"], torch_t["reproject"],
+            row(f"reprojection (1 frame, {len(frames[-1][0])} cameras -> 3 views)", obs_b["reproject_ms"], "reproject",
                 (image_bytes + view_bytes) / bandwidth_1 / 1e6, "bytes in+out / 1-thread read BW")
-            row("DINOv2, 3 views", dino, torch_t["dino"], dino_f / gflops / 1e6, fma_bound)
-            row("PointMap ViT, 3 views", pmp, torch_t["pointmap"], pmp_f / gflops / 1e6, fma_bound)
-            row("fusion, 3 views", fusion, torch_t["fusion"], fus_f / gflops / 1e6, fma_bound)
+            row("DINOv2, 3 views", dino, "dino", dino_f / gflops / 1e6, fma_bound)
+            row("PointMap ViT, 3 views", pmp, "pointmap", pmp_f / gflops / 1e6, fma_bound)
+            row("fusion, 3 views", fusion, "fusion", fus_f / gflops / 1e6, fma_bound)
         encode_bound = (dino_f + pmp_f + fus_f) / arithmetic / 1e6
-        row(f"encode 1 frame [{fmt}]", obs_b["encode_ms"], torch_t["encode"], encode_bound,
+        row(f"encode 1 frame [{fmt}]", obs_b["encode_ms"], "encode", encode_bound,
             "FLOPs / vdpbf16ps peak" if dot else fma_bound)
-        row(f"U-Net step [{fmt}]", step_b["best_ms"], torch_t["unet_step"], limit,
+        row(f"U-Net step [{fmt}]", step_b["best_ms"], "unet_step", limit,
             "max(weight bytes / read BW, conv FLOPs / peak)")
-        row(f"DDPM-100 chunk [{fmt}]", pol[f"BM_Predict/{fmt}/threads:{n}/ddpm100"]["sample_ms"], torch_t["ddpm100"],
+        row(f"DDPM-100 chunk [{fmt}]", pol[f"BM_Predict/{fmt}/threads:{n}/ddpm100"]["sample_ms"], "ddpm100",
             100 * limit, "100 x step bound")
-        row(f"DDIM-10 chunk [{fmt}]", pol[f"BM_Predict/{fmt}/threads:{n}/ddim10"]["sample_ms"], torch_t["ddim10"],
+        row(f"DDIM-10 chunk [{fmt}]", pol[f"BM_Predict/{fmt}/threads:{n}/ddim10"]["sample_ms"], None,
             10 * limit, "10 x step bound")
         for sampler, steps in (("ddpm100", 100), ("ddim10", 10)):
             call = pol[f"BM_Call/{fmt}/threads:{n}/{sampler}"]
             row(f"predict call, 1 new frame + {sampler} [{fmt}]", call["real_time"],
-                torch_t["predict"] if sampler == "ddpm100" else None, encode_bound + steps * limit,
-                "encode + steps x step bound (PyTorch: predict_action, 2 frames)")
+                "predict" if sampler == "ddpm100" else None, encode_bound + steps * limit,
+                "encode + steps x step bound (PyTorch: predict_action, encodes both frames, no reprojection)")
         row(f"Policy construction [{fmt}]", pol[f"BM_PolicyLoad/{fmt}/threads:{n}"]["real_time"], None, None,
             f"remapdp predict's own load: {load_f32 if fmt == 'f32' else load_fast:.0f} ms")
 
-    print(f"torch {torch.__version__}, {n} threads, {os.cpu_count()} CPUs; load average "
+    print(f"{cpu_model()}, {os.cpu_count()} CPUs; torch {torch.__version__}: the published code, best of "
+          f"{' and '.join(map(str, TORCH_THREADS))} threads; remapdp {n} threads; load average "
           f"{load_before[0]:.1f} before, {load_after[0]:.1f} after; {fma_isa} FMA peak {peak:.0f}"
           f"{'' if dot_peak is None else f', vdpbf16ps peak {dot_peak:.0f}'} GFLOP/s per core, "
           f"{n} threads together {scaling * n:.2f}x one core; "
           f"read bandwidth {bandwidth:.1f} GB/s ({n} threads)")
-    print("| stage | remapdp ms | PyTorch ms | PyTorch / remapdp | bound ms | remapdp / bound | bound |")
-    print("| --- | --- | --- | --- | --- | --- | --- |")
+    print("| stage | remapdp ms | PyTorch ms | PyTorch threads | PyTorch / remapdp | bound ms | remapdp / bound "
+          "| bound |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     fmt_ms = lambda v: "" if v is None else f"{v:.1f}" if v >= 1 else f"{v:.3f}"  # noqa: E731
-    for stage, ours, torch_ms, bound, how in rows:
+    for stage, ours, torch_ms, threads, bound, how in rows:
         ratio = "" if torch_ms is None else f"{torch_ms / ours:.1f}x"
         over = "" if bound is None else f"{ours / bound:.2f}"
-        print(f"| {stage} | {fmt_ms(ours)} | {fmt_ms(torch_ms)} | {ratio} | {fmt_ms(bound)} | {over} | {how} |")
-    scale = np.abs(published).max()
-    print(f"actions (executed chunk, same frames {len(frames) - 2},{len(frames) - 1} and noise): "
-          f"max |remapdp f32 DDPM-100 - PyTorch predict_action| = {np.abs(published - torch_action).max():.2e}; "
-          f"max |fast ({fast}, DDIM-10) - published (f32, DDPM-100)| = {np.abs(fast_actions - published).max():.3f} "
-          f"(of max |action| {scale:.3f}); of which {fast} alone: max |{fast} DDIM-10 - f32 DDIM-10| = "
-          f"{np.abs(fast_actions - f32_ddim).max():.2e}")
-
+        print(f"| {stage} | {fmt_ms(ours)} | {fmt_ms(torch_ms)} | {threads} | {ratio} | {fmt_ms(bound)} | {over} | "
+              f"{how} |")
+    print("The published policy samples with DDPM only (DDPMScheduler, 100 steps): it has no DDIM-10 time.")
+    gap = lambda a, b: np.abs(a - b).max()  # noqa: E731
+    print(f"actions (executed chunk, frames {len(frames) - 2},{len(frames) - 1}, same noise): max |remapdp f32 "
+          f"DDPM-100 - published predict_action| = {gap(f32_ddpm, torch_action):.2e} from the camera frames (the "
+          f"views differ where voxels tie in depth), {gap(from_views, torch_action):.2e} from the published views; "
+          f"max |fast ({fast}, DDIM-10) - f32 DDPM-100| = {gap(fast_actions, f32_ddpm):.3f} (of max |action| "
+          f"{np.abs(f32_ddpm).max():.3f}); of which {fast} alone: max |{fast} DDIM-10 - f32 DDIM-10| = "
+          f"{gap(fast_actions, f32_ddim):.2e}")
 
 if __name__ == "__main__":
     main()

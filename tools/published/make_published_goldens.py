@@ -234,7 +234,8 @@ def set_pos_embeds(policy, state):
 
 def seeded_weights(workspace, cfg, cli, convert_script, out, tmp):
     """The converted config filled with the SDK's seeded tensors, loaded into the workspace's model
-    and EMA model; the workspace's checkpoint of them must convert back to the same tensors."""
+    and EMA model; the workspace's checkpoint of them must convert back to the same tensors, whose
+    .rmap (in tmp) is returned."""
     rig = os.path.join(tmp, "rig.json")
     write_rig(cfg, rig)
     initial = os.path.join(tmp, "initial.ckpt")
@@ -263,6 +264,19 @@ def seeded_weights(workspace, cfg, cli, convert_script, out, tmp):
         sys.exit("the published workspace's checkpoint does not convert back to the seeded tensors")
     with open(os.path.join(out, "checkpoint_layout.json"), "w") as f:
         json.dump(checkpoint_layout(final), f, indent=1)
+    return os.path.join(tmp, "seeded_again.rmap")
+
+
+def seeded_policy(cfg, views, cli, convert_script, out, tmp):
+    """The published workspace's EMA policy for cfg (eval mode), its normaliser fitted on views,
+    holding the seeded weights; and the .rmap its checkpoint converts to (in tmp)."""
+    from diffusion_policy.workspace.train_dp_robotwin_workspace import TrainDiffusionUnetImageWorkspace
+    workspace = TrainDiffusionUnetImageWorkspace(cfg, output_dir=tmp)
+    for policy in (workspace.model, workspace.ema_model):
+        fit_normalizer(policy, views, np.random.default_rng(SEED), cfg.task.shape_meta.action.shape[0])
+    rmap = seeded_weights(workspace, cfg, cli, convert_script, out, tmp)
+    workspace.ema_model.eval()
+    return workspace.ema_model, rmap
 
 
 # Tensors of published modules the policy never reads: the DINOv2 mask token, the rgb wrapper's
@@ -395,7 +409,6 @@ def main():
     published_env.dinov2_sizes = dinov2_sizes(args.size)
 
     import deploy_policy as deploy
-    from diffusion_policy.workspace.train_dp_robotwin_workspace import TrainDiffusionUnetImageWorkspace
 
     cfg = compose_cfg(args.size)
     image = cfg.task.shape_meta.obs.xy_plane.shape[0]
@@ -406,14 +419,9 @@ def main():
             save(out, f"views/{f}/{key}.npy", value)
 
     with tempfile.TemporaryDirectory() as tmp:
-        workspace = TrainDiffusionUnetImageWorkspace(cfg, output_dir=tmp)
-        rng = np.random.default_rng(SEED)
-        for policy in (workspace.model, workspace.ema_model):
-            fit_normalizer(policy, views, np.random.default_rng(SEED), cfg.task.shape_meta.action.shape[0])
-        seeded_weights(workspace, cfg, args.cli, args.convert, out, tmp)
+        policy, _ = seeded_policy(cfg, views, args.cli, args.convert, out, tmp)
 
-    policy = workspace.ema_model
-    policy.eval()
+    rng = np.random.default_rng(SEED)
     noise = rng.standard_normal((100, cfg.horizon, cfg.task.shape_meta.action.shape[0])).astype(np.float32)
     save(out, "noise.npy", noise)
     records = recording_predictions(policy)
