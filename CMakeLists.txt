@@ -1,5 +1,8 @@
-cmake_minimum_required(VERSION 3.25)
-project(remapdp VERSION 0.1.0 DESCRIPTION "ReMAP-DP robot policies in native C++" LANGUAGES CXX)
+# Ubuntu 22.04's CMake: the build uses nothing newer (the build_cmake_minimum test checks it).
+cmake_minimum_required(VERSION 3.22)
+file(STRINGS include/remapdp/version.hpp remapdp_version REGEX "define REMAPDP_VERSION_STRING")
+string(REGEX MATCH "[0-9]+\\.[0-9]+\\.[0-9]+" remapdp_version "${remapdp_version}")
+project(remapdp VERSION ${remapdp_version} DESCRIPTION "ReMAP-DP robot policies in native C++" LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -78,3 +81,4 @@ if(REMAPDP_BUILD_EXAMPLES)
 endif()
 
 include(RemapdpInstall)
+include(RemapdpPackage)

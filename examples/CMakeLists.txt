@@ -1,6 +1,6 @@
 # The examples: small programs, each showing one use of the SDK. They build in-tree or, as a
 # user's project would, against an installed package (tests/install builds them that way).
-cmake_minimum_required(VERSION 3.25)
+cmake_minimum_required(VERSION 3.22)
 project(remapdp_examples LANGUAGES CXX)
 if(NOT TARGET remapdp::remapdp)
   find_package(remapdp CONFIG REQUIRED)

@@ -6,9 +6,11 @@ add_executable(remapdp_cli ${cli_sources})
 set_target_properties(remapdp_cli PROPERTIES OUTPUT_NAME remapdp)
 target_link_libraries(remapdp_cli PRIVATE remapdp::scene remapdp::zarr remapdp_policy_implementation remapdp_build_flags
                       CLI11::CLI11)
+# The installed data is found from the tool's own directory, so a package unpacked anywhere works.
+file(RELATIVE_PATH data_from_bindir ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_DATADIR}/remapdp)
 target_compile_definitions(remapdp_cli PRIVATE
   REMAPDP_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/examples/data"
-  REMAPDP_INSTALLED_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/remapdp")
+  REMAPDP_INSTALLED_DATA_FROM_BINDIR="${data_from_bindir}")
 install(TARGETS remapdp_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # The checkpoint converter and the PyTorch reference it imports, installed beside the tool.

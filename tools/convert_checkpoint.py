@@ -459,8 +459,24 @@ def convert(checkpoint, out, rig_path=None, dtype="f32", weights=None, config_pa
     return model
 
 
+def sdk_version():
+    """The SDK version in include/remapdp/version.hpp, beside this script in the source tree and
+    in an installed prefix alike (tools/../include, bin/../include)."""
+    header = os.path.join(HERE, "..", "include", "remapdp", "version.hpp")
+    try:
+        with open(header, encoding="utf-8") as f:
+            for line in f:
+                if line.startswith("#define REMAPDP_VERSION_STRING"):
+                    return line.split('"')[1]
+    except OSError:
+        pass
+    return "unknown (no include/remapdp/version.hpp beside the converter)"
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="remapdp-convert", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version",
+                        version=f"remapdp-convert {sdk_version()}")
     parser.add_argument("checkpoint", help="training-workspace checkpoint (.ckpt) or plain state dict")
     parser.add_argument("out", help="the .rmap file to write")
     parser.add_argument("--rig", help="rig JSON (default: the published RoboTwin rig)")

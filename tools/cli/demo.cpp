@@ -33,13 +33,16 @@ struct DemoOptions {
   SamplingOptions run;
 };
 
-// The bundled data: --data, else the source tree's examples/data, else the installed copy.
+// The bundled data: --data, else the source tree's examples/data, else the copy installed beside
+// this executable.
 std::string data_dir(const DemoOptions& o) {
   if (!o.data.empty()) return o.data;
-  for (const char* dir : {REMAPDP_SOURCE_DATA_DIR, REMAPDP_INSTALLED_DATA_DIR}) {
-    if (std::filesystem::exists(std::string(dir) + "/scene/tabletop.obj")) return dir;
+  const std::filesystem::path installed =
+      std::filesystem::read_symlink("/proc/self/exe").parent_path() / REMAPDP_INSTALLED_DATA_FROM_BINDIR;
+  for (const std::filesystem::path& dir : {std::filesystem::path(REMAPDP_SOURCE_DATA_DIR), installed}) {
+    if (std::filesystem::exists(dir / "scene/tabletop.obj")) return dir.lexically_normal().string();
   }
-  throw Error("demo: bundled data not found in " REMAPDP_SOURCE_DATA_DIR " or " REMAPDP_INSTALLED_DATA_DIR
+  throw Error("demo: bundled data not found in " REMAPDP_SOURCE_DATA_DIR " or " + installed.lexically_normal().string() +
               "; pass --data");
 }
 

@@ -5,10 +5,12 @@
 
 #include "commands.hpp"
 #include "remapdp/core/error.hpp"
+#include "version.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"remapdp: ReMAP-DP robot policies in native C++"};
   app.require_subcommand(1);
+  app.set_version_flag("--version", [] { return remapdp::cli::version_text("remapdp"); });
   remapdp::cli::add_reproject_command(app);
   remapdp::cli::add_render_episode_command(app);
   remapdp::cli::add_inspect_command(app);

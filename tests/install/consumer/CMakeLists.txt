@@ -1,4 +1,4 @@
-cmake_minimum_required(VERSION 3.25)
+cmake_minimum_required(VERSION 3.22)
 project(remapdp_consumer LANGUAGES CXX)
 find_package(remapdp CONFIG REQUIRED)
 # The core SDK alone must not need the scene component's assimp.
