@@ -14,7 +14,6 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
-#include <limits>
 
 #include <Eigen/Core>
 
@@ -22,6 +21,7 @@
 #include "remapdp/core/error.hpp"
 #include "remapdp/core/isa.hpp"
 #include "remapdp/core/thread_pool.hpp"
+#include "remapdp/geometry/kernels/voxel_grid.hpp"
 #include "remapdp/geometry/point_cloud.hpp"
 
 namespace remapdp::geometry {
@@ -86,8 +86,9 @@ class VoxelGrid {
       out.resize(0);
       return;
     }
+    const kernels::VoxelGridKernels& isa_kernels = kernels::voxel_grid_kernels(isa);
     float lo[3], hi[3];
-    bounds(cloud, lo, hi, isa);
+    bounds(cloud, lo, hi, isa_kernels);
     const double half = voxel_size_ * 0.5;
     const Eigen::Vector3d anchor = Eigen::Vector3d(lo[0], lo[1], lo[2]) - Eigen::Vector3d::Constant(half);
     out.anchor = anchor;
@@ -100,30 +101,16 @@ class VoxelGrid {
             extent.z() + 1, " voxels with ", n, " points does not fit a 64-bit sort key; crop or use larger voxels");
     keys_.resize(n);
     scratch_.resize(n);
-    const KeyLayout layout{anchor, voxel_size_, index_bits, y_bits + z_bits, z_bits};
-#ifdef REMAPDP_X86
-    if (isa == Isa::kAvx512) {
-      make_keys_avx512(cloud, layout, keys_.data());
-    } else if (isa == Isa::kAvx2 && extent.maxCoeff() < 0x1p31) {
-      make_keys_avx2(cloud, layout, keys_.data());
-    } else
-#endif
-    {
-      make_keys(cloud, layout, 0, n, keys_.data());
-    }
+    const kernels::VoxelKeyLayout layout{anchor, voxel_size_, index_bits, y_bits + z_bits, z_bits};
+    const auto make_keys =
+        extent.maxCoeff() < isa_kernels.index_limit ? isa_kernels.make_keys : &kernels::make_voxel_keys_scalar;
+    make_keys(cloud, layout, keys_.data());
     ThreadPool* sharing = n >= kPointsPerPart ? pool : nullptr;
     radix_sort(index_bits, key_bits, sharing);
     reduce(cloud, index_bits, out, sharing);
   }
 
  private:
-  // A point's sort key: (ix << x_shift | iy << y_shift | iz) << index_bits | point index.
-  struct KeyLayout {
-    Eigen::Vector3d anchor;
-    double voxel;
-    int index_bits, x_shift, y_shift;
-  };
-
   // floor((p - anchor) / voxel) per axis, in double, as Open3D.
   REMAPDP_EXACT_FLOAT Eigen::Vector3d voxel_index(const Eigen::Vector3d& p, const Eigen::Vector3d& anchor) const {
     REMAPDP_EXACT_FLOAT_BODY
@@ -131,114 +118,9 @@ class VoxelGrid {
             std::floor((p.z() - anchor.z()) / voxel_size_)};
   }
 
-  // The scalar reference.
-  REMAPDP_EXACT_FLOAT static void make_keys(const PointCloud& cloud, const KeyLayout& k, std::size_t begin,
-                                            std::size_t end, std::uint64_t* keys) {
-    REMAPDP_EXACT_FLOAT_BODY
-    for (std::size_t i = begin; i < end; ++i) {
-      const std::uint64_t ix = std::uint64_t(std::floor((double(cloud.x[i]) - k.anchor.x()) / k.voxel));
-      const std::uint64_t iy = std::uint64_t(std::floor((double(cloud.y[i]) - k.anchor.y()) / k.voxel));
-      const std::uint64_t iz = std::uint64_t(std::floor((double(cloud.z[i]) - k.anchor.z()) / k.voxel));
-      keys[i] = ((ix << k.x_shift | iy << k.y_shift | iz) << k.index_bits) | i;
-    }
-  }
-
-#ifdef REMAPDP_X86
-REMAPDP_X86_KERNELS_BEGIN
-  // AVX2 converts doubles to 32-bit integers only: the caller checks that every index fits.
-  REMAPDP_TARGET_AVX2_EXACT_FLOAT static __m256i axis_index(const float* p, __m256d anchor, __m256d voxel) {
-    REMAPDP_EXACT_FLOAT_BODY
-    const __m256d q = _mm256_div_pd(_mm256_sub_pd(_mm256_cvtps_pd(_mm_loadu_ps(p)), anchor), voxel);
-    return _mm256_cvtepu32_epi64(_mm256_cvttpd_epi32(_mm256_floor_pd(q)));
-  }
-  REMAPDP_TARGET_AVX2_EXACT_FLOAT static void make_keys_avx2(const PointCloud& cloud, const KeyLayout& k,
-                                                      std::uint64_t* keys) {
-    REMAPDP_EXACT_FLOAT_BODY
-    const std::size_t n = cloud.size(), full = n / 4 * 4;
-    const __m256d voxel = _mm256_set1_pd(k.voxel);
-    const __m256d ax = _mm256_set1_pd(k.anchor.x()), ay = _mm256_set1_pd(k.anchor.y()),
-                  az = _mm256_set1_pd(k.anchor.z());
-    const __m128i x_shift = _mm_cvtsi32_si128(k.x_shift), y_shift = _mm_cvtsi32_si128(k.y_shift);
-    const __m128i index_shift = _mm_cvtsi32_si128(k.index_bits);
-    const __m256i step = _mm256_set1_epi64x(4);
-    __m256i index = _mm256_setr_epi64x(0, 1, 2, 3);
-    for (std::size_t i = 0; i < full; i += 4) {
-      __m256i key = _mm256_sll_epi64(axis_index(cloud.x.data() + i, ax, voxel), x_shift);
-      key = _mm256_or_si256(key, _mm256_sll_epi64(axis_index(cloud.y.data() + i, ay, voxel), y_shift));
-      key = _mm256_or_si256(key, axis_index(cloud.z.data() + i, az, voxel));
-      key = _mm256_or_si256(_mm256_sll_epi64(key, index_shift), index);
-      _mm256_storeu_si256(reinterpret_cast<__m256i*>(keys + i), key);
-      index = _mm256_add_epi64(index, step);
-    }
-    make_keys(cloud, k, full, n, keys);
-  }
-  REMAPDP_TARGET_AVX2_EXACT_FLOAT static void bounds_avx2(const float* v, std::size_t n, float& lo, float& hi) {
-    __m256 a = _mm256_set1_ps(v[0]), b = a;
-    std::size_t i = 0;
-    for (; i + 8 <= n; i += 8) {
-      const __m256 x = _mm256_loadu_ps(v + i);
-      a = _mm256_min_ps(a, x), b = _mm256_max_ps(b, x);
-    }
-    alignas(32) float lanes_lo[8], lanes_hi[8];
-    _mm256_store_ps(lanes_lo, a), _mm256_store_ps(lanes_hi, b);
-    lo = *std::min_element(lanes_lo, lanes_lo + 8), hi = *std::max_element(lanes_hi, lanes_hi + 8);
-    for (; i < n; ++i) lo = std::min(lo, v[i]), hi = std::max(hi, v[i]);
-  }
-
-  REMAPDP_TARGET_AVX512_EXACT_FLOAT static __m512i axis_index(const float* p, __m512d anchor, __m512d voxel) {
-    REMAPDP_EXACT_FLOAT_BODY
-    const __m512d q = _mm512_div_pd(_mm512_sub_pd(_mm512_cvtps_pd(_mm256_loadu_ps(p)), anchor), voxel);
-    return _mm512_cvttpd_epu64(_mm512_roundscale_pd(q, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC));
-  }
-  REMAPDP_TARGET_AVX512_EXACT_FLOAT static void make_keys_avx512(const PointCloud& cloud, const KeyLayout& k,
-                                                          std::uint64_t* keys) {
-    REMAPDP_EXACT_FLOAT_BODY
-    const std::size_t n = cloud.size(), full = n / 8 * 8;
-    const __m512d voxel = _mm512_set1_pd(k.voxel);
-    const __m512d ax = _mm512_set1_pd(k.anchor.x()), ay = _mm512_set1_pd(k.anchor.y()),
-                  az = _mm512_set1_pd(k.anchor.z());
-    const __m512i x_shift = _mm512_set1_epi64(k.x_shift), y_shift = _mm512_set1_epi64(k.y_shift);
-    const __m512i index_shift = _mm512_set1_epi64(k.index_bits), step = _mm512_set1_epi64(8);
-    __m512i index = _mm512_setr_epi64(0, 1, 2, 3, 4, 5, 6, 7);
-    for (std::size_t i = 0; i < full; i += 8) {
-      __m512i key = _mm512_sllv_epi64(axis_index(cloud.x.data() + i, ax, voxel), x_shift);
-      key = _mm512_or_si512(key, _mm512_sllv_epi64(axis_index(cloud.y.data() + i, ay, voxel), y_shift));
-      key = _mm512_or_si512(key, axis_index(cloud.z.data() + i, az, voxel));
-      _mm512_storeu_si512(keys + i, _mm512_or_si512(_mm512_sllv_epi64(key, index_shift), index));
-      index = _mm512_add_epi64(index, step);
-    }
-    make_keys(cloud, k, full, n, keys);
-  }
-  REMAPDP_TARGET_AVX512_EXACT_FLOAT static void bounds_avx512(const float* v, std::size_t n, float& lo, float& hi) {
-    __m512 a = _mm512_set1_ps(v[0]), b = a;
-    std::size_t i = 0;
-    for (; i + 16 <= n; i += 16) {
-      const __m512 x = _mm512_loadu_ps(v + i);
-      a = _mm512_min_ps(a, x), b = _mm512_max_ps(b, x);
-    }
-    lo = _mm512_reduce_min_ps(a), hi = _mm512_reduce_max_ps(b);
-    for (; i < n; ++i) lo = std::min(lo, v[i]), hi = std::max(hi, v[i]);
-  }
-REMAPDP_X86_KERNELS_END
-#endif
-
-  static void bounds(const PointCloud& cloud, float lo[3], float hi[3], Isa isa) {
+  static void bounds(const PointCloud& cloud, float lo[3], float hi[3], const kernels::VoxelGridKernels& isa_kernels) {
     const float* axes[3] = {cloud.x.data(), cloud.y.data(), cloud.z.data()};
-    for (int a = 0; a < 3; ++a) {
-#ifdef REMAPDP_X86
-      if (isa == Isa::kAvx512) {
-        bounds_avx512(axes[a], cloud.size(), lo[a], hi[a]);
-        continue;
-      }
-      if (isa == Isa::kAvx2) {
-        bounds_avx2(axes[a], cloud.size(), lo[a], hi[a]);
-        continue;
-      }
-#endif
-      lo[a] = hi[a] = axes[a][0];
-      for (std::size_t i = 1; i < cloud.size(); ++i)
-        lo[a] = std::min(lo[a], axes[a][i]), hi[a] = std::max(hi[a], axes[a][i]);
-    }
+    for (int a = 0; a < 3; ++a) isa_kernels.coordinate_bounds(axes[a], cloud.size(), lo[a], hi[a]);
   }
   // An index too large for 64 bits (or not finite) takes all 64, so the key check refuses it.
   static int bits_for_index(double max_index) {
