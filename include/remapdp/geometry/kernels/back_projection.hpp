@@ -1,0 +1,32 @@
+// The back-projection kernels of each ISA, picked once from it (all give the same bits).
+#pragma once
+
+#include <cstddef>
+
+#include "remapdp/core/isa.hpp"
+#include "remapdp/geometry/kernels/avx2/back_projection.hpp"
+#include "remapdp/geometry/kernels/avx512/back_projection.hpp"
+#include "remapdp/geometry/kernels/scalar/back_projection.hpp"
+#include "remapdp/geometry/point_cloud.hpp"
+#include "remapdp/geometry/rgbd_frame.hpp"
+
+namespace remapdp::geometry::kernels {
+
+struct BackProjectionKernels {
+  // Appends the points of row v to `cloud` from point n on; returns the new point count.
+  std::size_t (*row)(const BackProjection& k, const RgbdFrame& frame, int v, PointCloud& cloud, std::size_t n);
+};
+
+inline const BackProjectionKernels& back_projection_kernels(Isa isa) {
+  static const BackProjectionKernels scalar{&back_project_row_scalar};
+#if defined(REMAPDP_X86)
+  static const BackProjectionKernels avx2{&back_project_row_avx2};
+  static const BackProjectionKernels avx512{&back_project_row_avx512};
+  if (isa == Isa::kAvx512) return avx512;
+  if (isa == Isa::kAvx2) return avx2;
+#endif
+  (void)isa;
+  return scalar;
+}
+
+}  // namespace remapdp::geometry::kernels
