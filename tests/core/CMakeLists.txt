@@ -21,7 +21,8 @@ remapdp_add_test(core_aligned_buffer SOURCES test_aligned_buffer.cpp)
 remapdp_add_test(core_thread_pool SOURCES test_thread_pool.cpp)
 
 # One program run under each REMAPDP_ISA cap, on the tests of that cap.
-remapdp_add_test(core_isa_cap_scalar SOURCES test_isa_cap.cpp GTEST_FILTER IsaCap.CapsEveryFeatureBit IsaCap.ScalarCap*)
+remapdp_add_test(core_isa_cap_scalar SOURCES test_isa_cap.cpp test_isa_cap_geometry.cpp
+                 GTEST_FILTER IsaCap.CapsEveryFeatureBit IsaCap.ScalarCap*)
 set_tests_properties(core_isa_cap_scalar PROPERTIES ENVIRONMENT "${REMAPDP_TEST_ENV};REMAPDP_ISA=scalar")
 add_test(NAME core_isa_cap_avx2 COMMAND core_isa_cap_scalar --gtest_filter=IsaCap.CapsEveryFeatureBit:IsaCap.Avx2Cap*)
 set_tests_properties(core_isa_cap_avx2 PROPERTIES ENVIRONMENT "${REMAPDP_TEST_ENV};REMAPDP_ISA=avx2"
