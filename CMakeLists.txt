@@ -61,6 +61,11 @@ if(REMAPDP_BUILD_TOOLS OR REMAPDP_BUILD_TESTS OR REMAPDP_BUILD_BENCHMARKS OR REM
   add_library(remapdp_policy_implementation STATIC ${policy_unit})
   target_compile_definitions(remapdp_policy_implementation PUBLIC REMAPDP_SEPARATE_IMPLEMENTATION)
   target_link_libraries(remapdp_policy_implementation PUBLIC remapdp PRIVATE remapdp_build_flags)
+
+  # The seeded-model writer of init-model, the demo and the benchmarks: a tool, not installed.
+  add_library(remapdp_seeded_model INTERFACE)
+  target_include_directories(remapdp_seeded_model INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/tools/common)
+  target_link_libraries(remapdp_seeded_model INTERFACE remapdp)
 endif()
 
 if(REMAPDP_BUILD_TOOLS)

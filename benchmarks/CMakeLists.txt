@@ -15,6 +15,11 @@ foreach(source ${benchmark_sources})
   remapdp_add_benchmark(${name} ${source})
 endforeach()
 
+# The benchmarks that write their own seeded models.
+foreach(name bench_policy bench_vit)
+  target_link_libraries(${name} PRIVATE remapdp_seeded_model)
+endforeach()
+
 # bench_gemm compares against OpenBLAS sgemm when the library is installed (only that benchmark links it).
 find_library(REMAPDP_OPENBLAS_LIBRARY NAMES openblas)
 if(REMAPDP_OPENBLAS_LIBRARY AND TARGET bench_gemm)

@@ -21,9 +21,9 @@
 #include "remapdp/core/isa.hpp"
 #include "remapdp/diffusion/noise.hpp"
 #include "remapdp/io/episode.hpp"
-#include "remapdp/io/seeded_model.hpp"
 #include "remapdp/nn/kernels/packed_matrix.hpp"
 #include "remapdp/policy.hpp"
+#include "seeded_model.hpp"
 
 namespace {
 
@@ -39,7 +39,7 @@ std::string model_path() {
   if (!given.empty()) return given;
   const std::string path = "/tmp/remapdp_bench_policy_published.rmap";
   if (!std::ifstream(path)) {
-    io::write_seeded_model(bench::published_model_config(), 1, io::DType::kF32, path);
+    tools::write_seeded_model(bench::published_model_config(), 1, io::DType::kF32, path);
   }
   return path;
 }

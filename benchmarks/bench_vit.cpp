@@ -1,5 +1,5 @@
 // The observation encoder's transformers at the published sizes (seeded untrained weights made by
-// io::write_seeded_model from examples/data/published_model_config.json): one DINOv2 view, one
+// tools::write_seeded_model from examples/data/published_model_config.json): one DINOv2 view, one
 // PointMap ViT view, one layer's attention, the fusion stage of one view and a whole frame (3
 // views), with 1 and 2 threads; and the row kernels (softmax, GELU, LayerNorm, residual add).
 #include <benchmark/benchmark.h>
@@ -15,9 +15,9 @@
 #include <nlohmann/json.hpp>
 
 #include "bench_support.hpp"
-#include "remapdp/io/seeded_model.hpp"
 #include "remapdp/io/weights.hpp"
 #include "remapdp/nn/observation_encoder.hpp"
+#include "seeded_model.hpp"
 
 namespace {
 
@@ -30,7 +30,7 @@ const io::Weights& published_encoder_weights() {
     model["unet"]["down_dims"] = {8, 16, 32};
     model["unet"]["n_groups"] = 4;
     const std::string path = "/tmp/remapdp_bench_vit_" + std::to_string(::getpid()) + ".rmap";
-    io::write_seeded_model(model, 1, io::DType::kF32, path);
+    tools::write_seeded_model(model, 1, io::DType::kF32, path);
     io::Weights w = io::Weights::open(path, io::Weights::Load::kRead);
     std::remove(path.c_str());
     return w;

@@ -18,10 +18,10 @@
 #include "remapdp/geometry/scene.hpp"
 #include "remapdp/io/npy.hpp"
 #include "remapdp/io/rig_json.hpp"
-#include "remapdp/io/seeded_model.hpp"
 #include "remapdp/policy.hpp"
 #include "sample_cameras.hpp"
 #include "sampling_options.hpp"
+#include "seeded_model.hpp"
 #include "view_pictures.hpp"
 
 namespace remapdp::cli {
@@ -52,7 +52,7 @@ std::string demo_model(const DemoOptions& o, const std::string& data) {
   if (!std::filesystem::exists(path)) {
     std::printf("writing a seeded, UNTRAINED policy of the published size to %s (once) ...\n", path.c_str());
     const nlohmann::json config = io::read_json_file(data + "/published_model_config.json");
-    io::write_seeded_model(config.at("model"), 0, io::DType::kF32, path);
+    tools::write_seeded_model(config.at("model"), 0, io::DType::kF32, path);
   }
   return path;
 }

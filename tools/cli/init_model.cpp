@@ -4,7 +4,7 @@
 
 #include "commands.hpp"
 #include "remapdp/io/rig_json.hpp"
-#include "remapdp/io/seeded_model.hpp"
+#include "seeded_model.hpp"
 
 namespace remapdp::cli {
 
@@ -23,8 +23,8 @@ void add_init_model_command(CLI::App& app) {
   cmd->callback([options] {
     const nlohmann::json config = io::read_json_file(options->config);
     require(config.contains("model"), options->config, ": expected an object with a \"model\" entry");
-    io::write_seeded_model(config["model"], options->seed,
-                           options->dtype == "bf16" ? io::DType::kBF16 : io::DType::kF32, options->out);
+    tools::write_seeded_model(config["model"], options->seed,
+                              options->dtype == "bf16" ? io::DType::kBF16 : io::DType::kF32, options->out);
     std::cout << "wrote " << options->out << " (seed " << options->seed << ", untrained)\n";
   });
 }

@@ -1,5 +1,6 @@
 // Seeded random weights for a model configuration: demo and benchmark models with the published
-// layout, made without PyTorch. They are untrained: their actions mean nothing.
+// layout, made without PyTorch. They are untrained: their actions mean nothing. A tool of this
+// project (init-model, the demo, the benchmarks), not part of the installed SDK.
 #pragma once
 
 #include <cmath>
@@ -14,7 +15,7 @@
 #include "remapdp/io/model_spec.hpp"
 #include "remapdp/io/weights.hpp"
 
-namespace remapdp::io {
+namespace remapdp::tools {
 
 namespace detail {
 
@@ -41,7 +42,7 @@ inline std::uint64_t fnv1a(const std::string& text) {
 
 // PyTorch-like spreads: matrices ~ N(0, 1/(3 fan_in)), norm weights near 1, LayerScale 0.1,
 // biases and embeddings small; the rgb wrappers' mean/std buffers hold the ImageNet constants.
-inline std::vector<float> seeded_values(const TensorSpec& spec, const std::string& canonical, std::uint64_t seed) {
+inline std::vector<float> seeded_values(const io::TensorSpec& spec, const std::string& canonical, std::uint64_t seed) {
   std::size_t numel = 1;
   for (std::int64_t d : spec.shape) numel *= static_cast<std::size_t>(d);
   std::vector<float> values(numel);
@@ -53,7 +54,7 @@ inline std::vector<float> seeded_values(const TensorSpec& spec, const std::strin
   }
   std::mt19937_64 rng(seed ^ fnv1a(canonical));
   std::normal_distribution<float> normal(0.f, 1.f);
-  const bool matrix = is_matrix(spec.name, spec.shape);
+  const bool matrix = io::is_matrix(spec.name, spec.shape);
   const bool norm_weight = spec.shape.size() == 1 && ends_with(spec.name, "weight");
   const float fan_in = matrix ? static_cast<float>(numel / static_cast<std::size_t>(spec.shape[0])) : 1.f;
   for (float& v : values) {
@@ -68,28 +69,29 @@ inline std::vector<float> seeded_values(const TensorSpec& spec, const std::strin
 
 }  // namespace detail
 
-// Writes a .rmap holding every tensor `model` implies (model_tensor_specs), drawn from `seed`;
+// Writes a .rmap holding every tensor `model` implies (io::model_tensor_specs), drawn from `seed`;
 // matrices are stored as `matrix_dtype` (f32 or bf16), everything else as f32.
-inline void write_seeded_model(const nlohmann::json& model, std::uint64_t seed, DType matrix_dtype,
+inline void write_seeded_model(const nlohmann::json& model, std::uint64_t seed, io::DType matrix_dtype,
                                const std::string& path) {
-  require(matrix_dtype == DType::kF32 || matrix_dtype == DType::kBF16, "seeded model: matrices must be f32 or bf16");
-  const ModelConfig config = ModelConfig::parse(model);
-  const std::vector<TensorSpec> specs = model_tensor_specs(config);
+  require(matrix_dtype == io::DType::kF32 || matrix_dtype == io::DType::kBF16,
+          "seeded model: matrices must be f32 or bf16");
+  const io::ModelConfig config = io::ModelConfig::parse(model);
+  const std::vector<io::TensorSpec> specs = io::model_tensor_specs(config);
   const std::vector<std::string>& rgb_keys = config.rgb_keys;
-  WeightsWriter writer;
+  io::WeightsWriter writer;
   writer.set_metadata({{"format", "remapdp.rmap"}, {"model", model},
                        {"generator", {{"tool", "remapdp init-model"}, {"seed", seed}, {"trained", false}}}});
-  for (const TensorSpec& spec : specs) {
+  for (const io::TensorSpec& spec : specs) {
     const std::vector<float> values = detail::seeded_values(spec, detail::canonical_name(spec.name, rgb_keys), seed);
-    if (matrix_dtype == DType::kBF16 && is_matrix(spec.name, spec.shape)) {
+    if (matrix_dtype == io::DType::kBF16 && io::is_matrix(spec.name, spec.shape)) {
       std::vector<std::uint16_t> packed(values.size());
       for (std::size_t i = 0; i < values.size(); ++i) packed[i] = float_to_bf16(values[i]);
-      writer.add(spec.name, DType::kBF16, spec.shape, packed.data());
+      writer.add(spec.name, io::DType::kBF16, spec.shape, packed.data());
     } else {
-      writer.add(spec.name, DType::kF32, spec.shape, values.data());
+      writer.add(spec.name, io::DType::kF32, spec.shape, values.data());
     }
   }
   writer.write(path);
 }
 
-}  // namespace remapdp::io
+}  // namespace remapdp::tools
