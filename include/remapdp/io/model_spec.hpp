@@ -11,6 +11,7 @@
 
 #include "remapdp/core/error.hpp"
 #include "remapdp/io/model_config.hpp"
+#include "remapdp/io/published_names.hpp"
 #include "remapdp/io/weights.hpp"
 
 namespace remapdp::io {
@@ -55,14 +56,15 @@ class SpecList {
     norm(prefix + ".norm2", d);
   }
   // Diffusion Policy's ConditionalResidualBlock1D with FiLM (scale and bias) or additive conditioning.
-  void residual_block(const std::string& prefix, std::int64_t in, std::int64_t out, std::int64_t cond_dim,
+  void residual_block(const std::string& block, std::int64_t in, std::int64_t out, std::int64_t cond_dim,
                       std::int64_t kernel, bool predict_scale) {
-    conv1d(prefix + ".blocks.0.block.0", in, out, kernel);
-    norm(prefix + ".blocks.0.block.1", out);
-    conv1d(prefix + ".blocks.1.block.0", out, out, kernel);
-    norm(prefix + ".blocks.1.block.1", out);
-    linear(prefix + ".cond_encoder.1", cond_dim, predict_scale ? 2 * out : out);
-    if (in != out) conv1d(prefix + ".residual_conv", in, out, 1);
+    const ResidualBlockNames names{block};
+    conv1d(names.conv(0), in, out, kernel);
+    norm(names.norm(0), out);
+    conv1d(names.conv(1), out, out, kernel);
+    norm(names.norm(1), out);
+    linear(names.cond_encoder(), cond_dim, predict_scale ? 2 * out : out);
+    if (in != out) conv1d(names.residual_conv(), in, out, 1);
   }
 
   std::vector<TensorSpec> specs;
@@ -132,31 +134,28 @@ inline std::vector<TensorSpec> model_tensor_specs(const ModelConfig& cfg) {
   const std::int64_t k = u.kernel_size;
   const bool scale = u.cond_predict_scale;
   const std::vector<std::int64_t> down(u.down_dims.begin(), u.down_dims.end());
-  s.linear("model.diffusion_step_encoder.1", step, 4 * step);
-  s.linear("model.diffusion_step_encoder.3", 4 * step, step);
+  const UnetNames names;
+  s.linear(names.step_encoder_first_linear(), step, 4 * step);
+  s.linear(names.step_encoder_second_linear(), 4 * step, step);
   std::vector<std::int64_t> dims = {u.input_dim};
   dims.insert(dims.end(), down.begin(), down.end());
   for (std::size_t i = 0; i + 1 < dims.size(); ++i) {
-    const std::string p = "model.down_modules." + std::to_string(i);
-    s.residual_block(p + ".0", dims[i], dims[i + 1], cond, k, scale);
-    s.residual_block(p + ".1", dims[i + 1], dims[i + 1], cond, k, scale);
-    if (i + 2 < dims.size()) s.conv1d(p + ".2.conv", dims[i + 1], dims[i + 1], 3);
+    s.residual_block(names.down_block(i, 0), dims[i], dims[i + 1], cond, k, scale);
+    s.residual_block(names.down_block(i, 1), dims[i + 1], dims[i + 1], cond, k, scale);
+    if (i + 2 < dims.size()) s.conv1d(names.downsample(i), dims[i + 1], dims[i + 1], 3);
   }
-  for (int i = 0; i < 2; ++i) {
-    s.residual_block("model.mid_modules." + std::to_string(i), down.back(), down.back(), cond, k, scale);
-  }
+  for (int i = 0; i < 2; ++i) s.residual_block(names.mid_block(i), down.back(), down.back(), cond, k, scale);
   for (std::size_t i = 0; i + 1 < down.size(); ++i) {
     const std::int64_t out = down[down.size() - 2 - i];
     const std::int64_t in = down[down.size() - 1 - i];
-    const std::string p = "model.up_modules." + std::to_string(i);
-    s.residual_block(p + ".0", 2 * in, out, cond, k, scale);
-    s.residual_block(p + ".1", out, out, cond, k, scale);
-    s.add(p + ".2.conv.weight", {out, out, 4});  // ConvTranspose1d: (in, out, kernel)
-    s.add(p + ".2.conv.bias", {out});
+    s.residual_block(names.up_block(i, 0), 2 * in, out, cond, k, scale);
+    s.residual_block(names.up_block(i, 1), out, out, cond, k, scale);
+    s.add(names.upsample(i) + ".weight", {out, out, 4});  // ConvTranspose1d: (in, out, kernel)
+    s.add(names.upsample(i) + ".bias", {out});
   }
-  s.conv1d("model.final_conv.0.block.0", down.front(), down.front(), k);
-  s.norm("model.final_conv.0.block.1", down.front());
-  s.conv1d("model.final_conv.1", down.front(), u.input_dim, 1);
+  s.conv1d(names.final_block_conv(), down.front(), down.front(), k);
+  s.norm(names.final_block_norm(), down.front());
+  s.conv1d(names.final_projection(), down.front(), u.input_dim, 1);
   return s.specs;
 }
 

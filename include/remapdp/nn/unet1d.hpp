@@ -29,6 +29,7 @@
 #include "remapdp/core/error.hpp"
 #include "remapdp/core/thread_pool.hpp"
 #include "remapdp/io/model_config.hpp"
+#include "remapdp/io/published_names.hpp"
 #include "remapdp/io/weights.hpp"
 #include "remapdp/nn/kernels/conv1d.hpp"
 #include "remapdp/nn/kernels/conv1d_groupnorm_mish.hpp"
@@ -43,47 +44,50 @@ class ConditionalUnet1D {
   // The U-Net of a file whose configuration holds its block ("unet", "horizon",
   // "scheduler.num_train_timesteps"), parsed here.
   ConditionalUnet1D(const io::Weights& weights, WeightFormat format, ThreadPool& pool,
-                    const std::string& prefix = "model.")
+                    const io::UnetNames& names = {})
       : ConditionalUnet1D(weights, io::UnetConfig::parse(io::ConfigReader(weights.model_config())), format, pool,
-                          prefix) {}
+                          names) {}
 
-  // Reads the U-Net tensors `prefix`* (published names) and packs them in `format`.
+  // Reads the U-Net tensors by their published `names` and packs them in `format`.
   ConditionalUnet1D(const io::Weights& weights, const io::UnetConfig& config, WeightFormat format, ThreadPool& pool,
-                    const std::string& prefix = "model.")
+                    const io::UnetNames& names = {})
       : config_(config), format_(format), pool_(pool) {
-    const Loader load{weights, prefix, format_, &pool_};
+    const Loader load{weights, format_, &pool_};
     const std::vector<int>& dims = config_.down_dims;
     const int levels = int(dims.size());
     int length = config_.horizon;
     int in = config_.input_dim;
     for (int d = 0; d < levels; ++d) {
-      const std::string p = "down_modules." + std::to_string(d);
-      down_.push_back({make_block(load, p + ".0", in, dims[d], length),
-                       make_block(load, p + ".1", dims[d], dims[d], length),
-                       d + 1 < levels ? load.conv(p + ".2.conv", dims[d], dims[d], 3, Conv1dKind::kDownsample, length)
-                                      : PackedConv1d()});
+      const std::size_t level = std::size_t(d);
+      down_.push_back({make_block(load, names.down_block(level, 0), in, dims[d], length),
+                       make_block(load, names.down_block(level, 1), dims[d], dims[d], length),
+                       d + 1 < levels
+                           ? load.conv(names.downsample(level), dims[d], dims[d], 3, Conv1dKind::kDownsample, length)
+                           : PackedConv1d()});
       if (d + 1 < levels) reserve(down_.back().resample, length);
       in = dims[d];
       if (d + 1 < levels) length /= 2;
     }
-    for (int m = 0; m < 2; ++m) mid_.push_back(make_block(load, "mid_modules." + std::to_string(m), in, in, length));
+    for (int m = 0; m < 2; ++m) mid_.push_back(make_block(load, names.mid_block(m), in, in, length));
     // QUIRK (published): every up level ends in an Upsample (its `is_last` test never holds).
     for (int u = 0; u + 1 < levels; ++u) {
-      const std::string p = "up_modules." + std::to_string(u);
+      const std::size_t level = std::size_t(u);
       const int out = dims[std::size_t(levels - 2 - u)];
-      up_.push_back({make_block(load, p + ".0", 2 * in, out, length), make_block(load, p + ".1", out, out, length),
-                     load.conv_transpose(p + ".2.conv", out, length)});
+      up_.push_back({make_block(load, names.up_block(level, 0), 2 * in, out, length),
+                     make_block(load, names.up_block(level, 1), out, out, length),
+                     load.conv_transpose(names.upsample(level), out, length)});
       reserve(up_.back().resample, length);
       in = out;
       length *= 2;
     }
-    final_block_ = load.conv("final_conv.0.block.0", dims[0], dims[0], config_.kernel_size, Conv1dKind::kSame, length);
-    final_norm_ = load.norm("final_conv.0.block.1", dims[0]);
-    final_conv_ = load.conv("final_conv.1", config_.input_dim, dims[0], 1, Conv1dKind::kSame, length);
+    final_block_ =
+        load.conv(names.final_block_conv(), dims[0], dims[0], config_.kernel_size, Conv1dKind::kSame, length);
+    final_norm_ = load.norm(names.final_block_norm(), dims[0]);
+    final_conv_ = load.conv(names.final_projection(), config_.input_dim, dims[0], 1, Conv1dKind::kSame, length);
     reserve(final_block_, length);
     reserve(final_conv_, length);
     allocate();
-    tabulate_step_film(load);
+    tabulate_step_film(load, names);
   }
 
   const io::UnetConfig& config() const { return config_; }
@@ -162,7 +166,7 @@ class ConditionalUnet1D {
     AlignedBuffer<float> gamma, beta;
   };
   struct ResidualBlock {
-    std::string name;  // published, without the prefix: "down_modules.0.1"
+    std::string name;  // published: "model.down_modules.0.1"
     int in = 0, out = 0;
     PackedConv1d conv0, conv1, residual;  // residual: 1x1 when in != out, else identity
     GroupNorm norm0, norm1;
@@ -177,7 +181,6 @@ class ConditionalUnet1D {
   // Reads a tensor by its published name and packs it, on the pool's threads.
   struct Loader {
     const io::Weights& weights;
-    std::string prefix;
     WeightFormat format;
     ThreadPool* pool;
 
@@ -187,7 +190,7 @@ class ConditionalUnet1D {
       const float* data = nullptr;
     };
     Floats read(const std::string& name, const std::vector<std::int64_t>& shape) const {
-      const io::TensorView& t = weights.tensor(prefix + name, shape);
+      const io::TensorView& t = weights.tensor(name, shape);
       Floats f;
       if (t.dtype == io::DType::kF32) {
         f.data = t.f32();
@@ -225,19 +228,20 @@ class ConditionalUnet1D {
   int film_channels(int out) const { return config_.cond_predict_scale ? 2 * out : out; }
   int cond_dim() const { return config_.step_embed_dim + config_.global_cond_dim; }
 
-  ResidualBlock make_block(const Loader& load, const std::string& p, int in, int out, int length) {
+  ResidualBlock make_block(const Loader& load, const std::string& name, int in, int out, int length) {
+    const io::ResidualBlockNames names{name};
     ResidualBlock b;
-    b.name = p;
+    b.name = name;
     b.in = in;
     b.out = out;
-    b.conv0 = load.conv(p + ".blocks.0.block.0", out, in, config_.kernel_size, Conv1dKind::kSame, length);
-    b.norm0 = load.norm(p + ".blocks.0.block.1", out);
-    b.conv1 = load.conv(p + ".blocks.1.block.0", out, out, config_.kernel_size, Conv1dKind::kSame, length);
-    b.norm1 = load.norm(p + ".blocks.1.block.1", out);
-    if (in != out) b.residual = load.conv(p + ".residual_conv", out, in, 1, Conv1dKind::kSame, length);
+    b.conv0 = load.conv(names.conv(0), out, in, config_.kernel_size, Conv1dKind::kSame, length);
+    b.norm0 = load.norm(names.norm(0), out);
+    b.conv1 = load.conv(names.conv(1), out, out, config_.kernel_size, Conv1dKind::kSame, length);
+    b.norm1 = load.norm(names.norm(1), out);
+    if (in != out) b.residual = load.conv(names.residual_conv(), out, in, 1, Conv1dKind::kSame, length);
     const int film = film_channels(out);
-    const Loader::Floats w = load.read(p + ".cond_encoder.1.weight", {film, cond_dim()});
-    const Loader::Floats bias = load.read(p + ".cond_encoder.1.bias", {film});
+    const Loader::Floats w = load.read(names.cond_encoder() + ".weight", {film, cond_dim()});
+    const Loader::Floats bias = load.read(names.cond_encoder() + ".bias", {film});
     b.film_global = PackedConv1d::linear(w.data + config_.step_embed_dim, bias.data, film, config_.global_cond_dim,
                                          load.format, 1, std::size_t(cond_dim()), load.pool);
     b.film_offset = film_width_;
@@ -292,11 +296,11 @@ class ConditionalUnet1D {
   }
 
   // film_table_[t] = W_s Mish(diffusion_step_encoder(t)) for every block, every training timestep.
-  void tabulate_step_film(const Loader& load) {
+  void tabulate_step_film(const Loader& load, const io::UnetNames& names) {
     const int T = config_.num_train_timesteps;
     const int dsed = config_.step_embed_dim;
-    const PackedConv1d enc1 = load_linear(load, "diffusion_step_encoder.1", 4 * dsed, dsed, T);
-    const PackedConv1d enc3 = load_linear(load, "diffusion_step_encoder.3", dsed, 4 * dsed, T);
+    const PackedConv1d enc1 = load_linear(load, names.step_encoder_first_linear(), 4 * dsed, dsed, T);
+    const PackedConv1d enc3 = load_linear(load, names.step_encoder_second_linear(), dsed, 4 * dsed, T);
     std::vector<float> embedding(std::size_t(T) * dsed), hidden(std::size_t(T) * 4 * dsed), step(std::size_t(T) * dsed);
     for (int t = 0; t < T; ++t) sinusoidal_embedding(t, embedding.data() + std::size_t(t) * dsed);
     Conv1dWorkspace ws;  // load-time only
@@ -310,9 +314,8 @@ class ConditionalUnet1D {
     film_table_.resize(std::size_t(T) * film_width_);
     std::vector<float> zero(film_width_, 0.0f), rows;
     for_each_block([&](const ResidualBlock& b) {
-      const std::string& p = b.name;
       const int film = film_channels(b.out);
-      const Loader::Floats w = load.read(p + ".cond_encoder.1.weight", {film, cond_dim()});
+      const Loader::Floats w = load.read(io::ResidualBlockNames{b.name}.cond_encoder() + ".weight", {film, cond_dim()});
       const PackedConv1d film_step =
           PackedConv1d::linear(w.data, zero.data(), film, dsed, load.format, T, std::size_t(cond_dim()), load.pool);
       ws.reserve(film_step, T);
