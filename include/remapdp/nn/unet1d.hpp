@@ -34,6 +34,8 @@
 #include "remapdp/nn/kernels/conv1d.hpp"
 #include "remapdp/nn/kernels/conv1d_groupnorm_mish.hpp"
 #include "remapdp/nn/kernels/conv1d_phase_times.hpp"
+#include "remapdp/nn/layers.hpp"
+#include "remapdp/nn/weight_loader.hpp"
 
 namespace remapdp::nn {
 
@@ -52,7 +54,7 @@ class ConditionalUnet1D {
   ConditionalUnet1D(const io::Weights& weights, const io::UnetConfig& config, WeightFormat format, ThreadPool& pool,
                     const io::UnetNames& names = {})
       : config_(config), format_(format), pool_(pool) {
-    const Loader load{weights, format_, &pool_};
+    const WeightLoader load(weights, packing_in(format_));
     const std::vector<int>& dims = config_.down_dims;
     const int levels = int(dims.size());
     int length = config_.horizon;
@@ -61,9 +63,9 @@ class ConditionalUnet1D {
       const std::size_t level = std::size_t(d);
       down_.push_back({make_block(load, names.down_block(level, 0), in, dims[d], length),
                        make_block(load, names.down_block(level, 1), dims[d], dims[d], length),
-                       d + 1 < levels
-                           ? load.conv(names.downsample(level), dims[d], dims[d], 3, Conv1dKind::kDownsample, length)
-                           : PackedConv1d()});
+                       d + 1 < levels ? load_conv(load, names.downsample(level), dims[d], dims[d], 3,
+                                                  Conv1dKind::kDownsample, length)
+                                      : PackedConv1d()});
       if (d + 1 < levels) reserve(down_.back().resample, length);
       in = dims[d];
       if (d + 1 < levels) length /= 2;
@@ -75,15 +77,15 @@ class ConditionalUnet1D {
       const int out = dims[std::size_t(levels - 2 - u)];
       up_.push_back({make_block(load, names.up_block(level, 0), 2 * in, out, length),
                      make_block(load, names.up_block(level, 1), out, out, length),
-                     load.conv_transpose(names.upsample(level), out, length)});
+                     load_conv_transpose(load, names.upsample(level), out, length)});
       reserve(up_.back().resample, length);
       in = out;
       length *= 2;
     }
     final_block_ =
-        load.conv(names.final_block_conv(), dims[0], dims[0], config_.kernel_size, Conv1dKind::kSame, length);
-    final_norm_ = load.norm(names.final_block_norm(), dims[0]);
-    final_conv_ = load.conv(names.final_projection(), config_.input_dim, dims[0], 1, Conv1dKind::kSame, length);
+        load_conv(load, names.final_block_conv(), dims[0], dims[0], config_.kernel_size, Conv1dKind::kSame, length);
+    final_norm_ = load_group_norm(load, names.final_block_norm(), dims[0]);
+    final_conv_ = load_conv(load, names.final_projection(), config_.input_dim, dims[0], 1, Conv1dKind::kSame, length);
     reserve(final_block_, length);
     reserve(final_conv_, length);
     allocate();
@@ -178,48 +180,38 @@ class ConditionalUnet1D {
     PackedConv1d resample;  // Downsample / Upsample; empty at the last down level
   };
 
-  // Reads a tensor by its published name and packs it, on the pool's threads.
-  struct Loader {
-    const io::Weights& weights;
-    WeightFormat format;
-    ThreadPool* pool;
+  static PackingOptions packing_in(WeightFormat format) {
+    PackingOptions packing;
+    packing.format = format;
+    return packing;
+  }
 
-    // The tensor as float32: the mapped file's bytes when stored f32, else a widened copy.
-    struct Floats {
-      std::vector<float> widened;
-      const float* data = nullptr;
-    };
-    Floats read(const std::string& name, const std::vector<std::int64_t>& shape) const {
-      const io::TensorView& t = weights.tensor(name, shape);
-      Floats f;
-      if (t.dtype == io::DType::kF32) {
-        f.data = t.f32();
-      } else {
-        f.widened = t.to_f32();
-        f.data = f.widened.data();
-      }
-      return f;
+  // The layers of the published modules `name`, packed in the loader's format on the pool's threads.
+  PackedConv1d load_conv(const WeightLoader& load, const std::string& name, int out, int in, int kernel,
+                         Conv1dKind kind, int length) {
+    const WeightLoader::Floats w = load.floats(name + ".weight", {out, in, kernel});
+    const WeightLoader::Floats b = load.floats(name + ".bias", {out});
+    return PackedConv1d::conv(w.data, b.data, out, in, kernel, kind, load.packing().format, length, &pool_);
+  }
+  PackedConv1d load_conv_transpose(const WeightLoader& load, const std::string& name, int channels, int length) {
+    const WeightLoader::Floats w = load.floats(name + ".weight", {channels, channels, 4});
+    const WeightLoader::Floats b = load.floats(name + ".bias", {channels});
+    return PackedConv1d::conv_transpose(w.data, b.data, channels, channels, load.packing().format, length, &pool_);
+  }
+  PackedConv1d load_linear(const WeightLoader& load, const std::string& name, int out, int in, int length) {
+    const WeightLoader::Floats w = load.floats(name + ".weight", {out, in});
+    const WeightLoader::Floats b = load.floats(name + ".bias", {out});
+    return PackedConv1d::linear(w.data, b.data, out, in, load.packing().format, length, 0, &pool_);
+  }
+  static GroupNorm load_group_norm(const WeightLoader& load, const std::string& name, int channels) {
+    GroupNorm n;
+    for (auto [buffer, suffix] : {std::pair{&n.gamma, ".weight"}, std::pair{&n.beta, ".bias"}}) {
+      const WeightLoader::Floats v = load.floats(name + suffix, {channels});
+      buffer->resize(std::size_t(channels));
+      std::copy(v.data, v.data + channels, buffer->begin());
     }
-    PackedConv1d conv(const std::string& name, int out, int in, int kernel, Conv1dKind kind, int length) const {
-      const Floats w = read(name + ".weight", {out, in, kernel});
-      const Floats b = read(name + ".bias", {out});
-      return PackedConv1d::conv(w.data, b.data, out, in, kernel, kind, format, length, pool);
-    }
-    PackedConv1d conv_transpose(const std::string& name, int channels, int length) const {
-      const Floats w = read(name + ".weight", {channels, channels, 4});
-      const Floats b = read(name + ".bias", {channels});
-      return PackedConv1d::conv_transpose(w.data, b.data, channels, channels, format, length, pool);
-    }
-    GroupNorm norm(const std::string& name, int channels) const {
-      GroupNorm n;
-      for (auto [buffer, suffix] : {std::pair{&n.gamma, ".weight"}, std::pair{&n.beta, ".bias"}}) {
-        const Floats v = read(name + suffix, {channels});
-        buffer->resize(std::size_t(channels));
-        std::copy(v.data, v.data + channels, buffer->begin());
-      }
-      return n;
-    }
-  };
+    return n;
+  }
 
   static std::size_t block_bytes(const ResidualBlock& b) {
     return b.conv0.weight_bytes() + b.conv1.weight_bytes() + (b.in != b.out ? b.residual.weight_bytes() : 0);
@@ -228,22 +220,22 @@ class ConditionalUnet1D {
   int film_channels(int out) const { return config_.cond_predict_scale ? 2 * out : out; }
   int cond_dim() const { return config_.step_embed_dim + config_.global_cond_dim; }
 
-  ResidualBlock make_block(const Loader& load, const std::string& name, int in, int out, int length) {
+  ResidualBlock make_block(const WeightLoader& load, const std::string& name, int in, int out, int length) {
     const io::ResidualBlockNames names{name};
     ResidualBlock b;
     b.name = name;
     b.in = in;
     b.out = out;
-    b.conv0 = load.conv(names.conv(0), out, in, config_.kernel_size, Conv1dKind::kSame, length);
-    b.norm0 = load.norm(names.norm(0), out);
-    b.conv1 = load.conv(names.conv(1), out, out, config_.kernel_size, Conv1dKind::kSame, length);
-    b.norm1 = load.norm(names.norm(1), out);
-    if (in != out) b.residual = load.conv(names.residual_conv(), out, in, 1, Conv1dKind::kSame, length);
+    b.conv0 = load_conv(load, names.conv(0), out, in, config_.kernel_size, Conv1dKind::kSame, length);
+    b.norm0 = load_group_norm(load, names.norm(0), out);
+    b.conv1 = load_conv(load, names.conv(1), out, out, config_.kernel_size, Conv1dKind::kSame, length);
+    b.norm1 = load_group_norm(load, names.norm(1), out);
+    if (in != out) b.residual = load_conv(load, names.residual_conv(), out, in, 1, Conv1dKind::kSame, length);
     const int film = film_channels(out);
-    const Loader::Floats w = load.read(names.cond_encoder() + ".weight", {film, cond_dim()});
-    const Loader::Floats bias = load.read(names.cond_encoder() + ".bias", {film});
+    const WeightLoader::Floats w = load.floats(names.cond_encoder() + ".weight", {film, cond_dim()});
+    const WeightLoader::Floats bias = load.floats(names.cond_encoder() + ".bias", {film});
     b.film_global = PackedConv1d::linear(w.data + config_.step_embed_dim, bias.data, film, config_.global_cond_dim,
-                                         load.format, 1, std::size_t(cond_dim()), load.pool);
+                                         load.packing().format, 1, std::size_t(cond_dim()), &pool_);
     b.film_offset = film_width_;
     film_width_ += std::size_t(film);
     reserve(b.conv0, length);
@@ -296,7 +288,7 @@ class ConditionalUnet1D {
   }
 
   // film_table_[t] = W_s Mish(diffusion_step_encoder(t)) for every block, every training timestep.
-  void tabulate_step_film(const Loader& load, const io::UnetNames& names) {
+  void tabulate_step_film(const WeightLoader& load, const io::UnetNames& names) {
     const int T = config_.num_train_timesteps;
     const int dsed = config_.step_embed_dim;
     const PackedConv1d enc1 = load_linear(load, names.step_encoder_first_linear(), 4 * dsed, dsed, T);
@@ -315,9 +307,10 @@ class ConditionalUnet1D {
     std::vector<float> zero(film_width_, 0.0f), rows;
     for_each_block([&](const ResidualBlock& b) {
       const int film = film_channels(b.out);
-      const Loader::Floats w = load.read(io::ResidualBlockNames{b.name}.cond_encoder() + ".weight", {film, cond_dim()});
-      const PackedConv1d film_step =
-          PackedConv1d::linear(w.data, zero.data(), film, dsed, load.format, T, std::size_t(cond_dim()), load.pool);
+      const WeightLoader::Floats w =
+          load.floats(io::ResidualBlockNames{b.name}.cond_encoder() + ".weight", {film, cond_dim()});
+      const PackedConv1d film_step = PackedConv1d::linear(w.data, zero.data(), film, dsed, load.packing().format, T,
+                                                          std::size_t(cond_dim()), &pool_);
       ws.reserve(film_step, T);
       rows.resize(std::size_t(T) * film);
       conv1d(film_step, step.data(), T, rows.data(), ws, pool_);
@@ -326,12 +319,6 @@ class ConditionalUnet1D {
                   film_table_.begin() + std::size_t(t) * film_width_ + b.film_offset);
       }
     });
-  }
-
-  static PackedConv1d load_linear(const Loader& load, const std::string& name, int out, int in, int length) {
-    const Loader::Floats w = load.read(name + ".weight", {out, in});
-    const Loader::Floats b = load.read(name + ".bias", {out});
-    return PackedConv1d::linear(w.data, b.data, out, in, load.format, length, 0, load.pool);
   }
 
   // The convolution a block's output feeds, and where that input's channels come from: [0, out)

@@ -21,6 +21,24 @@ class WeightLoader {
     return weights_.tensor(name, shape).to_f32();
   }
 
+  // A tensor as float32: `data` points into the mapped file when stored f32, else into `widened`.
+  struct Floats {
+    std::vector<float> widened;
+    const float* data = nullptr;
+  };
+  // values(), without copying an f32 tensor: the packers of large convolutions read it in place.
+  Floats floats(const std::string& name, const std::vector<std::int64_t>& shape) const {
+    const io::TensorView& t = weights_.tensor(name, shape);
+    Floats f;
+    if (t.dtype == io::DType::kF32) {
+      f.data = t.f32();
+    } else {
+      f.widened = t.to_f32();
+      f.data = f.widened.data();
+    }
+    return f;
+  }
+
   // nn.Linear `prefix`.weight [out, in] and `prefix`.bias [out].
   Linear linear(const std::string& prefix, std::size_t out, std::size_t in) const {
     return linear(prefix + "weight", prefix + "bias", out, in);
