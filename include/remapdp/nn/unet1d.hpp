@@ -134,30 +134,31 @@ class ConditionalUnet1D {
     current_ = 0;
     conv_ws_[0].open(down_.front().first.conv0, length).write(x, std::size_t(config_.input_dim), 0,
                                                            std::size_t(config_.input_dim));
-    float* cur = act_[0].data();
+    float* running = act_.running.data();
     for (std::size_t d = 0; d < down_.size(); ++d) {
       const bool last = d + 1 == down_.size();
-      run_block(down_[d].first, d == 0 ? x : cur, length, act_[1].data(), {&down_[d].second.conv0});
-      run_block(down_[d].second, act_[1].data(), length, skips_[d].data(),
+      run_block(down_[d].first, d == 0 ? x : running, length, act_.between_blocks.data(),
+                {&down_[d].second.conv0});
+      run_block(down_[d].second, act_.between_blocks.data(), length, skips_[d].data(),
                 {last ? &mid_[0].conv0 : &down_[d].resample});
       if (!last) {
-        run_resample(down_[d].resample, length, cur, {&down_[d + 1].first.conv0});
+        run_resample(down_[d].resample, length, running, {&down_[d + 1].first.conv0});
         length /= 2;
       }
     }
-    run_block(mid_[0], skips_.back().data(), length, act_[1].data(), {&mid_[1].conv0});
-    run_block(mid_[1], act_[1].data(), length, cur, up_input(0));
+    run_block(mid_[0], skips_.back().data(), length, act_.between_blocks.data(), {&mid_[1].conv0});
+    run_block(mid_[1], act_.between_blocks.data(), length, running, up_input(0));
     for (std::size_t u = 0; u < up_.size(); ++u) {
       const ResidualBlock& first = up_[u].first;
-      run_block(first, first.in == first.out ? concatenate(cur, skip_of(u), length, first.in / 2) : nullptr, length,
-                act_[1].data(), {&up_[u].second.conv0});
-      run_block(up_[u].second, act_[1].data(), length, act_[3].data(), {&up_[u].resample});
-      run_resample(up_[u].resample, length, cur, up_input(u + 1));
+      run_block(first, first.in == first.out ? concatenate(running, skip_of(u), length, first.in / 2) : nullptr,
+                length, act_.between_blocks.data(), {&up_[u].second.conv0});
+      run_block(up_[u].second, act_.between_blocks.data(), length, act_.before_upsample.data(), {&up_[u].resample});
+      run_resample(up_[u].resample, length, running, up_input(u + 1));
       length *= 2;
     }
     // QUIRK (published): final_conv's Conv1dBlock keeps its default 8 groups, whatever n_groups says.
     const Conv1dRows final_rows = conv_ws_[1 - current_].open(final_conv_, length);
-    convolve(final_block_, conv_ws_[current_], act_[1].data(),
+    convolve(final_block_, conv_ws_[current_], act_.between_blocks.data(),
              {&final_norm_, kFinalConvGroups, nullptr, nullptr, &final_rows, nullptr});
     current_ = 1 - current_;
     conv1d(final_conv_, conv_ws_[current_], eps, pool_);
@@ -265,7 +266,10 @@ class ConditionalUnet1D {
 
   void allocate() {
     const std::size_t elements = std::size_t(config_.horizon) * 2 * max_channels_;
-    for (AlignedBuffer<float>& a : act_) a.resize(elements);
+    for (AlignedBuffer<float>* a : {&act_.running, &act_.between_blocks, &act_.concatenated, &act_.before_upsample,
+                                    &act_.block_hidden, &act_.block_residual}) {
+      a->resize(elements);
+    }
     skips_.resize(down_.size());
     for (AlignedBuffer<float>& s : skips_) s.resize(elements);
     norm_scale_.resize(max_channels_);
@@ -334,10 +338,10 @@ class ConditionalUnet1D {
   }
   const float* skip_of(std::size_t u) const { return skips_[down_.size() - 1 - u].data(); }
 
-  // torch.cat((x, skip), dim=1) in float into act_[2]: only an identity residual reads it (the
-  // convolutions read the rows their producers' epilogues wrote).
+  // torch.cat((x, skip), dim=1) in float: only an identity residual reads it (the convolutions
+  // read the rows their producers' epilogues wrote).
   float* concatenate(const float* x, const float* skip, int length, int half) {
-    float* both = act_[2].data();
+    float* both = act_.concatenated.data();
     for (std::size_t l = 0; l < std::size_t(length); ++l) {
       std::copy(x + l * half, x + (l + 1) * half, both + 2 * half * l);
       std::copy(skip + l * half, skip + (l + 1) * half, both + 2 * half * l + half);
@@ -385,9 +389,10 @@ class ConditionalUnet1D {
   }
 
   // y = block(x), from x's rows for b.conv0 in the current workspace, leaving next's input rows
-  // there; x itself is read only by an identity residual. y must not alias x. Uses act_[4], act_[5].
+  // there; x itself is read only by an identity residual. y must not alias x, the block's hidden or
+  // its residual.
   void run_block(const ResidualBlock& b, const float* x, int length, float* y, const NextInput& next) {
-    float* h = act_[4].data();
+    float* h = act_.block_hidden.data();
     Conv1dWorkspace& input = conv_ws_[current_];
     Conv1dWorkspace& hidden = conv_ws_[1 - current_];
     const Conv1dRows h_rows = hidden.open(b.conv1, length);
@@ -395,8 +400,8 @@ class ConditionalUnet1D {
              {&b.norm0, config_.n_groups, film_now_.data() + b.film_offset, nullptr, &h_rows, nullptr});
     const float* residual = x;
     if (b.in != b.out) {
-      conv1d(b.residual, input, act_[5].data(), pool_);  // reads conv0's rows, padded more
-      residual = act_[5].data();
+      conv1d(b.residual, input, act_.block_residual.data(), pool_);  // reads conv0's rows, padded more
+      residual = act_.block_residual.data();
     }
     const Conv1dRows next_rows = input.open(*next.conv, length);
     convolve(b.conv1, hidden, y, {&b.norm1, config_.n_groups, nullptr, residual, &next_rows, next.skip});
@@ -428,7 +433,15 @@ class ConditionalUnet1D {
 
   Conv1dWorkspace conv_ws_[2];
   int current_ = 0;  // the workspace holding the rows the next convolution reads
-  AlignedBuffer<float> act_[6];
+  // A step's activations, [length][channels] each; the skips are the down levels' outputs.
+  struct Activations {
+    AlignedBuffer<float> running;          // from level to level: the resamples' and the middle's output
+    AlignedBuffer<float> between_blocks;   // a level's first block's output, its second block's input
+    AlignedBuffer<float> concatenated;     // an up level's [input | skip], for an identity residual
+    AlignedBuffer<float> before_upsample;  // an up level's second block's output
+    AlignedBuffer<float> block_hidden;     // inside run_block: the first convolution's output
+    AlignedBuffer<float> block_residual;   // inside run_block: the 1x1 residual convolution's output
+  } act_;
   std::vector<AlignedBuffer<float>> skips_;
   AlignedBuffer<float> norm_scale_, norm_shift_;
 };
