@@ -13,6 +13,7 @@
 
 #include "remapdp/core/bf16.hpp"
 #include "remapdp/io/model_spec.hpp"
+#include "remapdp/io/published_names.hpp"
 #include "remapdp/io/weights.hpp"
 
 namespace remapdp::tools {
@@ -26,9 +27,9 @@ inline bool ends_with(const std::string& s, const std::string& suffix) {
 // The frozen DINOv2 copies are identical in a trained checkpoint: name every copy as the first.
 inline std::string canonical_name(const std::string& name, const std::vector<std::string>& rgb_keys) {
   for (const std::string& key : rgb_keys) {
-    const std::string prefix = "obs_encoder.key_model_map." + key + ".";
+    const std::string prefix = io::EncoderNames::key_model(key) + ".";
     if (name.compare(0, prefix.size(), prefix) == 0) {
-      return "obs_encoder.key_model_map." + rgb_keys.front() + "." + name.substr(prefix.size());
+      return io::EncoderNames::key_model(rgb_keys.front()) + "." + name.substr(prefix.size());
     }
   }
   return name;

@@ -45,15 +45,15 @@ class SpecList {
     add(prefix + ".weight", {out, in, kernel});
     add(prefix + ".bias", {out});
   }
-  // nn.TransformerEncoderLayer (batch_first, post-norm), as PyTorch names its parameters.
-  void torch_encoder_layer(const std::string& prefix, std::int64_t d, std::int64_t ff) {
-    add(prefix + ".self_attn.in_proj_weight", {3 * d, d});
-    add(prefix + ".self_attn.in_proj_bias", {3 * d});
-    linear(prefix + ".self_attn.out_proj", d, d);
-    linear(prefix + ".linear1", d, ff);
-    linear(prefix + ".linear2", ff, d);
-    norm(prefix + ".norm1", d);
-    norm(prefix + ".norm2", d);
+  // nn.TransformerEncoderLayer (batch_first, post-norm).
+  void torch_encoder_layer(const TorchEncoderLayerNames& names, std::int64_t d, std::int64_t ff) {
+    add(names.in_proj_weight(), {3 * d, d});
+    add(names.in_proj_bias(), {3 * d});
+    linear(names.out_proj(), d, d);
+    linear(names.linear1(), d, ff);
+    linear(names.linear2(), ff, d);
+    norm(names.norm1(), d);
+    norm(names.norm2(), d);
   }
   // Diffusion Policy's ConditionalResidualBlock1D with FiLM (scale and bias) or additive conditioning.
   void residual_block(const std::string& block, std::int64_t in, std::int64_t out, std::int64_t cond_dim,
@@ -84,48 +84,48 @@ inline std::vector<TensorSpec> model_tensor_specs(const ModelConfig& cfg) {
   const std::int64_t dino_patch = n(cfg.dino.patch_size);
   const std::int64_t dino_tokens = 1 + (cfg.image_height / dino_patch) * (cfg.image_width / dino_patch);
   for (const auto& key : cfg.rgb_keys) {
-    const std::string p = "obs_encoder.key_model_map." + key + ".";
-    s.add(p + "mean", {1, 3, 1, 1});
-    s.add(p + "std", {1, 3, 1, 1});
-    s.add(p + "backbone.cls_token", {1, 1, D});
-    s.add(p + "backbone.pos_embed", {1, dino_tokens, D});  // already resized by the converter
-    s.add(p + "backbone.patch_embed.proj.weight", {D, 3, dino_patch, dino_patch});
-    s.add(p + "backbone.patch_embed.proj.bias", {D});
+    const VitNames vit = VitNames::dinov2(key);
+    s.add(EncoderNames::rgb_mean(key), {1, 3, 1, 1});
+    s.add(EncoderNames::rgb_std(key), {1, 3, 1, 1});
+    s.add(vit.cls_token(), {1, 1, D});
+    s.add(vit.pos_embed(), {1, dino_tokens, D});  // already resized by the converter
+    s.add(vit.patch_embed() + ".weight", {D, 3, dino_patch, dino_patch});
+    s.add(vit.patch_embed() + ".bias", {D});
     for (std::size_t i = 0; i < cfg.dino.depth; ++i) {
-      const std::string b = p + "backbone.blocks." + std::to_string(i);
-      s.norm(b + ".norm1", D);
-      s.linear(b + ".attn.qkv", D, 3 * D);
-      s.linear(b + ".attn.proj", D, D);
-      s.add(b + ".ls1.gamma", {D});
-      s.norm(b + ".norm2", D);
-      s.linear(b + ".mlp.fc1", D, n(cfg.dino.hidden_dim));
-      s.linear(b + ".mlp.fc2", n(cfg.dino.hidden_dim), D);
-      s.add(b + ".ls2.gamma", {D});
+      const DinoBlockNames b{vit.block(i)};
+      s.norm(b.norm1(), D);
+      s.linear(b.attn_qkv(), D, 3 * D);
+      s.linear(b.attn_proj(), D, D);
+      s.add(b.ls1_gamma(), {D});
+      s.norm(b.norm2(), D);
+      s.linear(b.mlp_fc1(), D, n(cfg.dino.hidden_dim));
+      s.linear(b.mlp_fc2(), n(cfg.dino.hidden_dim), D);
+      s.add(b.ls2_gamma(), {D});
     }
-    s.norm(p + "backbone.norm", D);
+    s.norm(vit.norm(), D);
   }
 
   const std::int64_t E = n(cfg.pointmap_vit.embed_dim);
   const std::int64_t pm_patch = n(cfg.pointmap_vit.patch_size);
   const std::int64_t pm_tokens = 1 + (cfg.image_height / pm_patch) * (cfg.image_width / pm_patch);
   for (const auto& key : cfg.pointmap_keys) {
-    const std::string p = "obs_encoder.key_model_map." + key + ".";
-    s.add(p + "patch_embed.weight", {E, 3, pm_patch, pm_patch});
-    s.add(p + "patch_embed.bias", {E});
-    s.add(p + "cls_token", {1, 1, E});
-    s.add(p + "pos_embed", {1, pm_tokens, E});
+    const VitNames vit = VitNames::pointmap_vit(key);
+    s.add(vit.patch_embed() + ".weight", {E, 3, pm_patch, pm_patch});
+    s.add(vit.patch_embed() + ".bias", {E});
+    s.add(vit.cls_token(), {1, 1, E});
+    s.add(vit.pos_embed(), {1, pm_tokens, E});
     for (std::size_t i = 0; i < cfg.pointmap_vit.depth; ++i) {
-      s.torch_encoder_layer(p + "blocks.layers." + std::to_string(i), E, n(cfg.pointmap_vit.hidden_dim));
+      s.torch_encoder_layer({vit.block(i)}, E, n(cfg.pointmap_vit.hidden_dim));
     }
-    s.norm(p + "norm", E);
+    s.norm(vit.norm(), E);
   }
 
   const std::int64_t F = n(cfg.fusion.d_model);
-  s.linear("obs_encoder.rgb_proj", D, F);
-  s.linear("obs_encoder.pmp_proj", E, F);
-  s.add("obs_encoder.modality_embed", {1, 2, F});
+  s.linear(EncoderNames::rgb_proj(), D, F);
+  s.linear(EncoderNames::pmp_proj(), E, F);
+  s.add(EncoderNames::modality_embed(), {1, 2, F});
   for (std::size_t i = 0; i < cfg.fusion.depth; ++i) {
-    s.torch_encoder_layer("obs_encoder.fusion_transformer.layers." + std::to_string(i), F, n(cfg.fusion.ff_dim));
+    s.torch_encoder_layer({EncoderNames::fusion_layer(i)}, F, n(cfg.fusion.ff_dim));
   }
 
   const UnetConfig& u = cfg.unet;

@@ -10,6 +10,7 @@
 
 #include "remapdp/core/aligned_buffer.hpp"
 #include "remapdp/io/model_config.hpp"
+#include "remapdp/io/published_names.hpp"
 #include "remapdp/nn/layers.hpp"
 #include "remapdp/nn/tensor.hpp"
 #include "remapdp/nn/transformer_block.hpp"
@@ -47,12 +48,12 @@ class Fusion {
   Fusion() = default;
   Fusion(const WeightLoader& w, const FusionShape& s)
       : shape_(s),
-        rgb_proj_(w.linear("obs_encoder.rgb_proj.", s.block.width, s.rgb_width)),
-        pmp_proj_(w.linear("obs_encoder.pmp_proj.", s.block.width, s.pmp_width)),
-        modality_embed_(w.values("obs_encoder.modality_embed", {1, 2, std::int64_t(s.block.width)})) {
+        rgb_proj_(w.linear(io::EncoderNames::rgb_proj(), s.block.width, s.rgb_width)),
+        pmp_proj_(w.linear(io::EncoderNames::pmp_proj(), s.block.width, s.pmp_width)),
+        modality_embed_(w.values(io::EncoderNames::modality_embed(), {1, 2, std::int64_t(s.block.width)})) {
     require(s.block.tokens == s.rgb_tokens + s.pmp_tokens, "fusion: token count mismatch");
     for (std::size_t i = 0; i < s.depth; ++i)
-      blocks_.emplace_back(w, "obs_encoder.fusion_transformer.layers." + std::to_string(i) + ".", s.block, s.eps);
+      blocks_.emplace_back(w, PostNormBlock::Names{io::EncoderNames::fusion_layer(i)}, s.block, s.eps);
   }
 
   // The "fusion" config block with the two token matrices' sizes.

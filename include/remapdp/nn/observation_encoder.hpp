@@ -42,6 +42,7 @@
 
 #include "remapdp/core/aligned_buffer.hpp"
 #include "remapdp/io/model_config.hpp"
+#include "remapdp/io/published_names.hpp"
 #include "remapdp/io/weights.hpp"
 #include "remapdp/nn/modality_fusion.hpp"
 #include "remapdp/nn/layers.hpp"
@@ -72,9 +73,8 @@ class ObservationEncoder {
     lowdim_keys_ = config.lowdim_keys;
     lowdim_dims_ = config.lowdim_dims;
     for (const std::string& key : rgb_keys_) {
-      const std::string prefix = "obs_encoder.key_model_map." + key + ".";
-      chains_.emplace_back(Normalizer::of(config.normalizer(key)), buffer3(w, prefix + "mean"),
-                           buffer3(w, prefix + "std"));
+      chains_.emplace_back(Normalizer::of(config.normalizer(key)), buffer3(w, io::EncoderNames::rgb_mean(key)),
+                           buffer3(w, io::EncoderNames::rgb_std(key)));
       dino_.push_back(load_dinov2(w, key, config));
     }
     for (const std::string& key : pointmap_keys_) {

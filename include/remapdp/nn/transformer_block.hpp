@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "remapdp/io/published_names.hpp"
 #include "remapdp/nn/layers.hpp"
 #include "remapdp/nn/tensor.hpp"
 #include "remapdp/nn/weight_loader.hpp"
@@ -75,17 +76,16 @@ inline void feed_forward(ConstMatrixRef in, RoundedRows rounded_in, const Linear
 class PreNormBlock {
  public:
   PreNormBlock() = default;
-  // DINOv2 names under `prefix` (e.g. "...backbone.blocks.3."): norm1, attn.qkv, attn.proj,
-  // ls1.gamma, norm2, mlp.fc1, mlp.fc2, ls2.gamma.
-  PreNormBlock(const WeightLoader& w, const std::string& prefix, const BlockShape& s, float eps)
-      : norm1_(w.layer_norm(prefix + "norm1.", s.width, eps)),
-        qkv_(w.linear(prefix + "attn.qkv.", 3 * s.width, s.width)),
-        proj_(w.linear(prefix + "attn.proj.", s.width, s.width)),
-        ls1_(w.values(prefix + "ls1.gamma", {std::int64_t(s.width)})),
-        norm2_(w.layer_norm(prefix + "norm2.", s.width, eps)),
-        fc1_(w.linear(prefix + "mlp.fc1.", s.hidden, s.width)),
-        fc2_(w.linear(prefix + "mlp.fc2.", s.width, s.hidden)),
-        ls2_(w.values(prefix + "ls2.gamma", {std::int64_t(s.width)})),
+  using Names = io::DinoBlockNames;
+  PreNormBlock(const WeightLoader& w, const Names& names, const BlockShape& s, float eps)
+      : norm1_(w.layer_norm(names.norm1(), s.width, eps)),
+        qkv_(w.linear(names.attn_qkv(), 3 * s.width, s.width)),
+        proj_(w.linear(names.attn_proj(), s.width, s.width)),
+        ls1_(w.values(names.ls1_gamma(), {std::int64_t(s.width)})),
+        norm2_(w.layer_norm(names.norm2(), s.width, eps)),
+        fc1_(w.linear(names.mlp_fc1(), s.hidden, s.width)),
+        fc2_(w.linear(names.mlp_fc2(), s.width, s.hidden)),
+        ls2_(w.values(names.ls2_gamma(), {std::int64_t(s.width)})),
         heads_(s.heads) {}
 
   void forward(MatrixRef x, TransformerWorkspace& ws, const Context& ctx) const {
@@ -115,16 +115,14 @@ class PreNormBlock {
 class PostNormBlock {
  public:
   PostNormBlock() = default;
-  // nn.TransformerEncoderLayer names under `prefix` (e.g. "...blocks.layers.0."): self_attn.in_proj_*,
-  // self_attn.out_proj, linear1, linear2, norm1, norm2.
-  PostNormBlock(const WeightLoader& w, const std::string& prefix, const BlockShape& s, float eps)
-      : in_proj_(w.linear(prefix + "self_attn.in_proj_weight", prefix + "self_attn.in_proj_bias", 3 * s.width,
-                          s.width)),
-        out_proj_(w.linear(prefix + "self_attn.out_proj.", s.width, s.width)),
-        linear1_(w.linear(prefix + "linear1.", s.hidden, s.width)),
-        linear2_(w.linear(prefix + "linear2.", s.width, s.hidden)),
-        norm1_(w.layer_norm(prefix + "norm1.", s.width, eps)),
-        norm2_(w.layer_norm(prefix + "norm2.", s.width, eps)),
+  using Names = io::TorchEncoderLayerNames;
+  PostNormBlock(const WeightLoader& w, const Names& names, const BlockShape& s, float eps)
+      : in_proj_(w.linear(names.in_proj_weight(), names.in_proj_bias(), 3 * s.width, s.width)),
+        out_proj_(w.linear(names.out_proj(), s.width, s.width)),
+        linear1_(w.linear(names.linear1(), s.hidden, s.width)),
+        linear2_(w.linear(names.linear2(), s.width, s.hidden)),
+        norm1_(w.layer_norm(names.norm1(), s.width, eps)),
+        norm2_(w.layer_norm(names.norm2(), s.width, eps)),
         heads_(s.heads) {}
 
   void forward(MatrixRef x, TransformerWorkspace& ws, const Context& ctx) const {

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "remapdp/io/model_config.hpp"
+#include "remapdp/io/published_names.hpp"
 #include "remapdp/nn/layers.hpp"
 #include "remapdp/nn/tensor.hpp"
 #include "remapdp/nn/transformer_block.hpp"
@@ -55,24 +56,18 @@ struct VitWorkspace {
   TransformerWorkspace blocks;
 };
 
-// Where a transformer's tensors live under its prefix.
-struct VitNames {
-  std::string patch_embed;  // "patch_embed.proj." (DINOv2) or "patch_embed." (PointMap ViT)
-  std::string blocks;       // "blocks." or "blocks.layers."
-};
-
 template <typename Block>
 class VisionTransformer {
  public:
   VisionTransformer() = default;
-  VisionTransformer(const WeightLoader& w, const std::string& prefix, const VitNames& names, const VitShape& s)
+  VisionTransformer(const WeightLoader& w, const io::VitNames& names, const VitShape& s)
       : shape_(s),
-        patch_embed_(w.patch_embedding(prefix + names.patch_embed, s.width, s.patch)),
-        cls_token_(w.values(prefix + "cls_token", {1, 1, std::int64_t(s.width)})),
-        pos_embed_(w.values(prefix + "pos_embed", {1, std::int64_t(s.patches() + 1), std::int64_t(s.width)})),
-        norm_(w.layer_norm(prefix + "norm.", s.width, s.eps)) {
+        patch_embed_(w.patch_embedding(names.patch_embed(), s.width, s.patch)),
+        cls_token_(w.values(names.cls_token(), {1, 1, std::int64_t(s.width)})),
+        pos_embed_(w.values(names.pos_embed(), {1, std::int64_t(s.patches() + 1), std::int64_t(s.width)})),
+        norm_(w.layer_norm(names.norm(), s.width, s.eps)) {
     for (std::size_t i = 0; i < s.depth; ++i)
-      blocks_.emplace_back(w, prefix + names.blocks + std::to_string(i) + ".", s.block(), s.eps);
+      blocks_.emplace_back(w, typename Block::Names{names.block(i)}, s.block(), s.eps);
   }
 
   const VitShape& shape() const { return shape_; }
@@ -115,15 +110,15 @@ class VisionTransformer {
 using DinoV2 = VisionTransformer<PreNormBlock>;
 using PointMapViT = VisionTransformer<PostNormBlock>;
 
-// DINOv2 of rgb key `key`: tensors obs_encoder.key_model_map.<key>.backbone.*
+// DINOv2 of rgb key `key`.
 inline DinoV2 load_dinov2(const WeightLoader& w, const std::string& key, const io::ModelConfig& config) {
-  return DinoV2(w, "obs_encoder.key_model_map." + key + ".backbone.", VitNames{"patch_embed.proj.", "blocks."},
+  return DinoV2(w, io::VitNames::dinov2(key),
                 VitShape::of(config.dino, std::size_t(config.image_height), std::size_t(config.image_width)));
 }
 
-// PointMap ViT of pointmap key `key`: tensors obs_encoder.key_model_map.<key>.*
+// PointMap ViT of pointmap key `key`.
 inline PointMapViT load_pointmap_vit(const WeightLoader& w, const std::string& key, const io::ModelConfig& config) {
-  return PointMapViT(w, "obs_encoder.key_model_map." + key + ".", VitNames{"patch_embed.", "blocks.layers."},
+  return PointMapViT(w, io::VitNames::pointmap_vit(key),
                      VitShape::of(config.pointmap_vit, std::size_t(config.image_height),
                                   std::size_t(config.image_width)));
 }

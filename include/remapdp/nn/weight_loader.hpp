@@ -39,27 +39,27 @@ class WeightLoader {
     return f;
   }
 
-  // nn.Linear `prefix`.weight [out, in] and `prefix`.bias [out].
-  Linear linear(const std::string& prefix, std::size_t out, std::size_t in) const {
-    return linear(prefix + "weight", prefix + "bias", out, in);
+  // nn.Linear `module`.weight [out, in] and `module`.bias [out].
+  Linear linear(const std::string& module, std::size_t out, std::size_t in) const {
+    return linear(module + ".weight", module + ".bias", out, in);
   }
   Linear linear(const std::string& weight, const std::string& bias, std::size_t out, std::size_t in) const {
     const std::vector<float> w = values(weight, {std::int64_t(out), std::int64_t(in)});
     return Linear(ConstMatrixRef(w.data(), out, in), values(bias, {std::int64_t(out)}), packing_);
   }
 
-  // nn.LayerNorm `prefix`.weight and `prefix`.bias of `width`.
-  LayerNorm layer_norm(const std::string& prefix, std::size_t width, float eps) const {
-    return LayerNorm(values(prefix + "weight", {std::int64_t(width)}), values(prefix + "bias", {std::int64_t(width)}),
+  // nn.LayerNorm `module`.weight and `module`.bias of `width`.
+  LayerNorm layer_norm(const std::string& module, std::size_t width, float eps) const {
+    return LayerNorm(values(module + ".weight", {std::int64_t(width)}), values(module + ".bias", {std::int64_t(width)}),
                      eps);
   }
 
-  // nn.Conv2d(3, out, patch, stride=patch) `prefix`.weight [out, 3, p, p] as a patch embedding.
-  PatchEmbedding patch_embedding(const std::string& prefix, std::size_t out, std::size_t patch) const {
+  // nn.Conv2d(3, out, patch, stride=patch) `module`.weight [out, 3, p, p] as a patch embedding.
+  PatchEmbedding patch_embedding(const std::string& module, std::size_t out, std::size_t patch) const {
     const std::int64_t p = static_cast<std::int64_t>(patch);
-    const std::vector<float> w = values(prefix + "weight", {std::int64_t(out), 3, p, p});
+    const std::vector<float> w = values(module + ".weight", {std::int64_t(out), 3, p, p});
     return PatchEmbedding(ConstMatrixRef(w.data(), out, 3 * patch * patch),
-                          values(prefix + "bias", {std::int64_t(out)}), 3, patch, packing_);
+                          values(module + ".bias", {std::int64_t(out)}), 3, patch, packing_);
   }
 
  private:
