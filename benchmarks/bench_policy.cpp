@@ -7,7 +7,8 @@
 //
 // Without REMAPDP_POLICY_MODEL a seeded published-size model is written once to
 // /tmp/remapdp_bench_policy_published.rmap (1.3 GB); the episode defaults to the bundled sample.
-// benchmarks/compare_pytorch.py runs this program beside the published PyTorch code on the same weights.
+// benchmarks/compare_peers.py runs this program beside the published PyTorch code and ONNX Runtime
+// on the same weights.
 #include <benchmark/benchmark.h>
 
 #include <chrono>

@@ -1,13 +1,15 @@
-"""remapdp against the published ReMAP-DP code (ICR-Lab/ReMAP-DP), stage by stage, in one run on
-the same weights, frames and noise, with the physical bound of each stage measured in the same run.
+"""remapdp against its peers, stage by stage, in one run on the same weights, frames and noise: the
+published ReMAP-DP code (ICR-Lab/ReMAP-DP) in PyTorch, and the same modules exported to ONNX Runtime;
+with the physical bound of each stage measured in the same run.
 
     REMAPDP_PUBLISHED=/path/to/ReMAP-DP REMAPDP_DINOV2=/path/to/dinov2 /usr/bin/python3 \
-        benchmarks/compare_pytorch.py --build build-perf [--threads 2] [--cache /tmp/remapdp_compare]
+        benchmarks/compare_peers.py --build build-perf [--threads 2] [--cache /tmp/remapdp_compare]
 
 REMAPDP_PUBLISHED and REMAPDP_DINOV2 name checkouts of ICR-Lab/ReMAP-DP and facebookresearch/dinov2
 (tools/published/published_env.py, which also says what stands in for the packages Debian lacks:
 the DDPM scheduler is its diffusers stand-in). Besides the SDK's own Python packages this needs
-Debian's python3-torchvision, python3-termcolor, python3-pandas and python3-numba.
+Debian's python3-torchvision, python3-termcolor, python3-pandas and python3-numba; the ONNX Runtime
+peer needs Node.js and npm (benchmarks/onnxruntime: `npm ci --ignore-scripts`, run on first use).
 
 Every PyTorch figure is the published code's. Its training workspace builds the policy at the
 published sizes and tools/published/make_published_goldens.py loads `remapdp init-model --seed 7`
@@ -21,6 +23,14 @@ call on one frame (3 views), best of --repeats; the U-Net step (the fastest of t
 DDPM-100 chunk (conditional_sample) and the predict call are those of predict_action on two frames,
 best of 2 calls. Each PyTorch time is the better of torch.set_num_threads(1) and (2); the table
 says which. The published policy samples with DDPM only: it has no DDIM-10 time.
+
+ONNX Runtime (benchmarks/onnx_peer.py): the published modules holding the same weights, exported by
+torch.onnx.export at opset 17, are run by onnxruntime-node 1.20.1 (CPU, --threads intra-op threads,
+graph optimisation 'all'): the 3 views' DINOv2, PointMap ViT and fusion of one frame (one model
+each), the whole obs_encoder call on one frame, and one ConditionalUnet1D step, each fed the inputs
+the published calls got and checked against PyTorch's outputs before it is timed (best of warm
+calls after the first). Its DDPM-100 chunk is 100 steps and its predict call 1 frame's encoder +
+100 steps: estimates, not a composed run.
 
 remapdp times come from bench_policy (whole Policy calls, Policy::timings()), bench_vit (one
 DINOv2 / PointMap ViT / fusion view, one frame), bench_unet (one U-Net step, and the read
@@ -51,6 +61,7 @@ ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
 sys.path.insert(0, os.path.join(ROOT, "tools", "published"))
 import make_published_goldens as published  # noqa: E402  (puts the published checkouts on sys.path)
 import deploy_policy as deploy  # noqa: E402  (the published deployment wrapper)
+import onnx_peer  # noqa: E402
 
 EPISODE = published.EPISODE
 CONVERT = os.path.join(ROOT, "tools", "convert_checkpoint.py")
@@ -58,6 +69,7 @@ TORCH_THREADS = (1, 2)  # the settings each PyTorch time is the best of
 # The fast mode's weights, by what the machine runs: (name, bench_unet / bench_vit format index).
 BF16_DOT = ("bf16-dot", 2)  # bf16 weights and activations, vdpbf16ps
 BF16 = ("bf16", 1)  # bf16 weights widened to float32, float32 activations
+ORT_WARM_CALLS = {"dino": 5, "pointmap": 10, "fusion": 10, "encode": 5, "unet_step": 30}
 
 
 def layer_flops(t, d, ff):
@@ -200,10 +212,15 @@ def predict(policy, obs, noise):
         return policy.predict_action(obs)["action"][0].numpy()
 
 
+def newest_frame(policy, obs):
+    """What the obs_encoder gets of obs's newest frame: predict_action normalises obs first."""
+    with torch.no_grad():
+        return {k: v[:, -1] for k, v in policy.normalizer.normalize(obs).items()}
+
+
 def published_run(policy, observation, obs, noise, repeats):
     """Best ms of each stage at the current thread setting; predict_action's executed chunk."""
-    nobs = policy.normalizer.normalize(obs)  # as predict_action normalises, then the newest frame
-    frame = {k: v[:, -1] for k, v in nobs.items()}
+    frame = newest_frame(policy, obs)
     best = {"reproject": best_ms(lambda: deploy.encode_obs(observation), repeats)}
     stage_times(policy, lambda: policy.obs_encoder(frame))  # warm-up
     encodes = [stage_times(policy, lambda: policy.obs_encoder(frame))[1] for _ in range(repeats)]
@@ -225,16 +242,25 @@ def published_times(policy, observation, obs, noise, repeats):
     return best, actions
 
 
+def peak_rss_mb():
+    """This process's peak resident set."""
+    with open("/proc/self/status") as f:
+        return next(int(line.split()[1]) for line in f if line.startswith("VmHWM")) / 1024
+
+
 def cli_actions(cli, model, source, noise_path, cache, threads, weights, sampler):
-    """remapdp predict's executed chunk and its load time in ms; source: the frames' option and path
+    """remapdp predict's executed chunk, its load time in ms and its peak RSS in MB (by /usr/bin/time:
+    a child's getrusage would count this process's memory); source: the frames' option and path
     (--episode FILE or --views DIR)."""
     out = os.path.join(cache, f"action_{weights}_{sampler}_{source[0][2:]}.npy")
-    args = [cli, "predict", "--model", model, *source, "--noise", noise_path, "--out", out,
+    rss_path = os.path.join(cache, "rss_kb")
+    args = ["/usr/bin/time", "-f", "%M", "-o", rss_path, cli, "predict", "--model", model, *source, "--noise", noise_path, "--out", out,
             "--threads", str(threads), "--weights", weights]
     args += ["--sampler", "ddim", "--steps", "10"] if sampler == "ddim10" else ["--sampler", "ddpm"]
     log = subprocess.run(args, check=True, capture_output=True, text=True).stdout
     load_ms = float(log.split("load")[1].split("ms")[0])
-    return np.load(out), load_ms
+    with open(rss_path) as f:
+        return np.load(out), load_ms, int(f.read().split()[-1]) / 1024
 
 
 def save_views(cache, views):
@@ -290,16 +316,21 @@ def main():
     pol = run_json(bench("bench_policy"),
                    f"--benchmark_filter=^BM_(PolicyLoad|Observe|Predict|Call)/(f32|{fast})/threads:{n}/", env=env)
     history = views[-policy.n_obs_steps:]  # what remapdp predict observes of the episode by default
-    torch_t, torch_action = published_times(policy, published.robotwin_observation(*frames[-1]),
-                                            wrapper_obs(cfg, history), noise, args.repeats)
+    obs = wrapper_obs(cfg, history)
+    torch_t, torch_action = published_times(policy, published.robotwin_observation(*frames[-1]), obs, noise,
+                                            args.repeats)
+    torch_rss = peak_rss_mb()
+    ort = onnx_peer.onnxruntime_times(policy, newest_frame(policy, obs), lambda: predict(policy, obs, noise),
+                                      os.path.join(args.cache, "onnx"), n, ORT_WARM_CALLS)
     step_flops = conv_flops(policy.model, torch.zeros(1, policy.horizon, policy.action_dim), 50, None,
                             torch.zeros(1, policy.obs_feature_dim * policy.n_obs_steps))
     episode = ["--episode", EPISODE]
-    f32_ddpm, load_f32 = cli_actions(cli, model_path, episode, noise_path, args.cache, n, "f32", "ddpm100")
-    from_views, _ = cli_actions(cli, model_path, ["--views", save_views(args.cache, history)], noise_path, args.cache,
-                                n, "f32", "ddpm100")
-    fast_actions, load_fast = cli_actions(cli, model_path, episode, noise_path, args.cache, n, fast, "ddim10")
-    f32_ddim, _ = cli_actions(cli, model_path, episode, noise_path, args.cache, n, "f32", "ddim10")
+    f32_ddpm, load_f32, rss_f32 = cli_actions(cli, model_path, episode, noise_path, args.cache, n, "f32", "ddpm100")
+    from_views, _, _ = cli_actions(cli, model_path, ["--views", save_views(args.cache, history)], noise_path,
+                                   args.cache, n, "f32", "ddpm100")
+    fast_actions, load_fast, rss_fast = cli_actions(cli, model_path, episode, noise_path, args.cache, n, fast,
+                                                    "ddim10")
+    f32_ddim, _, _ = cli_actions(cli, model_path, episode, noise_path, args.cache, n, "f32", "ddim10")
     load_after = os.getloadavg()
 
     gflops = peak * n * scaling
@@ -314,9 +345,12 @@ def main():
     pmp = 3 * vit[f"BM_PointMapViTView/threads:{n}/format:0"]["real_time"]
     fusion = 3 * vit[f"BM_FusionView/threads:{n}/format:0"]["real_time"]
     rows = []
+    ort_ms = {stage: figures["warm_ms"] for stage, figures in ort.items()}
+    ort_ms["ddpm100"] = 100 * ort_ms["unet_step"]
+    ort_ms["predict"] = ort_ms["encode"] + ort_ms["ddpm100"]  # 1 frame, as remapdp's call encodes
 
     def row(stage, ours, torch_stage, bound_ms, how):
-        rows.append((stage, ours, *torch_t.get(torch_stage, (None, "")), bound_ms, how))
+        rows.append((stage, ours, *torch_t.get(torch_stage, (None, "")), ort_ms.get(torch_stage), bound_ms, how))
 
     fma_bound = f"FLOPs / {'AVX-512' if fma_isa == 'Avx512' else 'AVX2'} FMA peak"
     for fmt in ("f32", fast):
@@ -354,17 +388,28 @@ def main():
           f"{load_before[0]:.1f} before, {load_after[0]:.1f} after; {fma_isa} FMA peak {peak:.0f}"
           f"{'' if dot_peak is None else f', vdpbf16ps peak {dot_peak:.0f}'} GFLOP/s per core, "
           f"{n} threads together {scaling * n:.2f}x one core; "
-          f"read bandwidth {bandwidth:.1f} GB/s ({n} threads)")
-    print("| stage | remapdp ms | PyTorch ms | PyTorch threads | PyTorch / remapdp | bound ms | remapdp / bound "
-          "| bound |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+          f"read bandwidth {bandwidth:.1f} GB/s ({n} threads); onnxruntime-node 1.20.1, {n} intra-op threads")
+    print("| stage | remapdp ms | PyTorch ms | PyTorch threads | PyTorch / remapdp | ONNX Runtime ms | ONNX Runtime / "
+          "remapdp | bound ms | remapdp / bound | bound |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     fmt_ms = lambda v: "" if v is None else f"{v:.1f}" if v >= 1 else f"{v:.3f}"  # noqa: E731
-    for stage, ours, torch_ms, threads, bound, how in rows:
-        ratio = "" if torch_ms is None else f"{torch_ms / ours:.1f}x"
+    ratio = lambda peer, ours: "" if peer is None else f"{peer / ours:.1f}x"  # noqa: E731
+    for stage, ours, torch_ms, threads, peer_ms, bound, how in rows:
         over = "" if bound is None else f"{ours / bound:.2f}"
-        print(f"| {stage} | {fmt_ms(ours)} | {fmt_ms(torch_ms)} | {threads} | {ratio} | {fmt_ms(bound)} | {over} | "
-              f"{how} |")
-    print("The published policy samples with DDPM only (DDPMScheduler, 100 steps): it has no DDIM-10 time.")
+        print(f"| {stage} | {fmt_ms(ours)} | {fmt_ms(torch_ms)} | {threads} | {ratio(torch_ms, ours)} | "
+              f"{fmt_ms(peer_ms)} | {ratio(peer_ms, ours)} | {fmt_ms(bound)} | {over} | {how} |")
+    print("The published policy samples with DDPM only (DDPMScheduler, 100 steps): it has no DDIM-10 time. "
+          "ONNX Runtime's DDPM-100 chunk is 100 x its step, its predict call its 1-frame encoder + that.")
+    print("| engine, process | load ms | first call ms | peak RSS MB |")
+    print("| --- | --- | --- | --- |")
+    for stage in ("encode", "unet_step"):
+        figures = ort[stage]
+        print(f"| ONNX Runtime, {stage} model alone | {figures['load_ms']:.0f} | {figures['cold_ms']:.1f} | "
+              f"{figures['max_rss_mb']:.0f} |")
+    print(f"| remapdp predict, f32 DDPM-100 (load + 1 call) | {load_f32:.0f} | | {rss_f32:.0f} |")
+    print(f"| remapdp predict, {fast} DDIM-10 (load + 1 call) | {load_fast:.0f} | | {rss_fast:.0f} |")
+    print(f"| PyTorch: this script's process after the published timings (training workspace: model and EMA "
+          f"model) | | | {torch_rss:.0f} |")
     gap = lambda a, b: np.abs(a - b).max()  # noqa: E731
     print(f"actions (executed chunk, frames {len(frames) - 2},{len(frames) - 1}, same noise): max |remapdp f32 "
           f"DDPM-100 - published predict_action| = {gap(f32_ddpm, torch_action):.2e} from the camera frames (the "
