@@ -30,7 +30,9 @@ graph optimisation 'all'): the 3 views' DINOv2, PointMap ViT and fusion of one f
 each), the whole obs_encoder call on one frame, and one ConditionalUnet1D step, each fed the inputs
 the published calls got and checked against PyTorch's outputs before it is timed (best of warm
 calls after the first). Its DDPM-100 chunk is 100 steps and its predict call 1 frame's encoder +
-100 steps: estimates, not a composed run.
+100 steps: estimates, not a composed run. Peak resident memory: each ONNX Runtime model's Node.js
+process, `remapdp predict` (load and one call, by /usr/bin/time) and this process (the published
+training workspace).
 
 remapdp times come from bench_policy (whole Policy calls, Policy::timings()), bench_vit (one
 DINOv2 / PointMap ViT / fusion view, one frame), bench_unet (one U-Net step, and the read
