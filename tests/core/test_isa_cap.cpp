@@ -2,6 +2,7 @@
 // capped ISA's code (CTest runs this under REMAPDP_ISA=scalar and REMAPDP_ISA=avx2).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
 
@@ -20,6 +21,29 @@ using namespace remapdp::nn;
 bool capped_at(const char* isa) {
   const char* cap = std::getenv("REMAPDP_ISA");
   return cap != nullptr && std::strcmp(cap, isa) == 0;
+}
+
+// A default-packed 16 x 16 linear layer planned for 8 positions, f32 weights.
+PackedConv1d default_packed_linear() {
+  static const float weight[16 * 16] = {}, bias[16] = {};
+  return PackedConv1d::linear(weight, bias, 16, 16, WeightFormat::kF32, 8);
+}
+
+// The microkernel a call of `conv` at its planned 8 positions runs first.
+conv1d_detail::Microkernel picked_microkernel(const PackedConv1d& conv) {
+  const conv1d_detail::Conv1dKernels& kernels = conv.kernels();
+  const int chunk = kernels.chunk_at(0, 8);
+  return kernels.plain_kernel(false, chunk, std::min(kernels.blocks_per_call(chunk), conv.interleave()));
+}
+
+template <typename Kernel>
+bool all_null(const conv1d_detail::ByChunkAndBlocks<Kernel>& table) {
+  for (const auto& row : table) {
+    for (Kernel kernel : row) {
+      if (kernel != nullptr) return false;
+    }
+  }
+  return true;
 }
 
 TEST(IsaCap, CapsEveryFeatureBit) {
@@ -55,11 +79,13 @@ TEST(IsaCap, ScalarCapRunsTheScalarKernelOfEveryFamily) {
   // GroupNorm + Mish.
   EXPECT_EQ(conv1d_detail::scale_shift_mish_kernels(cpu_features().best_isa())[0].run,
             &conv1d_detail::scale_shift_mish_scalar);
-  // Conv1d: packed for scalar, never coded.
-  const float weight[16 * 16] = {}, bias[16] = {};
-  const PackedConv1d conv = PackedConv1d::linear(weight, bias, 16, 16, WeightFormat::kF32, 8);
+  // Conv1d: packed for scalar, never coded, its calls the scalar microkernels.
+  const PackedConv1d conv = default_packed_linear();
   EXPECT_EQ(conv.isa(), Isa::kScalar);
   EXPECT_FALSE(conv.coded());
+  EXPECT_EQ(picked_microkernel(conv), (&conv1d_detail::microkernel_scalar<conv1d_detail::ConvTaps<1, 1>, 8, 1, float>));
+  EXPECT_TRUE(all_null(conv.kernels().dot));
+  EXPECT_TRUE(all_null(conv.kernels().coded));
 }
 
 TEST(IsaCap, Avx2CapRunsNoAvx512Kernel) {
@@ -72,6 +98,12 @@ TEST(IsaCap, Avx2CapRunsNoAvx512Kernel) {
   EXPECT_EQ(kernels::vector_kernels(Context{}.isa).softmax_row, &kernels::softmax_row_avx2);
   EXPECT_EQ(conv1d_detail::scale_shift_mish_kernels(cpu_features().best_isa())[0].run,
             &conv1d_detail::scale_shift_mish_avx2);
+  // Conv1d: the AVX2 microkernels, neither bf16-dot nor coded ones.
+  const PackedConv1d conv = default_packed_linear();
+  EXPECT_EQ(conv.isa(), Isa::kAvx2);
+  EXPECT_EQ(picked_microkernel(conv), (&conv1d_detail::microkernel_avx2<conv1d_detail::ConvTaps<1, 1>, 8, 1, float>));
+  EXPECT_TRUE(all_null(conv.kernels().dot));
+  EXPECT_TRUE(all_null(conv.kernels().coded));
 }
 
 }  // namespace

@@ -43,20 +43,21 @@ Conv1dCase random_case(Conv1dKind kind, int in, int out, int kernel, int length,
 }
 
 PackedConv1d pack(const Conv1dCase& c, WeightFormat format, ThreadPool* pool = nullptr,
-                  Bf16Layout layout = Bf16Layout::kCompact) {
+                  Bf16Layout layout = Bf16Layout::kCompact, Isa isa = cpu_features().best_isa()) {
   if (c.kind == Conv1dKind::kUpsample) {
-    return PackedConv1d::conv_transpose(c.weight.data(), c.bias.data(), c.in, c.out, format, c.length, pool, layout);
+    return PackedConv1d::conv_transpose(c.weight.data(), c.bias.data(), c.in, c.out, format, c.length, pool, layout,
+                                        isa);
   }
   return PackedConv1d::conv(c.weight.data(), c.bias.data(), c.out, c.in, c.kernel, c.kind, format, c.length, pool,
-                            layout);
+                            layout, isa);
 }
 
-std::vector<float> run(const PackedConv1d& conv, const Conv1dCase& c, int threads, Isa isa = cpu_features().best_isa()) {
+std::vector<float> run(const PackedConv1d& conv, const Conv1dCase& c, int threads) {
   ThreadPool pool(threads);
   Conv1dWorkspace workspace;
   workspace.reserve(conv, c.length);
   std::vector<float> y(std::size_t(conv.output_length(c.length)) * c.out);
-  conv1d(conv, c.x.data(), c.length, y.data(), workspace, pool, isa);
+  conv1d(conv, c.x.data(), c.length, y.data(), workspace, pool);
   return y;
 }
 
@@ -174,17 +175,17 @@ TEST(Conv1d, Bf16DotMatchesTheDefinitionOnBf16RoundedWeightsAndInputs) {
     }
     EXPECT_EQ(run(conv, c, 1), y) << "1 vs 2 threads, in " << c.in;
     EXPECT_EQ(run(conv, c, 3), y) << "3 vs 2 threads, in " << c.in;
-    EXPECT_THROW(run(conv, c, 1, Isa::kAvx2), Error);
+    EXPECT_THROW(pack(c, WeightFormat::kBF16Dot, nullptr, Bf16Layout::kCompact, Isa::kAvx2), Error);
   }
 }
 
 void expect_every_isa_gives_the_same_bits(const std::vector<Conv1dCase>& cases) {
   for (const Conv1dCase& c : cases) {
     for (WeightFormat format : {WeightFormat::kF32, WeightFormat::kBF16}) {
-      const PackedConv1d conv = pack(c, format);
-      const std::vector<float> reference = run(conv, c, 1, Isa::kScalar);
+      const std::vector<float> reference = run(pack(c, format, nullptr, Bf16Layout::kCompact, Isa::kScalar), c, 1);
       for (Isa isa : test::available_isas()) {
-        EXPECT_EQ(run(conv, c, 1, isa), reference) << isa_name(isa) << " in " << c.in;
+        EXPECT_EQ(run(pack(c, format, nullptr, Bf16Layout::kCompact, isa), c, 1), reference)
+            << isa_name(isa) << " in " << c.in;
       }
     }
   }

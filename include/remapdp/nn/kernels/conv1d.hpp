@@ -18,17 +18,11 @@
 #include "remapdp/core/isa.hpp"
 #include "remapdp/core/thread_pool.hpp"
 #include "remapdp/nn/kernels/conv1d_coded_weights.hpp"
-#include "remapdp/nn/kernels/conv1d_microkernels.hpp"
+#include "remapdp/nn/kernels/conv1d_kernels.hpp"
 #include "remapdp/nn/kernels/microkernels.hpp"
 #include "remapdp/nn/kernels/packed_matrix.hpp"
 
 namespace remapdp::nn {
-
-enum class Conv1dKind {
-  kSame,          // Conv1d(kernel K odd, stride 1, padding K / 2): length kept
-  kDownsample,    // Conv1d(kernel 3, stride 2, padding 1): length halved
-  kUpsample,      // ConvTranspose1d(kernel 4, stride 2, padding 1): length doubled
-};
 
 // How kBF16Dot weights are kept. kCompact: with each weight's high byte in a 4-bit code
 // (conv1d_coded_weights.hpp) wherever the CPU decodes it (AVX512-VBMI2) and a group's 2 or 4
@@ -36,31 +30,14 @@ enum class Conv1dKind {
 // 16 bits. Both give the same bits; kCompact streams 0.75 of the bytes.
 enum class Bf16Layout { kCompact, kPlain };
 
-namespace conv1d_detail {
-
-inline int max_chunk(Isa isa) { return isa == Isa::kAvx2 ? 8 : 16; }
-// Blocks run side by side for a chunk: enough independent accumulators to hide FMA latency
-// (AVX-512: 16 of 16 lanes; AVX2: 8 of 8 lanes, a block's two halves counting as two).
-inline int blocks_per_call(Isa isa, int chunk) {
-  if (isa == Isa::kScalar) return 1;
-  return std::max(1, (isa == Isa::kAvx2 ? 4 : 16) / chunk);
-}
-// The largest power-of-two chunk of outputs from `first` on.
-inline int chunk_at(Isa isa, int first, int out_length) {
-  int chunk = max_chunk(isa);
-  while (chunk > out_length - first) chunk /= 2;
-  return chunk;
-}
-
-}  // namespace conv1d_detail
-
 class PackedConv1d {
  public:
   PackedConv1d() = default;
 
   // `length` is the input length the convolution will mostly run on: it sets how many blocks are
   // interleaved (any length runs, the planned one fastest). `pool` (optional) packs the groups in
-  // parallel; `layout` applies to kBF16Dot; `isa` sets the packing and which layouts run.
+  // parallel; `layout` applies to kBF16Dot; `isa` sets the packing, which layouts run and
+  // the microkernels every call runs.
 
   // PyTorch Conv1d weight (out, in, K) row-major and bias (out); kind kSame or kDownsample.
   static PackedConv1d conv(const float* weight, const float* bias, int out_channels, int in_channels, int kernel,
@@ -93,8 +70,9 @@ class PackedConv1d {
   }
 
   Conv1dKind kind() const { return kind_; }
-  // The ISA the weights were packed for.
+  // The ISA the weights were packed for, whose microkernels every call runs.
   Isa isa() const { return isa_; }
+  const conv1d_detail::Conv1dKernels& kernels() const { return *kernels_; }
   int in_channels() const { return in_; }
   int out_channels() const { return out_; }
   int kernel() const { return kernel_; }
@@ -130,12 +108,18 @@ class PackedConv1d {
  private:
   PackedConv1d(Conv1dKind kind, int out, int in, int kernel, WeightFormat format, int length, Bf16Layout layout,
                Isa isa)
-      : kind_(kind), isa_(isa), out_(out), in_(in), kernel_(kernel), format_(format) {
+      : kind_(kind),
+        isa_(isa),
+        kernels_(&conv1d_detail::conv1d_kernels(isa, kind, kernel)),
+        out_(out),
+        in_(in),
+        kernel_(kernel),
+        format_(format) {
     require(out >= 1 && in >= 1, "PackedConv1d: channel counts must be positive, got ", out, " x ", in);
     require(weight_format_supported(format, isa), "PackedConv1d: weight format ", weight_format_name(format),
             " needs AVX512-BF16, which this machine lacks");
     require(length >= 1, "PackedConv1d: planned length must be positive, got ", length);
-    const int per_call = conv1d_detail::blocks_per_call(isa, conv1d_detail::chunk_at(isa, 0, output_length(length)));
+    const int per_call = kernels_->blocks_per_call(kernels_->chunk_at(0, output_length(length)));
     interleave_ = std::min(per_call, blocks());
     while (interleave_ & (interleave_ - 1)) interleave_ &= interleave_ - 1;  // a power of two
     coded_ = layout == Bf16Layout::kCompact && format == WeightFormat::kBF16Dot &&
@@ -212,6 +196,7 @@ class PackedConv1d {
 
   Conv1dKind kind_ = Conv1dKind::kSame;
   Isa isa_ = Isa::kScalar;
+  const conv1d_detail::Conv1dKernels* kernels_ = &conv1d_detail::conv1d_kernels(Isa::kScalar, Conv1dKind::kSame, 1);
   int out_ = 0, in_ = 0, kernel_ = 1, interleave_ = 1;
   WeightFormat format_ = WeightFormat::kF32;
   bool coded_ = false;
@@ -222,101 +207,6 @@ class PackedConv1d {
 };
 
 namespace conv1d_detail {
-
-template <typename Taps, typename W, int Chunk, int NB>
-Microkernel pick(Isa isa) {
-#if defined(REMAPDP_X86)
-  if (isa == Isa::kAvx512) return &microkernel_avx512<Taps, Chunk, NB, W>;
-  if (isa == Isa::kAvx2) {
-    if constexpr (Chunk * NB <= 8) return &microkernel_avx2<Taps, Chunk, NB, W>;
-  }
-#endif
-  (void)isa;
-  return &microkernel_scalar<Taps, Chunk, NB, W>;
-}
-
-// NB is a power of two with NB * Chunk <= 16.
-template <typename Taps, typename W, int Chunk>
-Microkernel pick(Isa isa, int nb) {
-  if constexpr (Chunk <= 1) if (nb == 16) return pick<Taps, W, Chunk, 16>(isa);
-  if constexpr (Chunk <= 2) if (nb == 8) return pick<Taps, W, Chunk, 8>(isa);
-  if constexpr (Chunk <= 4) if (nb == 4) return pick<Taps, W, Chunk, 4>(isa);
-  if constexpr (Chunk <= 8) if (nb == 2) return pick<Taps, W, Chunk, 2>(isa);
-  return pick<Taps, W, Chunk, 1>(isa);
-}
-
-template <typename Taps, typename W>
-Microkernel pick(Isa isa, int chunk, int nb) {
-  switch (chunk) {
-    case 16: return pick<Taps, W, 16>(isa, nb);
-    case 8: return pick<Taps, W, 8>(isa, nb);
-    case 4: return pick<Taps, W, 4>(isa, nb);
-    case 2: return pick<Taps, W, 2>(isa, nb);
-    default: return pick<Taps, W, 1>(isa, nb);
-  }
-}
-
-// fn(Taps{}) with the taps of conv's kind and kernel size: the one place every family of
-// microkernels is picked by them.
-template <typename Fn>
-auto with_taps(const PackedConv1d& conv, Fn&& fn) {
-  switch (conv.kind()) {
-    case Conv1dKind::kUpsample: return fn(UpsampleTaps{});
-    case Conv1dKind::kDownsample: return fn(ConvTaps<3, 2>{});
-    case Conv1dKind::kSame: break;
-  }
-  if (conv.kernel() == 5) return fn(ConvTaps<5, 1>{});
-  if (conv.kernel() == 3) return fn(ConvTaps<3, 1>{});
-  return fn(ConvTaps<1, 1>{});
-}
-
-template <typename W>
-Microkernel pick(const PackedConv1d& conv, Isa isa, int chunk, int nb) {
-  return with_taps(conv, [&](auto taps) { return pick<decltype(taps), W>(isa, chunk, nb); });
-}
-
-#if defined(REMAPDP_X86)
-template <typename Taps, int Chunk>
-DotMicrokernel pick_dot(int nb) {
-  if constexpr (Chunk <= 1) if (nb == 16) return &microkernel_avx512_dot<Taps, Chunk, 16>;
-  if constexpr (Chunk <= 2) if (nb == 8) return &microkernel_avx512_dot<Taps, Chunk, 8>;
-  if constexpr (Chunk <= 4) if (nb == 4) return &microkernel_avx512_dot<Taps, Chunk, 4>;
-  if constexpr (Chunk <= 8) if (nb == 2) return &microkernel_avx512_dot<Taps, Chunk, 2>;
-  return &microkernel_avx512_dot<Taps, Chunk, 1>;
-}
-
-template <typename Taps>
-DotMicrokernel pick_dot(int chunk, int nb) {
-  switch (chunk) {
-    case 16: return pick_dot<Taps, 16>(nb);
-    case 8: return pick_dot<Taps, 8>(nb);
-    case 4: return pick_dot<Taps, 4>(nb);
-    case 2: return pick_dot<Taps, 2>(nb);
-    default: return pick_dot<Taps, 1>(nb);
-  }
-}
-
-inline DotMicrokernel pick_dot(const PackedConv1d& conv, int chunk, int nb) {
-  return with_taps(conv, [&](auto taps) { return pick_dot<decltype(taps)>(chunk, nb); });
-}
-
-// Chunks of up to coded_max_chunk(G) outputs, powers of two.
-template <typename Taps, int G>
-CodedMicrokernel pick_coded(int chunk) {
-  if constexpr (coded_max_chunk(G) >= 8) if (chunk == 8) return &microkernel_avx512_coded<Taps, 8, G>;
-  if (chunk == 4) return &microkernel_avx512_coded<Taps, 4, G>;
-  return chunk == 2 ? &microkernel_avx512_coded<Taps, 2, G> : &microkernel_avx512_coded<Taps, 1, G>;
-}
-
-template <typename Taps>
-CodedMicrokernel pick_coded(int group, int chunk) {
-  return group == 2 ? pick_coded<Taps, 2>(chunk) : pick_coded<Taps, 4>(chunk);
-}
-
-inline CodedMicrokernel pick_coded(const PackedConv1d& conv, int chunk) {
-  return with_taps(conv, [&](auto taps) { return pick_coded<decltype(taps)>(conv.interleave(), chunk); });
-}
-#endif
 
 // First padded input row a chunk of outputs starting at `first` reads.
 inline int first_input(const PackedConv1d& conv, int first) {
@@ -470,21 +360,17 @@ class Conv1dWorkspace {
 
 namespace conv1d_detail {
 
-// One dot microkernel call, over `count` blocks from `block` on (the format is only constructed
-// where AVX512-BF16 runs; a coded group, all of its blocks).
+// One dot microkernel call, over `count` blocks from `block` on (a coded group, all of its blocks).
 inline void run_dot(const PackedConv1d& conv, int chunk, int count, int block, const std::uint32_t* x,
                     std::size_t in_pairs, std::size_t stride, float* acc) {
-#if defined(REMAPDP_X86)
   if (conv.coded()) {
     const std::size_t g = std::size_t(block / conv.interleave());
     const CodedConv1dWeights& w = conv.coded_weights();
-    return pick_coded(conv, chunk)(w.units(g), w.table(g), w.exceptions(g), x, in_pairs, stride, acc);
+    return conv.kernels().coded_kernel(chunk, conv.interleave())(w.units(g), w.table(g), w.exceptions(g), x,
+                                                                 in_pairs, stride, acc);
   }
-  pick_dot(conv, chunk, count)(conv.block_weights(block), std::size_t(conv.interleave()), x, in_pairs, stride, acc);
-#else
-  (void)conv, (void)chunk, (void)count, (void)block, (void)x, (void)in_pairs, (void)stride, (void)acc;
-  require(false, "conv1d: bf16-dot weights need an x86 CPU with AVX512-BF16");
-#endif
+  conv.kernels().dot_kernel(chunk, count)(conv.block_weights(block), std::size_t(conv.interleave()), x, in_pairs,
+                                          stride, acc);
 }
 
 // Groups a thread's share is counted in so that it holds whole multiples of `align` output
@@ -502,7 +388,7 @@ inline std::size_t epilogue_unit(const PackedConv1d& conv, std::size_t align, st
 
 // Blocks [begin, end) of conv at every output position into y, each block's outputs + bias.
 inline void convolve_blocks(const PackedConv1d& conv, const Conv1dRows& rows, std::size_t begin, std::size_t end,
-                            float* y, Isa isa) {
+                            float* y) {
   const bool dot = conv.format() == WeightFormat::kBF16Dot;
   const bool bf16 = conv.format() == WeightFormat::kBF16;
   const std::size_t out = std::size_t(conv.out_channels());
@@ -510,12 +396,13 @@ inline void convolve_blocks(const PackedConv1d& conv, const Conv1dRows& rows, st
   const std::size_t stride = rows.stride();
   const std::size_t in_pairs = std::size_t(conv.stored_in_channels() / 2);
   const int out_length = conv.output_length(rows.length());
+  const Conv1dKernels& kernels = conv.kernels();
   alignas(64) float acc[16 * kLanes];
   for (int first = 0; first < out_length;) {
     // A coded group's blocks run side by side, whatever the chunk: threads get whole groups.
-    const int chunk = conv.coded() ? std::min(coded_max_chunk(int(group)), chunk_at(isa, first, out_length))
-                                   : chunk_at(isa, first, out_length);
-    const std::size_t side = std::min<std::size_t>(std::size_t(blocks_per_call(isa, chunk)), group);
+    const int chunk = conv.coded() ? std::min(coded_max_chunk(int(group)), kernels.chunk_at(first, out_length))
+                                   : kernels.chunk_at(first, out_length);
+    const std::size_t side = std::min<std::size_t>(std::size_t(kernels.blocks_per_call(chunk)), group);
     const std::size_t first_row = std::size_t(first_input(conv, first));
     for (std::size_t b = begin; b < end;) {
       const bool side_by_side = conv.coded() || (b + side <= end && b % side == 0);
@@ -523,9 +410,7 @@ inline void convolve_blocks(const PackedConv1d& conv, const Conv1dRows& rows, st
       if (dot) {
         run_dot(conv, chunk, int(count), int(b), rows.pair_rows(conv.padding()) + first_row, in_pairs, stride, acc);
       } else {
-        const Microkernel kernel =
-            bf16 ? pick<std::uint16_t>(conv, isa, chunk, int(count)) : pick<float>(conv, isa, chunk, int(count));
-        kernel(conv.block_weights(int(b)), group, rows.float_rows(conv.padding()) + first_row,
+        kernels.plain_kernel(bf16, chunk, int(count))(conv.block_weights(int(b)), group, rows.float_rows(conv.padding()) + first_row,
                std::size_t(conv.in_channels()), stride, acc);
       }
       for (std::size_t n = 0, stored = std::min(count, end - b); n < stored; ++n, ++b) {
@@ -550,15 +435,14 @@ inline void convolve_blocks(const PackedConv1d& conv, const Conv1dRows& rows, st
 // multiples of `align` channels (the last may end at out_channels), so that a thread can normalise,
 // activate and lay out the next convolution's input from what its own cache holds. Where the
 // blocks do not split into such shares evenly enough (conv1d_detail::epilogue_unit), the caller
-// runs epilogue(0, out_channels) after the join instead. `isa` is for tests; every ISA gives the
-// same bits, as does every thread count.
+// runs epilogue(0, out_channels) after the join instead. The microkernels are those of the ISA the
+// convolution was packed for; every ISA gives the same bits, as does every thread count.
 template <typename Epilogue>
 void conv1d(const PackedConv1d& conv, const Conv1dWorkspace& input, float* y, ThreadPool& pool, std::size_t align,
-            Epilogue&& epilogue, Isa isa = cpu_features().best_isa()) {
+            Epilogue&& epilogue) {
   using namespace conv1d_detail;
   const Conv1dRows& rows = input.rows();
   const bool dot = conv.format() == WeightFormat::kBF16Dot;
-  require(!dot || isa == Isa::kAvx512, "conv1d: bf16-dot weights run on the avx512 ISA only, not ", isa_name(isa));
   require(rows.channels() == std::size_t(conv.in_channels()) && rows.pairs() == dot && rows.pad() >= conv.padding(),
           "conv1d: the workspace holds rows of ", rows.channels(), " channels", rows.pairs() ? " in bf16 pairs" : "",
           " padded by ", rows.pad(), ", not this convolution's input (", conv.in_channels(), " channels",
@@ -576,7 +460,7 @@ void conv1d(const PackedConv1d& conv, const Conv1dWorkspace& input, float* y, Th
   // side by side.
   pool.parallel_for((groups + unit - 1) / unit, [&](std::size_t begin, std::size_t end) {
     const std::size_t first_group = begin * unit, end_group = std::min(groups, end * unit);
-    convolve_blocks(conv, rows, first_group * group, std::min(blocks, end_group * group), y, isa);
+    convolve_blocks(conv, rows, first_group * group, std::min(blocks, end_group * group), y);
     if (fused_unit != 0) epilogue(first_group * group * kLanes, std::min(out, end_group * group * kLanes));
   });
   if (fused_unit == 0) epilogue(std::size_t{0}, out);
@@ -585,17 +469,16 @@ void conv1d(const PackedConv1d& conv, const Conv1dWorkspace& input, float* y, Th
 }
 
 // The same, nothing done before the join.
-inline void conv1d(const PackedConv1d& conv, const Conv1dWorkspace& input, float* y, ThreadPool& pool,
-                   Isa isa = cpu_features().best_isa()) {
-  conv1d(conv, input, y, pool, 1, [](std::size_t, std::size_t) {}, isa);
+inline void conv1d(const PackedConv1d& conv, const Conv1dWorkspace& input, float* y, ThreadPool& pool) {
+  conv1d(conv, input, y, pool, 1, [](std::size_t, std::size_t) {});
 }
 
 // y = conv(x), x [length][in_channels]: its rows written into `workspace` on the caller's thread.
 inline void conv1d(const PackedConv1d& conv, const float* x, int length, float* y, Conv1dWorkspace& workspace,
-                   ThreadPool& pool, Isa isa = cpu_features().best_isa()) {
+                   ThreadPool& pool) {
   const std::size_t in = std::size_t(conv.in_channels());
   workspace.open(conv, length).write(x, in, 0, in);
-  conv1d(conv, workspace, y, pool, isa);
+  conv1d(conv, workspace, y, pool);
 }
 
 }  // namespace remapdp::nn
