@@ -1,4 +1,5 @@
-// The conv1d microkernels of one ISA and one kind of taps, picked once into a table.
+// The conv1d microkernels of one ISA and one kind of taps, picked once into a table (the kernels
+// themselves: scalar/, avx2/ and avx512/conv1d*.hpp).
 //
 // A PackedConv1d takes its table from its ISA, kind and kernel size when it is packed; a call then
 // indexes it by chunk of outputs and blocks side by side, and by weight format.
@@ -9,8 +10,13 @@
 #include <cstddef>
 
 #include "remapdp/core/isa.hpp"
+#include "remapdp/nn/kernels/avx2/conv1d.hpp"
+#include "remapdp/nn/kernels/avx512/conv1d.hpp"
+#include "remapdp/nn/kernels/avx512/conv1d_bf16_dot.hpp"
+#include "remapdp/nn/kernels/avx512/conv1d_coded.hpp"
 #include "remapdp/nn/kernels/conv1d_coded_weights.hpp"
 #include "remapdp/nn/kernels/conv1d_microkernels.hpp"
+#include "remapdp/nn/kernels/scalar/conv1d.hpp"
 
 namespace remapdp::nn {
 
