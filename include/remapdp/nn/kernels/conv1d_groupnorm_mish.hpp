@@ -12,15 +12,13 @@
 #include "remapdp/core/aligned_buffer.hpp"
 #include "remapdp/core/error.hpp"
 #include "remapdp/core/isa.hpp"
-#include "remapdp/nn/kernels/conv1d_microkernels.hpp"
-#include "remapdp/nn/kernels/vector_math.hpp"
+#include "remapdp/nn/kernels/avx2/scale_shift_mish.hpp"
+#include "remapdp/nn/kernels/avx512/scale_shift_mish.hpp"
+#include "remapdp/nn/kernels/scalar/scale_shift_mish.hpp"
 
 namespace remapdp::nn {
 
 namespace conv1d_detail {
-
-// Above 20, tanh(softplus(x)) is 1 in float32; clamping also keeps n finite.
-inline constexpr float kMishLinearFrom = 20.0f;
 
 // sum over the group of term(value), the group being `width` channels of each of `length` rows
 // (`channels` apart) from `first`. Value c of a row adds into partial sum c % kSumLanes, and the
@@ -44,79 +42,6 @@ double group_sum(const float* first, std::size_t length, std::size_t channels, s
     for (std::size_t lane = 0; lane < half; ++lane) sums[lane] += sums[lane + half];
   }
   return sums[0];
-}
-
-inline float mish_scalar(float x) {
-  const float e = std::exp(std::min(x, kMishLinearFrom));
-  const float n = e * (e + 2.0f);
-  return x * (n / (n + 2.0f));
-}
-
-#if defined(REMAPDP_X86)
-
-// All lanes: the maskz forms, since GCC 12 warns about the undefined source of the unmasked ones.
-inline constexpr __mmask16 kAllLanes = 0xffff;
-
-// e^x for x <= 20, clamped below at -87: vector_math's Cephes parts finished as r^2 p + (1 + r),
-// the rounding exp_avx2 below shares (vector_math's exp_avx512 adds the 1 last, other bits).
-REMAPDP_TARGET_AVX512 REMAPDP_CONV1D_INLINE __m512 exp_avx512(__m512 x) {
-  const kernels::ExpParts e = kernels::exp_parts_avx512(_mm512_maskz_max_ps(kAllLanes, x, _mm512_set1_ps(-87.0f)));
-  const __m512 y = _mm512_fmadd_ps(_mm512_mul_ps(e.p, e.r), e.r, _mm512_add_ps(e.r, _mm512_set1_ps(1.0f)));
-  return _mm512_maskz_scalef_ps(kAllLanes, y, e.n);
-}
-
-REMAPDP_TARGET_AVX512 REMAPDP_CONV1D_INLINE __m512 mish_avx512(__m512 x) {
-  const __m512 e = exp_avx512(_mm512_maskz_min_ps(kAllLanes, x, _mm512_set1_ps(kMishLinearFrom)));
-  const __m512 n = _mm512_mul_ps(e, _mm512_add_ps(e, _mm512_set1_ps(2.0f)));
-  return _mm512_mul_ps(x, _mm512_div_ps(n, _mm512_add_ps(n, _mm512_set1_ps(2.0f))));
-}
-
-// exp_avx512 in 8 lanes: n >= -126 after the clamp, so 2^n fits the exponent field.
-REMAPDP_TARGET_AVX2 REMAPDP_CONV1D_INLINE __m256 exp_avx2(__m256 x) {
-  const kernels::ExpParts8 e = kernels::exp_parts_avx2(_mm256_max_ps(x, _mm256_set1_ps(-87.0f)));
-  const __m256 y = _mm256_fmadd_ps(_mm256_mul_ps(e.p, e.r), e.r, _mm256_add_ps(e.r, _mm256_set1_ps(1.0f)));
-  return kernels::scale_by_pow2_avx2(y, e.n);
-}
-
-REMAPDP_TARGET_AVX2 REMAPDP_CONV1D_INLINE __m256 mish_avx2(__m256 x) {
-  const __m256 e = exp_avx2(_mm256_min_ps(x, _mm256_set1_ps(kMishLinearFrom)));
-  const __m256 n = _mm256_mul_ps(e, _mm256_add_ps(e, _mm256_set1_ps(2.0f)));
-  return _mm256_mul_ps(x, _mm256_div_ps(n, _mm256_add_ps(n, _mm256_set1_ps(2.0f))));
-}
-
-// x[r][c] = Mish(x[r][c] * scale[c] + shift[c]) for the first `width` channels (a multiple of
-// the vector width) of `rows` rows, `stride` apart.
-REMAPDP_TARGET_AVX512 inline void scale_shift_mish_avx512(float* x, std::size_t rows, std::size_t stride,
-                                                          std::size_t width, const float* scale, const float* shift) {
-  for (std::size_t r = 0; r < rows; ++r, x += stride) {
-    for (std::size_t c = 0; c < width; c += 16) {
-      const __m512 v = _mm512_add_ps(_mm512_mul_ps(_mm512_loadu_ps(x + c), _mm512_loadu_ps(scale + c)),
-                                     _mm512_loadu_ps(shift + c));
-      _mm512_storeu_ps(x + c, mish_avx512(v));
-    }
-  }
-}
-REMAPDP_TARGET_AVX2 inline void scale_shift_mish_avx2(float* x, std::size_t rows, std::size_t stride,
-                                                     std::size_t width, const float* scale, const float* shift) {
-  for (std::size_t r = 0; r < rows; ++r, x += stride) {
-    for (std::size_t c = 0; c < width; c += 8) {
-      const __m256 v = _mm256_add_ps(_mm256_mul_ps(_mm256_loadu_ps(x + c), _mm256_loadu_ps(scale + c)),
-                                     _mm256_loadu_ps(shift + c));
-      _mm256_storeu_ps(x + c, mish_avx2(v));
-    }
-  }
-}
-
-#endif  // REMAPDP_X86
-
-inline void scale_shift_mish_scalar(float* x, std::size_t rows, std::size_t stride, std::size_t width,
-                                    const float* scale, const float* shift) {
-  for (std::size_t r = 0; r < rows; ++r, x += stride) {
-    for (std::size_t c = 0; c < width; ++c) {
-      const float v = x[c] * scale[c];
-      x[c] = mish_scalar(v + shift[c]);
-    }
-  }
 }
 
 // A scale-shift-Mish kernel and the multiple of channels it runs on.
