@@ -25,7 +25,7 @@ namespace remapdp::nn {
 
 // Whether this machine runs GEMMs with weights of `format` packed for `isa`.
 inline bool weight_format_supported(WeightFormat format, Isa isa) {
-  return format != WeightFormat::kBF16Dot || (isa == Isa::kAvx512 && runs_avx512_bf16(isa));
+  return format != WeightFormat::kBF16Dot || kernels::gemm_kernels(isa).bf16_dot != nullptr;
 }
 
 class PackedMatrix {
