@@ -1,12 +1,14 @@
 // The one run-time SIMD dispatch convention of the SDK.
 //
 // The SDK is built without -march: every SIMD kernel is a function with its own target attribute
-// (REMAPDP_TARGET_*, below). The nn kernel families pick their functions once, from an Isa, into
-// tables of function pointers (gemm_kernels, vector_kernels, scale_shift_mish_kernels); the
-// geometry kernels branch on the Isa they are given. The Isa is chosen by the
-// caller (nn::Context, nn::PackingOptions, PackedConv1d, the geometry calls), by default
-// cpu_features().best_isa(). REMAPDP_ISA=scalar|avx2|avx512 caps what cpu_features() reports,
-// every feature bit included, so that under REMAPDP_ISA=avx2 no AVX-512 instruction runs.
+// (REMAPDP_TARGET_*, below), in a file of its ISA (scalar/, avx2/, avx512/ under nn/kernels/ and
+// geometry/kernels/). Each nn and geometry kernel family picks its functions once, from an Isa,
+// into a table of function pointers (gemm_kernels, vector_kernels, conv1d_kernels, ...); only the
+// builders of those tables branch on the Isa. Packed weights keep the table of the Isa they were
+// packed for (PackedMatrix, PackedConv1d). The Isa is chosen by the caller (nn::Context,
+// nn::PackingOptions, the packing calls, the geometry calls), by default cpu_features().best_isa().
+// REMAPDP_ISA=scalar|avx2|avx512 caps what cpu_features() reports, every feature bit included, so
+// that under REMAPDP_ISA=avx2 no AVX-512 instruction runs.
 #pragma once
 
 #include <cstdlib>
