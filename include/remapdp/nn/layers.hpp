@@ -198,9 +198,8 @@ struct AttentionWorkspace {
     }
     if (bf16_products) qkv_bf16.resize(max_tokens * 3 * heads * head_dim);
   }
-  // Rows of scores start 64-byte aligned: softmax on DINOv2's 257-token rows, 257 floats apart,
-  // took 0.38 ns a value against 0.27 on rows 272 apart (docs/benchmarks.md, "AVX-512 tails,
-  // aligned attention scores and views cut by steps").
+  // Rows of scores start 64-byte aligned: softmax on DINOv2's 257-token rows is markedly slower
+  // on rows 257 floats apart, whose vectors straddle cache lines (docs/benchmarks.md).
   static std::size_t score_stride(std::size_t tokens) { return (tokens + 15) / 16 * 16; }
   MatrixRef score_block(std::size_t h, std::size_t rows, std::size_t tokens) {
     return MatrixRef(scores[h].data(), rows, tokens, score_stride(tokens));

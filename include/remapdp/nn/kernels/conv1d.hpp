@@ -238,8 +238,7 @@ inline void write_float_rows(const float* x, std::size_t x_channels, int length,
 }
 // The same as rows of bf16 channel pairs. Each position's channels are rounded in one vector pass
 // into `staging` ([length][2 pairs], as the GEMMs round their activations; a zero completes an odd
-// last pair), then transposed: rounding channel by channel down the strided columns of x took 15 us
-// of a 2048-channel call.
+// last pair), then transposed: rounding channel by channel down the strided columns of x is slow.
 inline void write_pair_rows(const float* x, std::size_t x_channels, int length, std::size_t first, std::size_t end,
                             std::size_t at, int pad, std::size_t stride, std::size_t pairs, std::uint16_t* staging,
                             std::uint32_t* rows, const kernels::GemmKernels& rounding) {

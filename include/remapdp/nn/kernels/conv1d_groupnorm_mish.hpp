@@ -23,8 +23,8 @@ namespace conv1d_detail {
 // sum over the group of term(value), the group being `width` channels of each of `length` rows
 // (`channels` apart) from `first`. Value c of a row adds into partial sum c % kSumLanes, and the
 // partial sums are added pairwise at the end: sixteen short chains of dependent double additions
-// instead of one (whose latency was 200 of the 700 us a bf16-dot U-Net step spent outside its
-// convolutions), with the same bits whether or not the compiler vectorises the lanes.
+// instead of one (whose latency dominated a bf16-dot U-Net step outside its convolutions), with
+// the same bits whether or not the compiler vectorises the lanes.
 inline constexpr std::size_t kSumLanes = 16;
 
 template <typename Term>

@@ -3,8 +3,8 @@
 // Each has an AVX-512 version (16 lanes, exp and erf by polynomials accurate to a few ulp), an AVX2
 // version of the same algorithms (a 16-lane block as two 8-lane halves, its sums added in the same
 // lanes and reduction tree) and a scalar version using <cmath>, in scalar/, avx2/ and
-// avx512/vector_math.hpp; vector_kernels picks one ISA's set. On AVX2 machines the scalar rows
-// (std::exp, std::erf) had taken a fifth of a DINOv2 view (docs/benchmarks.md).
+// avx512/vector_math.hpp; vector_kernels picks one ISA's set. The SIMD rows exist because the
+// scalar ones (std::exp, std::erf) are a large part of a DINOv2 view (docs/benchmarks.md).
 #pragma once
 
 #include <cstddef>

@@ -21,7 +21,7 @@ REMAPDP_TARGET_AVX512_BF16_VBMI REMAPDP_CONV1D_INLINE __m512i look_up(__m512i co
   return _mm512_maskz_permutexvar_epi8(~__mmask64{0}, codes, table);
 }
 
-// The register form: the memory form of vpexpandb made a unit with exceptions 3x slower on Zen 5.
+// The register form: the memory form of vpexpandb is microcoded and slow on Zen 5.
 REMAPDP_TARGET_AVX512_BF16_VBMI REMAPDP_CONV1D_INLINE __m512i merge_exceptions(__m512i high, __mmask64 marked,
                                                                               const std::uint8_t*& exceptions) {
   high = _mm512_mask_expand_epi8(high, marked, _mm512_loadu_si512(exceptions));
@@ -57,7 +57,7 @@ REMAPDP_TARGET_AVX512_BF16_VBMI REMAPDP_CONV1D_INLINE void decode_unit(const std
   } else {
     static_assert(G == 2, "groups of 2 or 4 blocks");
     // The 32 code bytes in both halves (maskz: as for vpermb); the upper half's words shifted by 4
-    // bring in the high nibbles (a masked immediate shift: vpsrlvw made the unit 3x slower on Zen 5).
+    // bring in the high nibbles (a masked immediate shift: vpsrlvw is much slower on Zen 5).
     const __m512i codes =
         _mm512_maskz_broadcast_i64x4(__mmask8{0xff}, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(unit + 64)));
     __m512i high01 = look_up(_mm512_mask_srli_epi16(codes, __mmask32{0xffff0000u}, codes, 4), table);

@@ -56,9 +56,8 @@ REMAPDP_TARGET_AVX512 inline __mmask16 tail_mask(std::size_t remaining) {
 }
 
 // The lanes of x[i, i + 16) below n, as a mask and as a load that reads zeros past n. Only a
-// row's tail is masked: masked loads and stores on every vector made softmax about a quarter
-// slower on Zen 5 (docs/benchmarks.md, "AVX-512 tails, aligned attention scores and views cut by
-// steps"), as vmaskmovps stores are on AVX2 (below).
+// row's tail is masked: masked loads and stores on every vector slow softmax down on Zen 5
+// (docs/benchmarks.md), as vmaskmovps stores do on AVX2.
 struct Lanes {
   __mmask16 mask;
   __m512 values;
