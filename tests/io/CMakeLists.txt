@@ -24,3 +24,10 @@ remapdp_add_python_step(io_zarr_fixtures SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/make
   ARGS ${REMAPDP_TEST_DATA}/io/zarr FIXTURE io_zarr_fixtures)
 remapdp_add_test(io_zarr SOURCES test_zarr.cpp FIXTURES io_zarr_fixtures)
 target_link_libraries(io_zarr PRIVATE remapdp::zarr)
+
+# io/zarr_writer.hpp, read back through io/zarr.hpp and by zarr-python.
+remapdp_add_test(io_zarr_writer SOURCES test_zarr_writer.cpp)
+target_link_libraries(io_zarr_writer PRIVATE remapdp::zarr)
+set_tests_properties(io_zarr_writer PROPERTIES FIXTURES_SETUP io_zarr_written)
+remapdp_add_python_step(io_zarr_writer_python SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/check_zarr_writer.py
+  ARGS ${REMAPDP_TEST_DATA}/io/zarr_writer/written.zarr FIXTURES io_zarr_written)
