@@ -37,6 +37,12 @@ add_library(remapdp::scene ALIAS remapdp_scene)
 set_target_properties(remapdp_scene PROPERTIES EXPORT_NAME scene)
 target_link_libraries(remapdp_scene INTERFACE remapdp assimp::assimp)
 
+# The tabletop task simulator of sim/ (docs/simulator.md): it renders with the scene component.
+add_library(remapdp_sim INTERFACE)
+add_library(remapdp::sim ALIAS remapdp_sim)
+set_target_properties(remapdp_sim PROPERTIES EXPORT_NAME sim)
+target_link_libraries(remapdp_sim INTERFACE remapdp_scene)
+
 # The SDK with io/zarr.hpp's libblosc, so that only zarr readers need it.
 add_library(remapdp_zarr INTERFACE)
 add_library(remapdp::zarr ALIAS remapdp_zarr)

@@ -22,7 +22,9 @@ message(STATUS "${package}: Depends: ${run_output}")
 run(dpkg -x ${package} ${WORK}/root)
 set(prefix ${WORK}/root/usr)
 foreach(file bin/remapdp bin/remapdp-convert include/remapdp/version.hpp lib/cmake/remapdp/remapdpConfig.cmake
-             lib/pkgconfig/remapdp.pc share/remapdp/published_model_config.json)
+             lib/cmake/remapdp/remapdpSimTargets.cmake include/remapdp/sim/tabletop_env.hpp
+             lib/pkgconfig/remapdp.pc lib/pkgconfig/remapdp-sim.pc share/remapdp/published_model_config.json
+             share/remapdp/sim/tabletop_rig.json)
   if(NOT EXISTS ${prefix}/${file})
     message(FATAL_ERROR "the package has no /usr/${file}")
   endif()
