@@ -23,5 +23,6 @@ void add_init_model_command(CLI::App& app);
 void add_predict_command(CLI::App& app);
 void add_replay_command(CLI::App& app);
 void add_demo_command(CLI::App& app);
+void add_record_dataset_command(CLI::App& app);
 
 }  // namespace remapdp::cli
