@@ -7,6 +7,8 @@ remapdp_add_test_program(geometry_tests)
 remapdp_add_test(geometry_camera SOURCES test_camera.cpp PROGRAM geometry_tests
                  GTEST_FILTER LookAtPose.* PinholeIntrinsics.* Pose.* VirtualCamera.*)
 remapdp_add_test(geometry_fusion SOURCES test_fusion.cpp PROGRAM geometry_tests GTEST_FILTER Fusion.* RgbdFrame.*)
+remapdp_add_test(geometry_lens_distortion SOURCES test_lens_distortion.cpp PROGRAM geometry_tests
+                 GTEST_FILTER UndistortionMap.* UndistortionMaps.* LensDistortion.* DepthRegistration.*)
 remapdp_add_test(geometry_reprojection SOURCES test_reprojection.cpp PROGRAM geometry_tests
                  GTEST_FILTER Reprojection.*)
 remapdp_add_test(geometry_scene SOURCES test_scene.cpp PROGRAM geometry_tests GTEST_FILTER RenderRgbd.* Scene.*)

@@ -83,6 +83,14 @@ TEST_P(NoAllocation, ObserveAndDdimPredictDoNotAllocateAfterWarmUp) {
   EXPECT_EQ(allocations_in_steady_state(ddim), 0);
 }
 
+// A distorted camera's undistortion map is computed in the warm-up and kept after it.
+TEST_P(NoAllocation, ObserveWithDistortedCamerasAndPredictDoNotAllocateAfterWarmUp) {
+  for (io::LoadedFrame& frame : frames_) {
+    for (geometry::RgbdFrame& camera : frame.cameras) camera.distortion = {-0.0553, 0.0654, -0.0004, 0.0008, -0.0211};
+  }
+  EXPECT_EQ(allocations_in_steady_state(SamplerOptions{}), 0);
+}
+
 std::vector<int> g_escaping;  // a global, so the compiler cannot elide its allocation
 
 TEST(AllocationCounter, CountsAnAllocation) {  // the counter itself works, so a zero above means something

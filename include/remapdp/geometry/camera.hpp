@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cmath>
+#include <ostream>
 #include <string>
 
 #include <Eigen/Core>
@@ -49,7 +50,18 @@ struct PinholeIntrinsics {
     require(std::isfinite(cx) && std::isfinite(cy), what, ": principal point must be finite");
     require(width > 0 && height > 0, what, ": image size must be positive, got ", width, "x", height);
   }
+
+  bool operator==(const PinholeIntrinsics& o) const {
+    return fx == o.fx && fy == o.fy && cx == o.cx && cy == o.cy && width == o.width && height == o.height;
+  }
+  bool operator!=(const PinholeIntrinsics& o) const { return !(*this == o); }
 };
+
+// "fx=386.1 fy=385.7 cx=321.2 cy=242.9 640x480", for error messages.
+inline std::ostream& operator<<(std::ostream& out, const PinholeIntrinsics& k) {
+  return out << "fx=" << k.fx << " fy=" << k.fy << " cx=" << k.cx << " cy=" << k.cy << " " << k.width << "x"
+             << k.height;
+}
 
 // Which axes a camera pose's camera frame uses.
 enum class AxisConvention {

@@ -20,6 +20,7 @@
 #include "remapdp/geometry/reprojection.hpp"
 #include "remapdp/geometry/rgbd_frame.hpp"
 #include "remapdp/geometry/rig.hpp"
+#include "remapdp/geometry/undistortion_map.hpp"
 #include "remapdp/geometry/voxel_grid.hpp"
 
 namespace remapdp::geometry {
@@ -44,7 +45,7 @@ class ObservationBuilder {
   // The returned views stay valid (and are overwritten) until the next build(). `pool` (optional)
   // renders the views in parallel.
   const std::vector<RenderedView>& build(const std::vector<RgbdFrame>& frames, ThreadPool* pool = nullptr) {
-    fuse_frames(frames, rig_.workspace, cloud_);
+    fuse_frames(frames, rig_.workspace, cloud_, undistortion_maps_);
     reserve(cloud_.capacity());
     voxel_grid_.down_sample(cloud_, voxels_, cpu_features().best_isa(), pool);
     auto render = [&](std::size_t begin, std::size_t end) {
@@ -80,6 +81,7 @@ class ObservationBuilder {
   std::vector<Reprojector> reprojectors_;  // one per view: views render side by side
   std::vector<VirtualCamera> cameras_;
   std::vector<RenderedView> views_;
+  UndistortionMaps undistortion_maps_;  // of the distorted cameras among the frames
   PointCloud cloud_;
   VoxelCloud voxels_;
 };

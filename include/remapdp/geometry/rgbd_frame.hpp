@@ -1,10 +1,15 @@
 // RgbdFrame: one RGB-D camera image, as non-owning views over the caller's memory, with its
-// intrinsics and world_from_camera pose (OpenCV axes).
+// intrinsics, lens distortion and world_from_camera pose (OpenCV axes).
+//
+// Depth must be registered to colour: depth pixel (u, v) sees what colour pixel (u, v) sees, through
+// the colour camera's intrinsics and lens (a RealSense's align-to-colour gives this). The SDK does not
+// register depth itself; a frame that says its depth intrinsics differ is refused.
 #pragma once
 
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include <Eigen/Geometry>
@@ -12,6 +17,7 @@
 
 #include "remapdp/core/error.hpp"
 #include "remapdp/geometry/camera.hpp"
+#include "remapdp/geometry/lens_distortion.hpp"
 
 namespace remapdp::geometry {
 
@@ -43,19 +49,28 @@ struct DepthView {
   }
 };
 
+// Ends the errors of a depth image that is not registered to colour.
+inline constexpr const char* kRegisterDepthAdvice =
+    ": register depth to colour first (RealSense: rs2::align to RS2_STREAM_COLOR, or the ROS driver's "
+    "align_depth.enable:=true, then use the colour camera's intrinsics for both)";
+
 struct RgbdFrame {
   std::string name;  // the camera's name, for error messages
   ColorView color;
   DepthView depth;
-  PinholeIntrinsics intrinsics;  // width and height are the images' size
+  PinholeIntrinsics intrinsics;  // the colour camera's; width and height are the images' size
+  LensDistortion distortion;     // the colour camera's lens; all zero (the default) is a pinhole camera
+  // The depth stream's own intrinsics, when the caller knows them: they must equal `intrinsics`
+  // (depth registered to colour). Unset, the caller vouches that depth is registered.
+  std::optional<PinholeIntrinsics> depth_intrinsics;
   Eigen::Isometry3d world_from_camera = Eigen::Isometry3d::Identity();
 
   // Views over cv::Mats: colour CV_8UC3 (`order` says whether it is RGB or BGR, imread gives BGR),
-  // depth CV_16UC1 (with `depth_scale` metres per unit) or CV_32FC1 (metres). The Mats must outlive
-  // the frame.
+  // depth CV_16UC1 (with `depth_scale` metres per unit) or CV_32FC1 (metres), registered to colour.
+  // The Mats must outlive the frame.
   static RgbdFrame from_mats(const std::string& name, const cv::Mat& color, ChannelOrder order, const cv::Mat& depth,
                              double depth_scale, const PinholeIntrinsics& intrinsics,
-                             const Eigen::Isometry3d& world_from_camera) {
+                             const Eigen::Isometry3d& world_from_camera, const LensDistortion& distortion = {}) {
     require(color.type() == CV_8UC3, name, ": colour image must be CV_8UC3");
     require(depth.type() == CV_16UC1 || depth.type() == CV_32FC1, name, ": depth image must be CV_16UC1 or CV_32FC1");
     RgbdFrame frame;
@@ -67,17 +82,23 @@ struct RgbdFrame {
     frame.intrinsics = intrinsics;
     frame.intrinsics.width = color.cols;
     frame.intrinsics.height = color.rows;
+    frame.distortion = distortion;
     frame.world_from_camera = world_from_camera;
     require(depth.cols == color.cols && depth.rows == color.rows, name, ": depth is ", depth.cols, "x", depth.rows,
-            ", colour is ", color.cols, "x", color.rows);
+            ", colour is ", color.cols, "x", color.rows, kRegisterDepthAdvice);
     frame.validate();
     return frame;
   }
 
-  // Throws unless the views are set, the intrinsics are usable and the pose is rigid and finite.
+  // Throws unless the views are set, the intrinsics and lens are usable, depth is registered to
+  // colour and the pose is rigid and finite.
   void validate() const {
     require(color.data != nullptr && depth.data != nullptr, name, ": colour and depth data must be set");
     intrinsics.validate(name);
+    distortion.validate(name);
+    require(!depth_intrinsics || *depth_intrinsics == intrinsics, name, ": depth intrinsics (",
+            depth_intrinsics.value_or(intrinsics), ") differ from colour intrinsics (", intrinsics, ")",
+            kRegisterDepthAdvice);
     require(color.row_stride >= std::size_t(intrinsics.width) * 3, name, ": colour row stride ", color.row_stride,
             " is shorter than a row of ", intrinsics.width, " pixels");
     const std::size_t depth_bytes = depth.format == DepthView::Format::kUint16 ? 2 : 4;

@@ -13,15 +13,19 @@
 namespace remapdp::geometry::kernels {
 
 struct BackProjectionKernels {
-  // Appends the points of row v to `cloud` from point n on; returns the new point count.
-  std::size_t (*row)(const BackProjection& k, const RgbdFrame& frame, int v, PointCloud& cloud, std::size_t n);
+  using Row = std::size_t (*)(const BackProjection& k, const RgbdFrame& frame, int v, PointCloud& cloud, std::size_t n);
+  // Each appends the points of row v to `cloud` from point n on and returns the new point count.
+  Row row;               // a pinhole camera
+  Row row_through_rays;  // a distorted camera, through k.rays
 };
 
+// Every ISA takes a distorted camera's rows with the scalar kernel, so that path's arithmetic lives
+// in one place; a SIMD variant can take its slot later without touching the callers.
 inline const BackProjectionKernels& back_projection_kernels(Isa isa) {
-  static const BackProjectionKernels scalar{&back_project_row_scalar};
+  static const BackProjectionKernels scalar{&back_project_row_scalar, &back_project_row_through_rays_scalar};
 #if defined(REMAPDP_X86)
-  static const BackProjectionKernels avx2{&back_project_row_avx2};
-  static const BackProjectionKernels avx512{&back_project_row_avx512};
+  static const BackProjectionKernels avx2{&back_project_row_avx2, &back_project_row_through_rays_scalar};
+  static const BackProjectionKernels avx512{&back_project_row_avx512, &back_project_row_through_rays_scalar};
   if (isa == Isa::kAvx512) return avx512;
   if (isa == Isa::kAvx2) return avx2;
 #endif

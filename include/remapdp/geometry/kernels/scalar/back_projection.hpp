@@ -31,8 +31,9 @@ struct BackProjection {
   double m[3][4];         // world_from_camera
   float lo[3], hi[3];     // workspace bounds as float32 values that compare like the double bounds
   bool bgr;
+  const double* rays;     // (x / z, y / z) per pixel of a distorted camera (UndistortionMap), or null
 
-  BackProjection(const RgbdFrame& frame, const WorkspaceBounds& bounds)
+  BackProjection(const RgbdFrame& frame, const WorkspaceBounds& bounds, const double* undistorted_rays = nullptr)
       : width(frame.intrinsics.width),
         height(frame.intrinsics.height),
         fx(frame.intrinsics.fx),
@@ -40,7 +41,8 @@ struct BackProjection {
         cx(frame.intrinsics.cx),
         cy(frame.intrinsics.cy),
         units_per_metre(float(1.0 / frame.depth.depth_scale)),
-        bgr(frame.color.order == ChannelOrder::kBgr) {
+        bgr(frame.color.order == ChannelOrder::kBgr),
+        rays(undistorted_rays) {
     for (int r = 0; r < 3; ++r) {
       for (int c = 0; c < 4; ++c) m[r][c] = frame.world_from_camera.matrix()(r, c);
       lo[r] = float_at_or_above(bounds.min(r)), hi[r] = float_at_or_below(bounds.max(r));
@@ -48,17 +50,26 @@ struct BackProjection {
   }
 };
 
-// Pixels [u_begin, u_end) of row v; returns the new point count. The SIMD kernels finish rows with it.
-REMAPDP_EXACT_FLOAT inline std::size_t back_project_span(const BackProjection& k, const RgbdFrame& frame, int v,
-                                                         int u_begin, int u_end, PointCloud& cloud, std::size_t n) {
+// Pixels [u_begin, u_end) of row v; returns the new point count. A pinhole camera's x and y come
+// from the pixel and K; a distorted camera's from its undistorted rays (k.rays).
+template <bool kThroughRays>
+REMAPDP_EXACT_FLOAT inline std::size_t back_project_pixels(const BackProjection& k, const RgbdFrame& frame, int v,
+                                                           int u_begin, int u_end, PointCloud& cloud, std::size_t n) {
   REMAPDP_EXACT_FLOAT_BODY
   const std::uint8_t* rgb = frame.color.data + v * frame.color.row_stride;
   const bool is_u16 = frame.depth.format == DepthView::Format::kUint16;
   const double row_y = double(v) - k.cy;
+  const double* row_rays = kThroughRays ? k.rays + 2 * std::size_t(v) * std::size_t(k.width) : nullptr;
   for (int u = u_begin; u < u_end; ++u) {
     const float z = is_u16 ? float(frame.depth.u16(v, u)) / k.units_per_metre : frame.depth.f32(v, u);
     if (!(z > 0) || !std::isfinite(z)) continue;
-    const double zd = double(z), x = (double(u) - k.cx) * zd / k.fx, y = row_y * zd / k.fy;
+    const double zd = double(z);
+    double x, y;
+    if constexpr (kThroughRays) {
+      x = row_rays[2 * u] * zd, y = row_rays[2 * u + 1] * zd;
+    } else {
+      x = (double(u) - k.cx) * zd / k.fx, y = row_y * zd / k.fy;
+    }
     const float wx = float(k.m[0][0] * x + k.m[0][1] * y + k.m[0][2] * zd + k.m[0][3]);
     const float wy = float(k.m[1][0] * x + k.m[1][1] * y + k.m[1][2] * zd + k.m[1][3]);
     const float wz = float(k.m[2][0] * x + k.m[2][1] * y + k.m[2][2] * zd + k.m[2][3]);
@@ -71,10 +82,22 @@ REMAPDP_EXACT_FLOAT inline std::size_t back_project_span(const BackProjection& k
   return n;
 }
 
+// Pixels [u_begin, u_end) of a pinhole camera's row v. The SIMD kernels finish rows with it.
+inline std::size_t back_project_span(const BackProjection& k, const RgbdFrame& frame, int v, int u_begin, int u_end,
+                                     PointCloud& cloud, std::size_t n) {
+  return back_project_pixels<false>(k, frame, v, u_begin, u_end, cloud, n);
+}
+
 // One row: the scalar reference.
 inline std::size_t back_project_row_scalar(const BackProjection& k, const RgbdFrame& frame, int v, PointCloud& cloud,
                                            std::size_t n) {
   return back_project_span(k, frame, v, 0, k.width, cloud, n);
+}
+
+// One row of a distorted camera, through its undistorted rays (k.rays must be set).
+inline std::size_t back_project_row_through_rays_scalar(const BackProjection& k, const RgbdFrame& frame, int v,
+                                                        PointCloud& cloud, std::size_t n) {
+  return back_project_pixels<true>(k, frame, v, 0, k.width, cloud, n);
 }
 
 }  // namespace remapdp::geometry::kernels
