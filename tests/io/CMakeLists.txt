@@ -13,6 +13,7 @@ remapdp_add_test(io_convert_roundtrip SOURCES test_convert_roundtrip.cpp PROGRAM
                  GTEST_FILTER ConvertRoundTrip.* FIXTURES io_fixtures)
 remapdp_add_test(io_rig_episode_json SOURCES test_rig_episode_json.cpp PROGRAM io_tests
                  GTEST_FILTER RigJson.* EpisodeFiles.*)
+remapdp_add_test(io_camera_info SOURCES test_camera_info.cpp PROGRAM io_tests GTEST_FILTER CameraInfoJson.*)
 remapdp_add_test(io_inspect SOURCES test_inspect.cpp PROGRAM io_tests GTEST_FILTER Inspect.* DEPENDS remapdp_cli
                  FIXTURES io_fixtures)
 

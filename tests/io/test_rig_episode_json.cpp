@@ -170,6 +170,34 @@ TEST_F(EpisodeFiles, BadIntrinsicsAndFieldsAreNamed) {
   EXPECT_THAT(error_of([&] { load_episode(write(json_)); }), HasSubstr("missing field 'depth_scale'"));
 }
 
+TEST_F(EpisodeFiles, LensDistortionReachesTheFrameAndRoundTrips) {
+  camera()["distortion_model"] = "plumb_bob";
+  camera()["D"] = {-0.0553, 0.0654, -0.0004, 0.0008, -0.0211};
+  const Episode episode = load_episode(write(json_));
+  EXPECT_EQ(load_frame(episode, 0).cameras[0].distortion,
+            (geometry::LensDistortion{-0.0553, 0.0654, -0.0004, 0.0008, -0.0211}));
+  EXPECT_EQ(episode_to_json(episode)["frames"][0]["cameras"][0]["D"], camera()["D"]);
+  EXPECT_EQ(episode_to_json(episode)["frames"][0]["cameras"][0]["distortion_model"], "plumb_bob");
+}
+
+TEST_F(EpisodeFiles, CameraWithoutDIsAPinholeAndIsWrittenWithout) {
+  const Episode episode = load_episode(write(json_));
+  EXPECT_TRUE(load_frame(episode, 0).cameras[0].distortion.is_zero());
+  EXPECT_FALSE(episode_to_json(episode)["frames"][0]["cameras"][0].contains("D"));
+}
+
+TEST_F(EpisodeFiles, BadDLengthIsRefused) {
+  camera()["D"] = {-0.05, 0.06, 0, 0, 0, 0, 0, 0};
+  EXPECT_THAT(error_of([&] { load_episode(write(json_)); }),
+              HasSubstr("frames[0].cameras[0].D: expected 5 numbers [k1, k2, p1, p2, k3] for \"plumb_bob\""));
+}
+
+TEST_F(EpisodeFiles, UnknownDistortionModelIsRefusedByName) {
+  camera()["distortion_model"] = "rational_polynomial";
+  EXPECT_THAT(error_of([&] { load_episode(write(json_)); }),
+              HasSubstr("frames[0].cameras[0].distortion_model: unsupported distortion model \"rational_polynomial\""));
+}
+
 TEST_F(EpisodeFiles, FramesMustAgreeOnCamerasAndStateLength) {
   nlohmann::json second = json_["frames"][0];
   second["state"] = {1, 2, 3};

@@ -42,7 +42,7 @@ void render_episode(const RenderEpisodeOptions& options) {
       require(cv::imwrite(options.out + "/" + stem + "_depth.png", depth), options.out, ": cannot write ", stem,
               "_depth.png");
       frame.cameras.push_back({name, stem + ".png", stem + "_depth.png", 0.001, intrinsics.matrix(),
-                               geometry::rigid_inverse(world_from_camera)});
+                               geometry::rigid_inverse(world_from_camera), geometry::LensDistortion{}});
     }
     frame.state = sample_state(t);
     episode.frames.push_back(frame);

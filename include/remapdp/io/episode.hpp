@@ -1,7 +1,8 @@
 // The episode JSON file (docs/rig-and-episode.md): recorded RGB-D frames and robot states.
 //
 //   {"rig": RIG (optional), "frames": [{"cameras": [{"name", "rgb": "a.png", "depth": "a_depth.png",
-//    "depth_scale": 0.001, "K": 3x3, "world_to_camera": 4x4 or 3x4 (OpenCV axes)}], "state": [floats]}]}
+//    "depth_scale": 0.001, "K": 3x3, "world_to_camera": 4x4 or 3x4 (OpenCV axes),
+//    "D": [k1, k2, p1, p2, k3] and "distortion_model": "plumb_bob" (both optional)}], "state": [floats]}]}
 //
 // Paths are relative to the episode file. load_episode validates the JSON; load_frame reads one
 // frame's PNGs (8-bit colour, 16-bit depth) and checks their sizes.
@@ -23,8 +24,10 @@
 
 #include "remapdp/core/error.hpp"
 #include "remapdp/geometry/camera.hpp"
+#include "remapdp/geometry/lens_distortion.hpp"
 #include "remapdp/geometry/rgbd_frame.hpp"
 #include "remapdp/geometry/rig.hpp"
+#include "remapdp/io/camera_info.hpp"
 #include "remapdp/io/rig_json.hpp"
 
 namespace remapdp::io {
@@ -36,6 +39,7 @@ struct EpisodeCamera {
   double depth_scale = 0.001;
   Eigen::Matrix3d K = Eigen::Matrix3d::Identity();
   Eigen::Isometry3d camera_from_world = Eigen::Isometry3d::Identity();  // "world_to_camera"
+  geometry::LensDistortion distortion;                                  // "D"; zero when absent
 };
 
 struct EpisodeFrame {
@@ -85,7 +89,8 @@ inline Eigen::Isometry3d json_pose(const nlohmann::json& value, const std::strin
 }
 
 inline EpisodeCamera parse_camera(const nlohmann::json& json, const std::string& what) {
-  require_keys(json, what, {"name", "rgb", "depth", "depth_scale", "K", "world_to_camera"});
+  require_keys(json, what, {"name", "rgb", "depth", "depth_scale", "K", "world_to_camera"},
+               {"D", "distortion_model"});
   for (const char* key : {"name", "rgb", "depth"})
     require(json[key].is_string(), what, ".", key, ": expected a string");
   EpisodeCamera camera;
@@ -95,8 +100,9 @@ inline EpisodeCamera parse_camera(const nlohmann::json& json, const std::string&
   camera.depth_scale = json_number(json["depth_scale"], what + ".depth_scale");
   require(camera.depth_scale > 0, what, ".depth_scale: must be positive");
   camera.K = json_matrix<3, 3>(json["K"], what + ".K");
-  require(camera.K(0, 0) > 0 && camera.K(1, 1) > 0 && camera.K(2, 0) == 0 && camera.K(2, 1) == 0 && camera.K(2, 2) == 1,
-          what, ".K: expected [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0");
+  require_camera_matrix(camera.K, what + ".K");
+  camera.distortion =
+      json_lens(find_field(json, "distortion_model"), find_field(json, "D"), what + ".distortion_model", what + ".D");
   camera.camera_from_world = json_pose(json["world_to_camera"], what + ".world_to_camera");
   return camera;
 }
@@ -186,7 +192,7 @@ inline LoadedFrame load_frame(const Episode& episode, std::size_t index) {
         episode.path + ": frame " + std::to_string(index) + " camera '" + camera.name + "'", color,
         geometry::ChannelOrder::kBgr, loaded.depth[c], camera.depth_scale,
         geometry::PinholeIntrinsics::from_matrix(camera.K, color.cols, color.rows),
-        geometry::rigid_inverse(camera.camera_from_world)));
+        geometry::rigid_inverse(camera.camera_from_world), camera.distortion));
   }
   return loaded;
 }
@@ -196,12 +202,17 @@ inline nlohmann::json episode_to_json(const Episode& episode) {
   for (const EpisodeFrame& frame : episode.frames) {
     nlohmann::json cameras = nlohmann::json::array();
     for (const EpisodeCamera& camera : frame.cameras) {
-      cameras.push_back({{"name", camera.name},
-                         {"rgb", camera.rgb},
-                         {"depth", camera.depth},
-                         {"depth_scale", camera.depth_scale},
-                         {"K", detail::json_of_matrix(camera.K)},
-                         {"world_to_camera", detail::json_of_matrix(camera.camera_from_world.matrix())}});
+      nlohmann::json object = {{"name", camera.name},
+                               {"rgb", camera.rgb},
+                               {"depth", camera.depth},
+                               {"depth_scale", camera.depth_scale},
+                               {"K", detail::json_of_matrix(camera.K)},
+                               {"world_to_camera", detail::json_of_matrix(camera.camera_from_world.matrix())}};
+      if (!camera.distortion.is_zero()) {
+        object["distortion_model"] = geometry::kPlumbBobModel;
+        object["D"] = camera.distortion.coefficients();
+      }
+      cameras.push_back(object);
     }
     frames.push_back({{"cameras", cameras}, {"state", frame.state}});
   }

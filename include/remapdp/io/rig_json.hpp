@@ -20,14 +20,17 @@ namespace remapdp::io {
 
 namespace detail {
 
-// Throws unless `object` is a JSON object with exactly the `required` keys; `what` names it.
+// Throws unless `object` is a JSON object with all the `required` keys and no keys but those and
+// the `optional` ones; `what` names it.
 inline void require_keys(const nlohmann::json& object, const std::string& what,
-                         std::initializer_list<const char*> required) {
+                         std::initializer_list<const char*> required,
+                         std::initializer_list<const char*> optional = {}) {
   require(object.is_object(), what, ": expected a JSON object");
   for (const char* key : required) require(object.contains(key), what, ": missing field '", key, "'");
   for (const auto& item : object.items()) {
     bool known = false;
     for (const char* key : required) known = known || item.key() == key;
+    for (const char* key : optional) known = known || item.key() == key;
     require(known, what, ": unknown field '", item.key(), "'");
   }
 }
