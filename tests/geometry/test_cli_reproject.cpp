@@ -103,7 +103,7 @@ TEST_F(Cli, BadInputExitsNonZeroWithOneLineNamingTheProblem) {
 
 TEST_F(Cli, RenderEpisodeReproducesTheSampleEpisode) {
   const CliResult run = run_cli("render-episode --scene '" + test::source_path("examples/data/scene/tabletop.obj") +
-                          "' --out '" + path("episode") + "' --frames 3");
+                          "' --out '" + path("episode") + "' --control-steps 3");
   ASSERT_EQ(run.status, 0) << run.output;
   EXPECT_EQ(io::read_json_file(path("episode/episode.json")), io::read_json_file(sample()));
   const std::string shipped = test::source_path("examples/data/sample_episode/");

@@ -1,8 +1,11 @@
-// `remapdp inspect MODEL.rmap [--verify]`: what it prints, and its refusal of a corrupt file.
+// `remapdp inspect --model MODEL.rmap [--verify] [--json]`: what it prints, and its refusal of a corrupt file.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <string>
+
+#include <nlohmann/json.hpp>
 
 #include "io_test_util.hpp"
 
@@ -16,7 +19,7 @@ using ::testing::ContainsRegex;
 using ::testing::HasSubstr;
 
 TEST(Inspect, PrintsTheConfigurationAndATableOfTensors) {
-  const CliResult run = run_cli_interleaved("inspect '" + fixture("small_bf16.rmap") + "'");
+  const CliResult run = run_cli_interleaved("inspect --model '" + fixture("small_bf16.rmap") + "'");
   ASSERT_EQ(run.status, 0) << run.output;
   EXPECT_THAT(run.output, HasSubstr("\"horizon\": 16"));
   EXPECT_THAT(run.output, HasSubstr("\"channel_order\": \"bgr\""));
@@ -29,9 +32,29 @@ TEST(Inspect, PrintsTheConfigurationAndATableOfTensors) {
 }
 
 TEST(Inspect, VerifyChecksEveryChecksum) {
-  const CliResult run = run_cli_interleaved("inspect --verify '" + fixture("small_f32.rmap") + "'");
+  const CliResult run = run_cli_interleaved("inspect --verify --model '" + fixture("small_f32.rmap") + "'");
   ASSERT_EQ(run.status, 0) << run.output;
   EXPECT_THAT(run.output, HasSubstr("checksums: all 375 tensors verified"));
+}
+
+TEST(Inspect, JsonHoldsTheConfigurationTheTableAndTheChecks) {
+  const CliResult run = remapdp::test::run_cli("inspect --verify --json --model '" + fixture("small_bf16.rmap") + "'",
+                                               /*keep_stderr=*/false);
+  ASSERT_EQ(run.status, 0) << run.output;
+  const nlohmann::json report = nlohmann::json::parse(run.output);  // nothing but the object
+  EXPECT_EQ(report.at("metadata").at("model").at("horizon"), 16);
+  const nlohmann::json& tensors = report.at("tensors");
+  EXPECT_EQ(tensors.at("count"), 375);
+  ASSERT_EQ(tensors.at("table").size(), 375u);
+  const auto final_conv =
+      std::find_if(tensors.at("table").begin(), tensors.at("table").end(),
+                   [](const nlohmann::json& t) { return t.at("name") == "model.final_conv.1.weight"; });
+  ASSERT_NE(final_conv, tensors.at("table").end());
+  EXPECT_EQ(*final_conv, nlohmann::json({{"name", "model.final_conv.1.weight"}, {"dtype", "bf16"},
+                                         {"shape", {14, 16, 1}}, {"bytes", 448}}));
+  EXPECT_GT(tensors.at("parameters").get<std::size_t>(), 0u);
+  EXPECT_EQ(report.at("model_check"), "passed");
+  EXPECT_EQ(report.at("checksums"), "verified");
 }
 
 TEST(Inspect, VerifyFailsOnACorruptFileNamingTheTensor) {
@@ -40,7 +63,7 @@ TEST(Inspect, VerifyFailsOnACorruptFileNamingTheTensor) {
   bytes[test::data_offset(bytes) + test::read_at<std::uint64_t>(bytes, first.offset)] ^= 0x01;
   const std::string path = test::scratch("corrupt.rmap");
   remapdp::test::write_bytes(path, bytes);
-  const CliResult run = run_cli_interleaved("inspect --verify '" + path + "'");
+  const CliResult run = run_cli_interleaved("inspect --verify --model '" + path + "'");
   EXPECT_EQ(run.status, 1) << run.output;
   EXPECT_THAT(run.output, ContainsRegex("remapdp: error: .*corrupt.rmap: tensor '[^']+' fails its checksum"));
 }

@@ -16,6 +16,9 @@ remapdp_add_test(policy_cli SOURCES test_cli_predict.cpp PROGRAM policy_tests GT
                  DEPENDS remapdp_cli FIXTURES policy_goldens_small policy_goldens_published)
 remapdp_add_test(policy_replay_cli SOURCES test_cli_replay.cpp PROGRAM policy_tests GTEST_FILTER ReplayCli.*
                  DEPENDS remapdp_cli FIXTURES policy_goldens_small policy_replay_dataset)
+remapdp_add_test(policy_cli_vocabulary SOURCES test_cli_vocabulary.cpp PROGRAM policy_tests
+                 GTEST_FILTER CliVocabulary.* DEPENDS remapdp_cli)
+remapdp_add_test(policy_cli_pictures SOURCES test_cli_pictures.cpp PROGRAM policy_tests GTEST_FILTER CliPictures.*)
 
 # The whole policy against the published code's own outputs (tests/data/published, written by
 # tools/published/make_published_goldens.py): the seeded weights those runs used, regenerated here.

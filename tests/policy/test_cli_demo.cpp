@@ -9,6 +9,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "../support/cli_test.hpp"
 #include "../support/test_support.hpp"
 #include "remapdp/io/npy.hpp"
 
@@ -29,7 +30,7 @@ TEST(DemoCli, RunsEveryStageAndGivesThePublishedActions) {
   const std::string out = test::test_data("policy_demo");
   std::filesystem::remove_all(out);
   const auto result = test::run_cli("demo --model " + test::test_data("published/small/model.rmap") +
-                                        " --frames 2 --threads 2 --noise " + published_golden("demo_noise.npy") +
+                                        " --control-steps 2 --threads 2 --noise " + published_golden("demo_noise.npy") +
                                         " --out " + out,
                                     /*keep_stderr=*/false);
   ASSERT_EQ(result.status, 0) << result.output;
@@ -49,11 +50,21 @@ TEST(DemoCli, RunsEveryStageAndGivesThePublishedActions) {
   EXPECT_LE(test::max_abs_difference(ours.data(), theirs.data(), ours.size()), kDemoActionTolerance);
 }
 
-TEST(DemoCli, ZeroFramesIsRefused) {
+TEST(DemoCli, ShowsEachControlStepOnATerminal) {
+  const auto result = test::run_cli_with_terminal_stderr(
+      "demo --model " + test::test_data("published/small/model.rmap") +
+      " --control-steps 2 --sampler ddim --steps 2 --threads 2 --out " + test::test_data("policy_demo_progress"));
+  ASSERT_EQ(result.status, 0) << result.output;
+  EXPECT_THAT(result.output, HasSubstr("demo: loading "));
+  EXPECT_THAT(result.output, HasSubstr("demo: control step 1 of 2: render, reproject, encode, sample (DDIM 2 steps)"));
+  EXPECT_THAT(result.output, HasSubstr("demo: control step 2 of 2"));
+}
+
+TEST(DemoCli, ZeroControlStepsIsRefused) {
   const auto result = test::run_cli("demo --model " + test::test_data("published/small/model.rmap") +
-                                    " --frames 0 --out " + test::test_data("policy_demo_zero"));
+                                    " --control-steps 0 --out " + test::test_data("policy_demo_zero"));
   EXPECT_NE(result.status, 0);
-  EXPECT_THAT(result.output, HasSubstr("--frames must be at least 1"));
+  EXPECT_THAT(result.output, HasSubstr("--control-steps must be at least 1"));
 }
 
 }  // namespace

@@ -109,6 +109,42 @@ TEST_F(PredictCli, FrameIndexPastTheEpisodeIsNamed) {
                         "frame 9 is past the episode's 3 frames");
 }
 
+TEST_F(PredictCli, JsonIsOneObjectOfTheActionsShapesAndLatencies) {
+  const auto result = test::run_cli("predict --model " + test::test_data("policy/small/model.rmap") + " --episode " +
+                                        test::test_data("policy/small/episode.json") + " --threads 2 --out " + dir_ +
+                                        "/action.npy --json",
+                                    /*keep_stderr=*/false);
+  ASSERT_EQ(result.status, 0) << result.output;
+  const nlohmann::json report = nlohmann::json::parse(result.output);  // nothing but the object
+  EXPECT_EQ(report.at("model"), test::test_data("policy/small/model.rmap"));
+  EXPECT_EQ(report.at("sampler"), "ddpm");
+  EXPECT_EQ(report.at("steps"), 100);
+  EXPECT_EQ(report.at("executed_shape"), nlohmann::json({8, 14}));
+  EXPECT_EQ(report.at("horizon_shape"), nlohmann::json({16, 14}));
+  EXPECT_EQ(report.at("frames").size(), 2u);  // the episode's last n_obs_steps
+  EXPECT_GT(report.at("frames")[0].at("reproject_ms").get<double>(), 0.0);
+  EXPECT_GT(report.at("load_ms").get<double>(), 0.0);
+  EXPECT_GT(report.at("sample_ms").get<double>(), 0.0);
+  std::vector<float> actions;
+  for (const nlohmann::json& row : report.at("actions")) {
+    for (float v : row.get<std::vector<float>>()) actions.push_back(v);
+  }
+  EXPECT_EQ(actions, io::read_npy(dir_ + "/action.npy").to_vector<float>());
+}
+
+TEST_F(PredictCli, StepsWithoutDdimIsRefusedNamingTheFix) {
+  expect_one_line_error(predict_episode(test::test_data("policy/small/episode.json"), "--sampler ddpm --steps 5"),
+                        "--steps 5 sets DDIM's denoising steps, but --sampler is ddpm, whose steps the checkpoint "
+                        "fixes; add --sampler ddim or drop --steps");
+}
+
+TEST_F(PredictCli, SeedWithRecordedNoiseIsRefused) {
+  const auto result = predict_episode(test::test_data("policy/small/episode.json"),
+                                      "--seed 3 --noise " + test::test_data("policy/small/noise.npy"));
+  EXPECT_NE(result.status, 0);
+  EXPECT_THAT(result.output, HasSubstr("--noise excludes --seed"));
+}
+
 TEST_F(PredictCli, UnknownSamplerIsRefused) {
   const auto result = predict_episode(test::test_data("policy/small/episode.json"), "--sampler euler");
   EXPECT_NE(result.status, 0);

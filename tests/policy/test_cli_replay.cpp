@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "../support/cli_test.hpp"
 #include "../support/test_support.hpp"
 #include "remapdp/io/npy.hpp"
@@ -19,6 +21,7 @@ namespace {
 
 using ::testing::AllOf;
 using ::testing::HasSubstr;
+using ::testing::Not;
 using test::expect_one_line_error;
 
 // make_replay_dataset.py's buffer: episode 0 is rows 0-1, episode 1 rows 2-4.
@@ -41,12 +44,14 @@ class ReplayCli : public ::testing::Test {
     return path;
   }
 
-  // Replays episode 1 with DDIM 10 (one draw a step) on draws 0, 1, ...; returns the output.
-  test::CliResult replay(const std::string& extra, std::size_t steps = kEpisode1Length) const {
-    return test::run_cli_interleaved("replay --model " + small_model() + " --dataset " + replay_data("dataset.zarr") +
-                                     " --episode 1 --sampler ddim --steps 10 --threads 2 --noise " + draws(0, steps) +
-                                     " --out " + dir_ + "/replay.npy " + extra);
+  // Replays episode 1 with DDIM 10 (one draw a step) on draws 0, 1, ...
+  std::string replay_arguments(const std::string& extra) const {
+    return "replay --model " + small_model() + " --dataset " + replay_data("dataset.zarr") +
+           " --episode-index 1 --sampler ddim --steps 10 --threads 2 --noise " + draws(0, kEpisode1Length) +
+           " --out " + dir_ + "/replay.npy " + extra;
   }
+  // The same, its output as a terminal shows it.
+  test::CliResult replay(const std::string& extra) const { return test::run_cli_interleaved(replay_arguments(extra)); }
 
   // predict --views on buffer rows `rows` (oldest first) with noise draw `draw`: the executed chunk.
   std::vector<float> predict_views(const std::vector<std::size_t>& rows, std::size_t draw) const {
@@ -99,8 +104,8 @@ TEST_F(ReplayCli, StartingMidEpisodeKeepsTheHistoryBeforeIt) {
   ASSERT_EQ(replay("").status, 0);
   const std::vector<float> whole = replayed_step(2);
   const auto result = test::run_cli("replay --model " + small_model() + " --dataset " + replay_data("dataset.zarr") +
-                                    " --episode 1 --from 2 --count 1 --sampler ddim --steps 10 --threads 2 --noise " +
-                                    draws(2, 1) + " --out " + dir_ + "/replay.npy");
+                                    " --episode-index 1 --from 2 --control-steps 1 --sampler ddim --steps 10"
+                                    " --threads 2 --noise " + draws(2, 1) + " --out " + dir_ + "/replay.npy");
   ASSERT_EQ(result.status, 0) << result.output;
   EXPECT_EQ(replayed_step(0), whole);
 }
@@ -126,10 +131,43 @@ TEST_F(ReplayCli, PrintedMseIsAgainstTheRecordedActionsLastRepeatedPastTheEnd) {
   EXPECT_NEAR(std::strtod(result.output.c_str() + at + 4, nullptr), expected, 1e-7 * expected);
 }
 
+TEST_F(ReplayCli, JsonIsOneObjectWithTheTextsMseStepsAndLatency) {
+  const auto text = replay("");
+  ASSERT_EQ(text.status, 0) << text.output;
+  const auto result = test::run_cli(replay_arguments("--json"), /*keep_stderr=*/false);
+  ASSERT_EQ(result.status, 0) << result.output;
+  const nlohmann::json report = nlohmann::json::parse(result.output);  // nothing but the object
+  const std::size_t at = text.output.find("mse ");
+  ASSERT_NE(at, std::string::npos) << text.output;
+  const double mse = std::strtod(text.output.c_str() + at + 4, nullptr);
+  EXPECT_NEAR(report.at("mse").get<double>(), mse, 1e-8 * mse);
+  EXPECT_EQ(report.at("control_steps"), kEpisode1Length);
+  EXPECT_EQ(report.at("episode_index"), 1);
+  EXPECT_EQ(report.at("shape"), nlohmann::json({kEpisode1Length, kActionSteps, kActionDim}));
+  EXPECT_EQ(report.at("sampler"), "ddim");
+  EXPECT_EQ(report.at("steps"), 10);
+  for (const char* stage : {"encode", "sample"}) {
+    const nlohmann::json& latency = report.at("latency").at(stage);
+    EXPECT_GT(latency.at("mean_ms").get<double>(), 0.0) << stage;
+    EXPECT_GE(latency.at("max_ms").get<double>(), latency.at("mean_ms").get<double>()) << stage;
+  }
+}
+
+TEST_F(ReplayCli, ProgressLinesGoToATerminalAndNowhereElse) {
+  const auto terminal = test::run_cli_with_terminal_stderr(replay_arguments(""));
+  ASSERT_EQ(terminal.status, 0) << terminal.output;
+  for (std::size_t t = 0; t < kEpisode1Length; ++t) {
+    EXPECT_THAT(terminal.output, HasSubstr("replay: step " + std::to_string(t) + " (" + std::to_string(t + 1) +
+                                           " of " + std::to_string(kEpisode1Length) + ")"));
+  }
+  EXPECT_EQ(test::line_count(terminal.output), int(kEpisode1Length)) << terminal.output;
+  EXPECT_THAT(replay("").output, Not(HasSubstr("replay: step")));
+}
+
 TEST_F(ReplayCli, TooFewNoiseDrawsAreRefusedBeforeAnyStep) {
   const auto result = test::run_cli("replay --model " + small_model() + " --dataset " + replay_data("dataset.zarr") +
-                                    " --episode 1 --count 2 --threads 2 --noise " + draws(0, 100) + " --out " + dir_ +
-                                    "/replay.npy");
+                                    " --episode-index 1 --control-steps 2 --threads 2 --noise " + draws(0, 100) +
+                                    " --out " + dir_ + "/replay.npy");
   expect_one_line_error(result, "holds 100 draws, too few: trained scheduler uses 100 per prediction, 200 for 2");
   EXPECT_FALSE(std::filesystem::exists(dir_ + "/replay.npy"));
 }
@@ -139,14 +177,14 @@ TEST_F(ReplayCli, DatasetMissingAViewKeyIsNamed) {
   std::filesystem::copy(replay_data("dataset.zarr"), dataset, std::filesystem::copy_options::recursive);
   std::filesystem::remove_all(dataset + "/data/pmp_xz_plane");
   expect_one_line_error(test::run_cli("replay --model " + small_model() + " --dataset " + dataset +
-                                      " --episode 1 --out " + dir_ + "/replay.npy"),
+                                      " --episode-index 1 --out " + dir_ + "/replay.npy"),
                         "dataset.zarr: has no data/pmp_xz_plane");
 }
 
 TEST_F(ReplayCli, EpisodePastTheDatasetIsNamed) {
   expect_one_line_error(test::run_cli("replay --model " + small_model() + " --dataset " + replay_data("dataset.zarr") +
-                                      " --episode 2 --out " + dir_ + "/replay.npy"),
-                        "--episode 2 is past its 2 episodes");
+                                      " --episode-index 2 --out " + dir_ + "/replay.npy"),
+                        "--episode-index 2 is past its 2 episodes");
 }
 
 TEST_F(ReplayCli, PredictRefusesViewsWithEpisode) {

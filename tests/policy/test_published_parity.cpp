@@ -195,7 +195,7 @@ TEST(PublishedReplay, ReplayGivesThePublishedActionsOfEveryTrainingSample) {
   const std::string out = test::test_data("published/small/replay_actions.npy");
   const test::CliResult result = test::run_cli_interleaved(
       "replay --model " + test::test_data("published/small/model.rmap") + " --dataset " + data + "replay.zarr" +
-      " --episode 1 --from 0 --count 3 --threads 2 --noise " + data + "replay_noise.npy --out " + out);
+      " --episode-index 1 --from 0 --control-steps 3 --threads 2 --noise " + data + "replay_noise.npy --out " + out);
   ASSERT_EQ(result.status, 0) << result.output;
   const std::vector<float> ours = io::read_npy(out).to_vector<float>(out);
   const std::vector<float> published =

@@ -49,7 +49,7 @@ TEST_F(BadCliInput, ModelOfAnotherVersionIsNamed) {
 TEST_F(BadCliInput, CorruptTensorIsFoundByInspectVerify) {
   std::string bytes = test::read_bytes(small_golden("model.rmap"));
   bytes[bytes.size() / 2] = char(bytes[bytes.size() / 2] ^ 0x10);
-  const test::CliResult result = test::run_cli("inspect --verify " + file("model.rmap", bytes));
+  const test::CliResult result = test::run_cli("inspect --verify --model " + file("model.rmap", bytes));
   expect_one_line_error(result, "fails its checksum");
 }
 

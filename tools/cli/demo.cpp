@@ -11,9 +11,9 @@
 
 #include <CLI/CLI.hpp>
 #include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include "commands.hpp"
+#include "progress.hpp"
 #include "remapdp/diffusion/noise.hpp"
 #include "remapdp/geometry/scene.hpp"
 #include "remapdp/io/npy.hpp"
@@ -22,6 +22,7 @@
 #include "sample_cameras.hpp"
 #include "sampling_options.hpp"
 #include "seeded_model.hpp"
+#include "trajectory_plot.hpp"
 #include "view_pictures.hpp"
 
 namespace remapdp::cli {
@@ -29,7 +30,7 @@ namespace {
 
 struct DemoOptions {
   std::string out = "out/demo", model, data;
-  int frames = 3;
+  int control_steps = 3;
   SamplingOptions run;
 };
 
@@ -57,49 +58,31 @@ std::string demo_model(const DemoOptions& o, const std::string& data) {
   return path;
 }
 
-// The horizon's action dimensions over time; executed rows on a lighter background.
-cv::Mat trajectory_picture(const ActionChunk& chunk, int n_obs_steps) {
-  const int width = 640, height = 360, margin = 20;
-  cv::Mat picture(height, width, CV_8UC3, cv::Scalar(255, 255, 255));
-  const auto x_of = [&](int t) { return margin + t * (width - 2 * margin) / std::max(1, chunk.horizon - 1); };
-  cv::rectangle(picture, {x_of(n_obs_steps - 1), 0}, {x_of(n_obs_steps - 2 + chunk.n_action_steps), height},
-                cv::Scalar(235, 245, 235), cv::FILLED);
-  float lo = chunk.trajectory.front(), hi = lo;
-  for (float v : chunk.trajectory) lo = std::min(lo, v), hi = std::max(hi, v);
-  const auto y_of = [&](float v) {
-    return height - margin - int((v - lo) / std::max(hi - lo, 1e-6f) * (height - 2 * margin));
-  };
-  for (int d = 0; d < chunk.action_dim; ++d) {
-    cv::Mat hue(1, 1, CV_8UC3, cv::Scalar(180 * d / chunk.action_dim, 200, 200)), bgr;
-    cv::cvtColor(hue, bgr, cv::COLOR_HSV2BGR);
-    const cv::Vec3b c = bgr.at<cv::Vec3b>(0, 0);
-    for (int t = 1; t < chunk.horizon; ++t) {
-      cv::line(picture, {x_of(t - 1), y_of(chunk.trajectory[std::size_t((t - 1) * chunk.action_dim + d)])},
-               {x_of(t), y_of(chunk.trajectory[std::size_t(t * chunk.action_dim + d)])}, cv::Scalar(c[0], c[1], c[2]),
-               2, cv::LINE_AA);
-    }
-  }
-  return picture;
-}
-
 void run_demo(const DemoOptions& o) {
-  require(o.frames >= 1, "--frames must be at least 1, got ", o.frames);
+  require(o.control_steps >= 1, "--control-steps must be at least 1, got ", o.control_steps);
+  o.run.check();
+  const Progress progress("demo");
   std::filesystem::create_directories(o.out);
   const std::string data = data_dir(o);
   const std::string model = demo_model(o, data);
 
+  progress.line("loading %s", model.c_str());
   const auto load_start = std::chrono::steady_clock::now();
   Policy policy(model, o.run.policy());
   std::printf("policy loaded in %.0f ms (%s weights, %d threads)\n",
               std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - load_start).count(),
               o.run.weights.c_str(), o.run.threads);
-  const std::unique_ptr<diffusion::NoiseSource> noise = o.run.noise_for(policy, static_cast<std::size_t>(o.frames));
+  const std::unique_ptr<diffusion::NoiseSource> noise =
+      o.run.noise_for(policy, static_cast<std::size_t>(o.control_steps));
 
+  const TrajectoryLabels labels = TrajectoryLabels::from_config(policy.model_config(), policy.action_dim());
   const geometry::Scene scene = geometry::Scene::load(data + "/scene/tabletop.obj");
   const geometry::PinholeIntrinsics intrinsics = sample_intrinsics();
   std::vector<cv::Mat> colors(3), depths(3);
   std::printf("%-5s %10s %10s %10s %10s\n", "step", "render", "reproject", "encode", "sample");
-  for (int t = 0; t < o.frames; ++t) {
+  for (int t = 0; t < o.control_steps; ++t) {
+    progress.line("control step %d of %d: render, reproject, encode, sample (%s) ...", t + 1, o.control_steps,
+                  o.run.sampler_name().c_str());
     const auto render_start = std::chrono::steady_clock::now();
     const auto poses = sample_camera_poses(t);
     std::vector<geometry::RgbdFrame> cameras;
@@ -117,10 +100,10 @@ void run_demo(const DemoOptions& o) {
     const ActionChunk& chunk = policy.predict(*noise, o.run.sampling());
     const StageTimings& s = policy.timings();
     std::printf("%-5d %8.1fms %8.1fms %8.1fms %8.1fms\n", t, render_ms, s.reproject_ms, s.encode_ms, s.sample_ms);
-    if (t + 1 == o.frames) {
+    if (t + 1 == o.control_steps) {
       for (const geometry::RenderedView& view : policy.last_views())
         write_view(view, policy.rig().channel_order, o.out);
-      require(cv::imwrite(o.out + "/trajectory.png", trajectory_picture(chunk, policy.n_obs_steps())), o.out,
+      require(cv::imwrite(o.out + "/trajectory.png", trajectory_picture(chunk, policy.n_obs_steps(), labels)), o.out,
               "/trajectory.png: cannot write");
       io::write_npy(o.out + "/actions.npy", chunk.executed.data(),
                     {std::size_t(chunk.n_action_steps), std::size_t(chunk.action_dim)});
@@ -135,9 +118,11 @@ void run_demo(const DemoOptions& o) {
 void add_demo_command(CLI::App& app) {
   auto o = std::make_shared<DemoOptions>();
   CLI::App* cmd = app.add_subcommand("demo", "The main job: a rendered tabletop scene through a published-size policy");
-  cmd->add_option("--out", o->out, "output folder")->capture_default_str();
-  cmd->add_option("--frames", o->frames, "control steps, one camera frame each")->capture_default_str();
-  cmd->add_option("--model", o->model, "a .rmap policy (default: a seeded, untrained published-size model)")
+  cmd->add_option("--out", o->out, "main output: the folder of pictures, actions.npy and the seeded model")
+      ->capture_default_str();
+  cmd->add_option("--control-steps", o->control_steps, "number of control steps, one camera frame each")
+      ->capture_default_str();
+  cmd->add_option("--model", o->model, "the policy (.rmap file; default: a seeded, untrained published-size model)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--data", o->data, "the bundled data folder (scene, model config)");
   add_sampling_options(cmd, o->run);

@@ -17,9 +17,10 @@ void add_init_model_command(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("init-model", "Write a seeded random (untrained) model for a model config");
   cmd->add_option("--config", options->config, "JSON file {\"model\": {...}} (docs/model-config.md)")
       ->required()->check(CLI::ExistingFile);
-  cmd->add_option("--out", options->out, "output .rmap file")->required();
-  cmd->add_option("--seed", options->seed, "random seed");
-  cmd->add_option("--dtype", options->dtype, "storage of the matrices")->check(CLI::IsMember({"f32", "bf16"}));
+  cmd->add_option("--out", options->out, "main output: the .rmap file")->required();
+  cmd->add_option("--seed", options->seed, "random seed of the weights (default 0)");
+  cmd->add_option("--dtype", options->dtype, "storage of the matrices in the file: f32 or bf16")
+      ->check(CLI::IsMember({"f32", "bf16"}));
   cmd->callback([options] {
     const nlohmann::json config = io::read_json_file(options->config);
     require(config.contains("model"), options->config, ": expected an object with a \"model\" entry");

@@ -1,8 +1,8 @@
-// `remapdp inspect MODEL.rmap [--verify]`: the model configuration and the tensor table of a .rmap
-// file, then the load-time model check a Policy runs; --verify also checks every checksum.
+// `remapdp inspect --model MODEL.rmap [--verify] [--json]`: the model configuration and the tensor
+// table of a .rmap file, then the load-time model check a Policy runs; --verify also checks every
+// checksum.
 #include <algorithm>
 #include <cstdio>
-#include <iostream>
 #include <memory>
 #include <string>
 
@@ -11,6 +11,7 @@
 #include "commands.hpp"
 #include "remapdp/io/model_spec.hpp"
 #include "remapdp/io/weights.hpp"
+#include "report.hpp"
 
 namespace remapdp::cli {
 namespace {
@@ -18,6 +19,7 @@ namespace {
 struct InspectOptions {
   std::string model;
   bool verify = false;
+  Report report;
 };
 
 std::string megabytes(std::size_t bytes) {
@@ -26,31 +28,42 @@ std::string megabytes(std::size_t bytes) {
   return text;
 }
 
-void print_table(const io::Weights& weights) {
+void report_table(const io::Weights& weights, Report& report) {
   std::size_t width = 4;
   for (const io::TensorView& t : weights.tensors()) width = std::max(width, t.name.size());
-  std::printf("%-*s  %-5s  %-22s  %12s\n", static_cast<int>(width), "name", "dtype", "shape", "bytes");
+  report.text("%-*s  %-5s  %-22s  %12s\n", static_cast<int>(width), "name", "dtype", "shape", "bytes");
   std::size_t params = 0;
+  nlohmann::json table = nlohmann::json::array();
   for (const io::TensorView& t : weights.tensors()) {
-    std::printf("%-*s  %-5s  %-22s  %12zu\n", static_cast<int>(width), t.name.c_str(), io::dtype_name(t.dtype),
+    report.text("%-*s  %-5s  %-22s  %12zu\n", static_cast<int>(width), t.name.c_str(), io::dtype_name(t.dtype),
                 io::shape_string(t.shape).c_str(), t.bytes);
+    table.push_back({{"name", t.name}, {"dtype", io::dtype_name(t.dtype)}, {"shape", t.shape}, {"bytes", t.bytes}});
     params += t.numel();
   }
-  std::printf("%zu tensors, %zu parameters, %s stored (identical tensors once), file %s\n", weights.tensors().size(),
+  report.text("%zu tensors, %zu parameters, %s stored (identical tensors once), file %s\n", weights.tensors().size(),
               params, megabytes(weights.stored_bytes()).c_str(), megabytes(weights.file_size()).c_str());
+  report.object["tensors"] = {{"count", weights.tensors().size()}, {"parameters", params},
+                              {"stored_bytes", weights.stored_bytes()}, {"file_bytes", weights.file_size()},
+                              {"table", table}};
 }
 
-void inspect(const InspectOptions& options) {
+void inspect(InspectOptions& options) {
+  Report& report = options.report;
   const io::Weights weights = io::Weights::open(options.model);
-  std::cout << weights.metadata().dump(2) << "\n";
-  print_table(weights);
-  std::fflush(stdout);
+  report.object["model"] = options.model;
+  report.object["metadata"] = weights.metadata();
+  report.text("%s\n", weights.metadata().dump(2).c_str());
+  report_table(weights, report);
   io::check_model_tensors(weights);
-  std::cout << "model check: every tensor the configuration implies is present, with its shape\n";
+  report.text("model check: every tensor the configuration implies is present, with its shape\n");
+  report.object["model_check"] = "passed";
+  report.object["checksums"] = "not checked (no --verify)";
   if (options.verify) {
     weights.verify_checksums();
-    std::cout << "checksums: all " << weights.tensors().size() << " tensors verified\n";
+    report.text("checksums: all %zu tensors verified\n", weights.tensors().size());
+    report.object["checksums"] = "verified";
   }
+  report.finish();
 }
 
 }  // namespace
@@ -58,8 +71,9 @@ void inspect(const InspectOptions& options) {
 void add_inspect_command(CLI::App& app) {
   auto options = std::make_shared<InspectOptions>();
   CLI::App* command = app.add_subcommand("inspect", "Print a .rmap model's configuration and tensor table");
-  command->add_option("model", options->model, "Model file (.rmap)")->required();
-  command->add_flag("--verify", options->verify, "Also verify every tensor's checksum (reads the whole file)");
+  command->add_option("--model", options->model, "the policy (.rmap file)")->required();
+  command->add_flag("--verify", options->verify, "also verify every tensor's checksum (reads the whole file)");
+  add_json_flag(command, options->report);
   command->callback([options] { inspect(*options); });
 }
 

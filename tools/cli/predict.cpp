@@ -1,9 +1,11 @@
 // `remapdp predict`: an episode's frames, or views already made, through a .rmap policy -> the
 // action chunk as .npy.
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -11,6 +13,7 @@
 
 #include "commands.hpp"
 #include "frame_arrays.hpp"
+#include "report.hpp"
 #include "remapdp/io/episode.hpp"
 #include "remapdp/io/npy.hpp"
 #include "remapdp/policy.hpp"
@@ -25,7 +28,21 @@ struct PredictOptions {
   std::vector<std::size_t> frames;
   SamplingOptions run;
   bool discard_out_of_view = false;
+  Report report;
 };
+
+// One observed frame's latency, as the text prints it and --json reports it.
+void report_frame(Report& report, std::size_t frame, const StageTimings& t, bool reprojected) {
+  const char* reencoded = t.frames_reencoded ? "  (history re-encoded: RGB decisions changed)" : "";
+  nlohmann::json entry = {{"frame", frame}, {"encode_ms", t.encode_ms}, {"frames_reencoded", t.frames_reencoded}};
+  if (reprojected) {
+    entry["reproject_ms"] = t.reproject_ms;
+    report.text("frame %-4zu reproject %7.1f ms  encode %7.1f ms%s\n", frame, t.reproject_ms, t.encode_ms, reencoded);
+  } else {
+    report.text("frame %-4zu encode %7.1f ms%s\n", frame, t.encode_ms, reencoded);
+  }
+  report.object["frames"].push_back(entry);
+}
 
 // The frames to observe, in order: those named, else the episode's last n_obs_steps.
 std::vector<std::size_t> frames_to_observe(const PredictOptions& o, const io::Episode& episode, int n_obs_steps) {
@@ -43,18 +60,16 @@ std::vector<std::size_t> frames_to_observe(const PredictOptions& o, const io::Ep
 }
 
 // The episode's frames, reprojected by the policy.
-void observe_episode(const PredictOptions& o, const io::Episode& episode, Policy& policy) {
+void observe_episode(PredictOptions& o, const io::Episode& episode, Policy& policy) {
   for (std::size_t f : frames_to_observe(o, episode, policy.n_obs_steps())) {
     const io::LoadedFrame frame = io::load_frame(episode, f);
     policy.observe(frame.cameras, frame.state.data(), frame.state.size());
-    const StageTimings& t = policy.timings();
-    std::printf("frame %-4zu reproject %7.1f ms  encode %7.1f ms%s\n", f, t.reproject_ms, t.encode_ms,
-                t.frames_reencoded ? "  (history re-encoded: RGB decisions changed)" : "");
+    report_frame(o.report, f, policy.timings(), /*reprojected=*/true);
   }
 }
 
 // DIR/0, DIR/1, ... (oldest first), each one KEY.npy per published obs key.
-void observe_views(const PredictOptions& o, Policy& policy) {
+void observe_views(PredictOptions& o, Policy& policy) {
   std::size_t count = 0;
   while (std::filesystem::is_directory(o.views + "/" + std::to_string(count))) ++count;
   require(count > 0, o.views, ": no frame folder 0/ (expected DIR/0/, DIR/1/, ..., oldest first)");
@@ -63,13 +78,24 @@ void observe_views(const PredictOptions& o, Policy& policy) {
     const FrameArray array = [&](const std::string& key) { return io::read_npy(folder + "/" + key + ".npy"); };
     const std::vector<float> state = frame_state(policy, array, folder);
     policy.observe_views(frame_views(policy, array, folder), state.data(), state.size());
-    std::printf("frame %-4zu encode %7.1f ms%s\n", f, policy.timings().encode_ms,
-                policy.timings().frames_reencoded ? "  (history re-encoded: RGB decisions changed)" : "");
+    report_frame(o.report, f, policy.timings(), /*reprojected=*/false);
   }
 }
 
-void run_predict(const PredictOptions& o) {
+// The chunk's rows as JSON arrays, one per action step.
+nlohmann::json rows_json(const std::vector<float>& values, int rows, int columns) {
+  nlohmann::json out = nlohmann::json::array();
+  for (int r = 0; r < rows; ++r) {
+    const auto row = values.begin() + std::ptrdiff_t(r) * columns;
+    out.push_back(std::vector<float>(row, row + columns));
+  }
+  return out;
+}
+
+void run_predict(PredictOptions& o) {
   require(o.episode.empty() != o.views.empty(), "predict: give --episode or --views");
+  o.run.check();
+  Report& report = o.report;
   std::optional<io::Episode> episode;
   PolicyOptions policy_options = o.run.policy();
   policy_options.out_of_view =
@@ -80,9 +106,11 @@ void run_predict(const PredictOptions& o) {
   }
   const auto load_start = std::chrono::steady_clock::now();
   Policy policy(o.model, policy_options);
-  std::printf("load       %8.1f ms  (%s weights, %d threads)\n",
-              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - load_start).count(),
-              o.run.weights.c_str(), o.run.threads);
+  const double load_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - load_start).count();
+  report.text("load       %8.1f ms  (%s weights, %d threads)\n", load_ms, o.run.weights.c_str(), o.run.threads);
+  report.object.update({{"model", o.model}, {"weights", o.run.weights}, {"threads", o.run.threads},
+                        {"load_ms", load_ms}, {"frames", nlohmann::json::array()}});
   const std::unique_ptr<diffusion::NoiseSource> noise = o.run.noise_for(policy, 1);
   if (episode) {
     observe_episode(o, *episode, policy);
@@ -91,7 +119,13 @@ void run_predict(const PredictOptions& o) {
   }
 
   const ActionChunk& chunk = policy.predict(*noise, o.run.sampling());
-  std::printf("sample     %8.1f ms  (%s)\n", policy.timings().sample_ms, o.run.sampler_name().c_str());
+  report.text("sample     %8.1f ms  (%s)\n", policy.timings().sample_ms, o.run.sampler_name().c_str());
+  report.object.update(o.run.sampler_json(policy));
+  report.object.update({{"sample_ms", policy.timings().sample_ms},
+                        {"executed_shape", {chunk.n_action_steps, chunk.action_dim}},
+                        {"horizon_shape", {chunk.horizon, chunk.action_dim}},
+                        {"actions", rows_json(chunk.executed, chunk.n_action_steps, chunk.action_dim)},
+                        {"out", o.out}});
 
   const auto rows = [](int r) { return static_cast<std::size_t>(r); };
   io::write_npy(o.out, chunk.executed.data(), {rows(chunk.n_action_steps), rows(chunk.action_dim)});
@@ -106,7 +140,10 @@ void run_predict(const PredictOptions& o) {
     }
     io::write_npy(o.out_features, features.data(), {rows(policy.n_obs_steps()), policy.feature_dim()});
   }
-  std::printf("wrote %s (%d x %d)\n", o.out.c_str(), chunk.n_action_steps, chunk.action_dim);
+  for (const auto& [key, path] : {std::pair{"out_horizon", o.out_horizon}, std::pair{"out_features", o.out_features}})
+    if (!path.empty()) report.object[key] = path;
+  report.text("wrote %s (%d x %d)\n", o.out.c_str(), chunk.n_action_steps, chunk.action_dim);
+  report.finish();
 }
 
 }  // namespace
@@ -115,23 +152,26 @@ void add_predict_command(CLI::App& app) {
   auto o = std::make_shared<PredictOptions>();
   CLI::App* cmd = app.add_subcommand(
       "predict", "Run a policy on an episode's frames or on views already made and write the action chunk");
-  cmd->add_option("--model", o->model, "the policy (.rmap)")->required()->check(CLI::ExistingFile);
-  CLI::Option* episode = cmd->add_option("--episode", o->episode, "episode JSON")->check(CLI::ExistingFile);
+  cmd->add_option("--model", o->model, "the policy (.rmap file)")->required()->check(CLI::ExistingFile);
+  CLI::Option* episode =
+      cmd->add_option("--episode", o->episode, "episode JSON file (docs/rig-and-episode.md)")->check(CLI::ExistingFile);
   CLI::Option* views = cmd->add_option("--views", o->views,
                   "folder of views already made: DIR/0/, DIR/1/, ... (oldest first), each one KEY.npy per "
                   "published obs key (xy_plane.npy, pmp_xy_plane.npy, ..., agent_pos.npy)")
       ->check(CLI::ExistingDirectory)
       ->excludes(episode);
-  cmd->add_option("--frames", o->frames, "frames to observe in order, e.g. 3,4 (default: the last n_obs_steps)")
+  cmd->add_option("--frames", o->frames,
+                  "frame indices of --episode to observe, in order, e.g. 3,4 (default: the last n_obs_steps)")
       ->delimiter(',')
       ->needs(episode);
   add_sampling_options(cmd, o->run);
   cmd->add_flag("--discard-out-of-view", o->discard_out_of_view,
-                "drop points outside a virtual view instead of clamping them to its border (not published)")
+                "drop points outside a view instead of clamping them to its border (not the published behaviour)")
       ->excludes(views);
-  cmd->add_option("--out", o->out, "executed chunk .npy (n_action_steps x action_dim)")->required();
-  cmd->add_option("--out-horizon", o->out_horizon, "whole horizon .npy (horizon x action_dim)");
-  cmd->add_option("--out-features", o->out_features, "frame features .npy (n_obs_steps x feature_dim)");
+  cmd->add_option("--out", o->out, "main output: the executed chunk .npy (n_action_steps x action_dim)")->required();
+  cmd->add_option("--out-horizon", o->out_horizon, "also write the whole horizon .npy (horizon x action_dim)");
+  cmd->add_option("--out-features", o->out_features, "also write the frame features .npy (n_obs_steps x feature_dim)");
+  add_json_flag(cmd, o->report);
   cmd->callback([o] { run_predict(*o); });
 }
 

@@ -22,18 +22,18 @@ struct RenderEpisodeOptions {
   std::string scene;
   std::string out;
   std::string rig;
-  int frames = 3;
+  int control_steps = 3;
 };
 
 void render_episode(const RenderEpisodeOptions& options) {
-  require(options.frames >= 1, "--frames must be at least 1, got ", options.frames);
+  require(options.control_steps >= 1, "--control-steps must be at least 1, got ", options.control_steps);
   const geometry::Scene scene = geometry::Scene::load(options.scene);
   std::filesystem::create_directories(options.out);
   const geometry::PinholeIntrinsics intrinsics = sample_intrinsics();
   io::Episode episode;
   episode.rig = options.rig.empty() ? geometry::Rig::robotwin() : io::load_rig(options.rig);
   cv::Mat color, depth;
-  for (int t = 0; t < options.frames; ++t) {
+  for (int t = 0; t < options.control_steps; ++t) {
     io::EpisodeFrame frame;
     for (const auto& [name, world_from_camera] : sample_camera_poses(t)) {
       geometry::render_rgbd(scene, intrinsics, world_from_camera, 0.001, color, depth, geometry::ChannelOrder::kBgr);
@@ -55,10 +55,11 @@ void render_episode(const RenderEpisodeOptions& options) {
 void add_render_episode_command(CLI::App& app) {
   auto options = std::make_shared<RenderEpisodeOptions>();
   CLI::App* command = app.add_subcommand("render-episode", "Render a mesh scene into an RGB-D episode");
-  command->add_option("--scene", options->scene, "Mesh scene (OBJ, PLY, glTF)")->required();
-  command->add_option("--out", options->out, "Output folder for episode.json and the PNGs")->required();
-  command->add_option("--frames", options->frames, "Number of frames")->capture_default_str();
-  command->add_option("--rig", options->rig, "Rig JSON to embed (default: the RoboTwin rig)");
+  command->add_option("--scene", options->scene, "mesh scene (OBJ, PLY, glTF)")->required();
+  command->add_option("--out", options->out, "main output: the folder for episode.json and the PNGs")->required();
+  command->add_option("--control-steps", options->control_steps, "number of control steps, one camera frame each")
+      ->capture_default_str();
+  command->add_option("--rig", options->rig, "rig JSON file to embed (default: the RoboTwin rig)");
   command->callback([options] { render_episode(*options); });
 }
 

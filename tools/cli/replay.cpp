@@ -12,9 +12,11 @@
 
 #include "commands.hpp"
 #include "frame_arrays.hpp"
+#include "progress.hpp"
 #include "remapdp/io/npy.hpp"
 #include "remapdp/io/zarr.hpp"
 #include "remapdp/policy.hpp"
+#include "report.hpp"
 #include "sampling_options.hpp"
 
 namespace remapdp::cli {
@@ -22,9 +24,23 @@ namespace {
 
 struct ReplayOptions {
   std::string model, dataset, out;
-  std::size_t episode = 0, from = 0;
-  std::optional<std::size_t> count;
+  std::size_t episode_index = 0, from = 0;
+  std::optional<std::size_t> control_steps;
   SamplingOptions run;
+  Report report;
+};
+
+// The mean and the largest of a stage's latency over the steps.
+class LatencySummary {
+ public:
+  void add(double ms) { sum_ += ms, max_ = std::max(max_, ms), ++n_; }
+  double mean() const { return n_ ? sum_ / double(n_) : 0.0; }
+  double max() const { return max_; }
+  nlohmann::json json() const { return {{"mean_ms", mean()}, {"max_ms", max()}}; }
+
+ private:
+  double sum_ = 0, max_ = 0;
+  std::size_t n_ = 0;
 };
 
 // The ReplayBuffer layout: data/KEY arrays of N rows, meta/episode_ends the cumulative episode ends.
@@ -89,15 +105,16 @@ void observe_row(const StepArrays& arrays, std::size_t row, Policy& policy, cons
   policy.observe_views(frame_views(policy, array, what), state.data(), state.size());
 }
 
-void run_replay(const ReplayOptions& o) {
+void run_replay(ReplayOptions& o) {
+  o.run.check();
   const ReplayDataset dataset(o.dataset);
-  require(o.episode < dataset.episodes(), o.dataset, ": --episode ", o.episode, " is past its ", dataset.episodes(),
-          " episodes");
-  const std::size_t first = dataset.first_row(o.episode), length = dataset.end_row(o.episode) - first;
-  require(o.from < length, "--from ", o.from, " is past episode ", o.episode, "'s ", length, " steps");
-  const std::size_t count = o.count.value_or(length - o.from);
-  require(count >= 1 && o.from + count <= length, "--count ", count, " from step ", o.from, " runs past episode ",
-          o.episode, "'s ", length, " steps");
+  require(o.episode_index < dataset.episodes(), o.dataset, ": --episode-index ", o.episode_index, " is past its ",
+          dataset.episodes(), " episodes");
+  const std::size_t first = dataset.first_row(o.episode_index), length = dataset.end_row(o.episode_index) - first;
+  require(o.from < length, "--from ", o.from, " is past episode ", o.episode_index, "'s ", length, " steps");
+  const std::size_t count = o.control_steps.value_or(length - o.from);
+  require(count >= 1 && o.from + count <= length, "--control-steps ", count, " from step ", o.from,
+          " runs past episode ", o.episode_index, "'s ", length, " steps");
 
   Policy policy(o.model, o.run.policy());
   const StepArrays arrays = step_arrays(dataset, policy);
@@ -111,9 +128,11 @@ void run_replay(const ReplayOptions& o) {
   const std::size_t dim = static_cast<std::size_t>(policy.action_dim());
   std::vector<float> executed;
   double squared_error = 0;
+  LatencySummary encode, sample;
+  const Progress progress("replay");
   policy.reset();
   for (std::size_t t = o.from >= n_obs ? o.from - n_obs + 1 : 0; t < o.from + count; ++t) {
-    const std::string what = o.dataset + " episode " + std::to_string(o.episode) + " step " + std::to_string(t);
+    const std::string what = o.dataset + " episode " + std::to_string(o.episode_index) + " step " + std::to_string(t);
     observe_row(arrays, first + t, policy, what);
     if (t < o.from) continue;
     const ActionChunk& chunk = policy.predict(*noise, o.run.sampling());
@@ -126,13 +145,29 @@ void run_replay(const ReplayOptions& o) {
         squared_error += e * e;
       }
     }
-    std::printf("step %-5zu encode %7.1f ms  sample %7.1f ms\n", t, policy.timings().encode_ms,
-                policy.timings().sample_ms);
+    encode.add(policy.timings().encode_ms), sample.add(policy.timings().sample_ms);
+    progress.line("step %zu (%zu of %zu)  encode %7.1f ms  sample %7.1f ms", t, t - o.from + 1, count,
+                  policy.timings().encode_ms, policy.timings().sample_ms);
   }
   io::write_npy(o.out, executed.data(), {count, n_action, dim});
-  std::printf("mse %.9g over %zu steps x %zu actions x %zu (%s)\n",
-              squared_error / double(count * n_action * dim), count, n_action, dim, o.run.sampler_name().c_str());
-  std::printf("wrote %s (%zu x %zu x %zu)\n", o.out.c_str(), count, n_action, dim);
+  const double mse = squared_error / double(count * n_action * dim);
+  Report& report = o.report;
+  report.text("mse %.9g over %zu steps x %zu actions x %zu (%s)\n", mse, count, n_action, dim,
+              o.run.sampler_name().c_str());
+  report.text("latency per step: encode %.1f ms (max %.1f), sample %.1f ms (max %.1f)\n", encode.mean(),
+              encode.max(), sample.mean(), sample.max());
+  report.text("wrote %s (%zu x %zu x %zu)\n", o.out.c_str(), count, n_action, dim);
+  report.object = {{"model", o.model},
+                   {"dataset", o.dataset},
+                   {"episode_index", o.episode_index},
+                   {"from", o.from},
+                   {"control_steps", count},
+                   {"mse", mse},
+                   {"shape", {count, n_action, dim}},
+                   {"latency", {{"encode", encode.json()}, {"sample", sample.json()}}},
+                   {"out", o.out}};
+  report.object.update(o.run.sampler_json(policy));
+  report.finish();
 }
 
 }  // namespace
@@ -141,17 +176,21 @@ void add_replay_command(CLI::App& app) {
   auto o = std::make_shared<ReplayOptions>();
   CLI::App* cmd = app.add_subcommand(
       "replay", "Run a policy on a recorded episode of a zarr training set as training saw it; MSE to its actions");
-  cmd->add_option("--model", o->model, "the policy (.rmap)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--model", o->model, "the policy (.rmap file)")->required()->check(CLI::ExistingFile);
   cmd->add_option("--dataset", o->dataset,
                   "zarr ReplayBuffer: data/state, data/action, data/NAME_plane, data/pmp_NAME_plane, "
                   "meta/episode_ends")
       ->required()
       ->check(CLI::ExistingDirectory);
-  cmd->add_option("--episode", o->episode, "episode index")->required();
-  cmd->add_option("--from", o->from, "first step to predict (default 0)");
-  cmd->add_option("--count", o->count, "steps to predict (default: the rest of the episode)");
+  cmd->add_option("--episode-index", o->episode_index, "which episode of --dataset, from 0")->required();
+  cmd->add_option("--from", o->from, "first control step to predict (default 0)");
+  cmd->add_option("--control-steps", o->control_steps,
+                  "number of control steps, one chunk predicted each (default: the rest of the episode)");
   add_sampling_options(cmd, o->run);
-  cmd->add_option("--out", o->out, "executed chunks .npy (count x n_action_steps x action_dim)")->required();
+  cmd->add_option("--out", o->out,
+                  "main output: the executed chunks .npy (control steps x n_action_steps x action_dim)")
+      ->required();
+  add_json_flag(cmd, o->report);
   cmd->callback([o] { run_replay(*o); });
 }
 

@@ -52,13 +52,13 @@ void reproject(const ReprojectOptions& options) {
 void add_reproject_command(CLI::App& app) {
   auto options = std::make_shared<ReprojectOptions>();
   CLI::App* command = app.add_subcommand("reproject", "Render one episode frame into the rig's RGB and PointMap views");
-  command->add_option("--episode", options->episode, "Episode JSON")->required();
-  command->add_option("--frame", options->frame, "Frame index")->capture_default_str();
-  command->add_option("--out", options->out, "Output folder")->required();
-  command->add_option("--rig", options->rig, "Rig JSON (default: the episode's rig)");
-  command->add_option("--cloud", options->cloud, "Also write the fused, cropped cloud as PLY");
+  command->add_option("--episode", options->episode, "episode JSON file (docs/rig-and-episode.md)")->required();
+  command->add_option("--frame", options->frame, "frame index of --episode to reproject")->capture_default_str();
+  command->add_option("--out", options->out, "main output: the folder of views")->required();
+  command->add_option("--rig", options->rig, "rig JSON file (default: the episode's rig)");
+  command->add_option("--cloud", options->cloud, "also write the fused, cropped cloud as PLY");
   command->add_flag("--discard-out-of-view", options->discard_out_of_view,
-                    "Drop points outside a view instead of clamping them to its border (not the published behaviour)");
+                    "drop points outside a view instead of clamping them to its border (not the published behaviour)");
   command->callback([options] { reproject(*options); });
 }
 

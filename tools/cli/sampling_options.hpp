@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -16,9 +17,11 @@
 namespace remapdp::cli {
 
 struct SamplingOptions {
+  static constexpr int kDefaultDdimSteps = 10;
+
   std::string noise, sampler = "ddpm", weights = "f32";
   std::uint64_t seed = 0;
-  int steps = 10;
+  std::optional<int> steps;  // given only with --sampler ddim
   int threads = ThreadPool::default_thread_count();
 
   PolicyOptions policy() const {
@@ -27,14 +30,27 @@ struct SamplingOptions {
     p.weights = weight_format(weights);
     return p;
   }
+  bool ddim() const { return sampler == "ddim"; }
+  int ddim_steps() const { return steps.value_or(kDefaultDdimSteps); }
   SamplerOptions sampling() const {
     SamplerOptions s;
-    s.kind = sampler == "ddim" ? SamplerKind::kDdim : SamplerKind::kTrained;
-    s.steps = steps;
+    s.kind = ddim() ? SamplerKind::kDdim : SamplerKind::kTrained;
+    s.steps = ddim_steps();
     return s;
   }
   std::string sampler_name() const {
-    return sampler == "ddim" ? "DDIM " + std::to_string(steps) + " steps" : "trained scheduler";
+    return ddim() ? "DDIM " + std::to_string(ddim_steps()) + " steps" : "trained scheduler";
+  }
+  // The sampler as --json reports it: the kind, and the denoising steps it runs.
+  nlohmann::json sampler_json(const Policy& policy) const {
+    return {{"sampler", sampler},
+            {"steps", ddim() ? ddim_steps() : policy.config().scheduler.num_inference_steps}};
+  }
+
+  // Options that would do nothing in this combination are refused, naming the fix.
+  void check() const {
+    require(!steps || ddim(), "--steps ", *steps, " sets DDIM's denoising steps, but --sampler is ", sampler,
+            ", whose steps the checkpoint fixes; add --sampler ddim or drop --steps");
   }
 
   // Noise for `predictions` predict() calls: --noise's draws (refused here if too few), else --seed's.
@@ -43,7 +59,7 @@ struct SamplingOptions {
     auto draws = std::make_unique<diffusion::RecordedNoise>(
         diffusion::RecordedNoise::from_file(noise, policy.horizon(), policy.action_dim()));
     diffusion::SchedulerConfig config = policy.config().scheduler;
-    if (sampler == "ddim") config = config.ddim(steps);
+    if (ddim()) config = config.ddim(ddim_steps());
     const std::size_t per_prediction = static_cast<std::size_t>(diffusion::Scheduler(config).noise_draws());
     require(draws->draws() >= predictions * per_prediction, noise, ": holds ", draws->draws(),
             " draws, too few: ", sampler_name(), " uses ", per_prediction, " per prediction, ",
@@ -53,16 +69,18 @@ struct SamplingOptions {
 };
 
 inline void add_sampling_options(CLI::App* cmd, SamplingOptions& o) {
-  cmd->add_option("--noise", o.noise, "float32 .npy of draws (draws, horizon, action_dim), in the order of "
-                   "docs/published-semantics.md §3")
-      ->check(CLI::ExistingFile);
-  cmd->add_option("--seed", o.seed, "seed of our Gaussian generator when no --noise is given");
-  cmd->add_option("--sampler", o.sampler, "ddpm: the checkpoint's trained scheduler; ddim: DDIM with --steps")
+  CLI::Option* noise = cmd->add_option("--noise", o.noise,
+                                       "recorded noise: float32 .npy of draws (draws, horizon, action_dim), in the "
+                                       "order of docs/published-semantics.md §3")
+                           ->check(CLI::ExistingFile);
+  cmd->add_option("--seed", o.seed, "random seed of the Gaussian noise (default 0; not with --noise)")->excludes(noise);
+  cmd->add_option("--sampler", o.sampler,
+                  "ddpm: the checkpoint's trained scheduler and its steps (default); ddim: DDIM with --steps")
       ->check(CLI::IsMember({"ddpm", "ddim"}));
-  cmd->add_option("--steps", o.steps, "DDIM steps")->check(CLI::Range(1, 1000));
+  cmd->add_option("--steps", o.steps, "denoising steps of --sampler ddim (default 10)")->check(CLI::Range(1, 1000));
   cmd->add_option("--threads", o.threads, "worker threads")->check(CLI::Range(1, 256));
   cmd->add_option("--weights", o.weights,
-                  "f32 (published), bf16 (matrices stored bf16) or bf16-dot "
+                  "weight format the kernels run: f32 (published), bf16 (matrices stored bf16) or bf16-dot "
                   "(also bf16 activations in every GEMM and conv; AVX512-BF16)")
       ->check(CLI::IsMember({"f32", "bf16", "bf16-dot"}));
 }

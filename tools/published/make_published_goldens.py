@@ -331,17 +331,17 @@ def save_calls(out, cfg, calls):
         json.dump([[max(c - i, 0) for i in reversed(range(cfg.n_obs_steps))] for c in range(len(calls))], f)
 
 
-# `remapdp demo --frames 2`: the bundled scene filmed by the sample cameras less the front one.
+# `remapdp demo --control-steps 2`: the bundled scene filmed by the sample cameras less the front one.
 DEMO_FRAMES = 2
 DEMO_CAMERAS = ("head", "left_wrist", "right_wrist")
 
 
 def demo(deploy, policy, cfg, cli, records, noise, out):
-    """The control loop of `remapdp demo --frames DEMO_FRAMES --noise demo_noise.npy`: the frames it
+    """The control loop of `remapdp demo --control-steps DEMO_FRAMES --noise demo_noise.npy`: the frames it
     renders (here by `remapdp render-episode`, which films the same poses), 100 draws a step."""
     with tempfile.TemporaryDirectory() as tmp:
         run_cli(cli, "render-episode", "--scene", os.path.join(SOURCE, "examples", "data", "scene", "tabletop.obj"),
-                "--frames", str(DEMO_FRAMES), "--out", tmp)
+                "--control-steps", str(DEMO_FRAMES), "--out", tmp)
         frames = [([c for c in cameras if c["name"] in DEMO_CAMERAS], state)
                   for cameras, state in read_episode(os.path.join(tmp, "episode.json"))]
     image = cfg.task.shape_meta.obs.xy_plane.shape[0]
