@@ -66,6 +66,13 @@ class ConversionError(Exception):
         self.file = file
 
 
+def progress(message):
+    """A line for a person watching a terminal; logs and pipes get results and errors alone
+    (docs/command-line.md)."""
+    if sys.stderr.isatty():
+        print(f"remapdp-convert: {message}", file=sys.stderr, flush=True)
+
+
 def fail(message):
     raise ConversionError(message)
 
@@ -298,7 +305,8 @@ def select_tensors(state, model):
     h, w = model["image_size"]
     dino = model["dino"]
     tensors = {}
-    for name in tqdm(sorted(expected), desc="converting", unit="tensor", file=sys.stderr):
+    progress(f"checking {len(expected)} tensors against the model the cfg describes")
+    for name in tqdm(sorted(expected), desc="converting", unit="tensor", file=sys.stderr, disable=None):
         if name not in state:
             fail(f"missing tensor '{name}' {expected[name]}")
         value = state[name]
@@ -443,6 +451,7 @@ def convert(checkpoint, out, rig_path=None, dtype="f32", weights=None, config_pa
         if path is not None and not os.path.isfile(path):
             raise ConversionError("no such file", path)
     rig, rig_source = load_rig(rig_path)
+    progress(f"loading {checkpoint}")
     with about(checkpoint):
         cfg, state, taken = load_checkpoint(checkpoint, config_path, weights)
         model = model_config_from_cfg(cfg, state, rig)
@@ -454,6 +463,7 @@ def convert(checkpoint, out, rig_path=None, dtype="f32", weights=None, config_pa
         tensors, skipped = select_tensors(state, model)
     storage_dtype("", [], dtype)  # refuses an unknown dtype before writing
     converter = {"source": os.path.basename(checkpoint), "weights": taken, "dtype": dtype, "skipped": skipped}
+    progress(f"writing {out} ({dtype})")
     entries = write_rmap(out, model, tensors, dtype=dtype, extra_metadata={"converter": converter})
     summary(out, model, tensors, entries, skipped, taken, rig_source, dtype)
     return model

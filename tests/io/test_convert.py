@@ -217,6 +217,30 @@ class ConverterTest(unittest.TestCase):
         self.assertEqual(refused.returncode, 1)
         self.assertEqual(refused.stderr, f"remapdp-convert: error: {missing}: no such file\n")
 
+    def test_progress_lines_go_to_a_terminal_and_nowhere_else(self):
+        terminal, device = os.openpty()
+        try:
+            run = subprocess.run([sys.executable, CONVERTER, fixture("small.ckpt"), self.path("out.rmap"),
+                                  "--rig", self.rig], stdout=subprocess.PIPE, stderr=device, text=True)
+            os.set_blocking(terminal, False)
+            shown = b""
+            with contextlib.suppress(BlockingIOError):
+                while chunk := os.read(terminal, 4096):
+                    shown += chunk
+        finally:
+            os.close(device)
+            os.close(terminal)
+        self.assertEqual(run.returncode, 0)
+        shown = shown.decode()
+        self.assertIn(f"remapdp-convert: loading {fixture('small.ckpt')}\r\n", shown)
+        self.assertIn("remapdp-convert: checking 375 tensors against the model the cfg describes", shown)
+        self.assertIn("converting: 100% 375/375", shown)  # the bar over them
+        self.assertIn(f"remapdp-convert: writing {self.path('out.rmap')} (f32)", shown)
+        self.assertNotIn("remapdp-convert: loading", run.stdout)
+        _, out, err = run_converter(fixture("small.ckpt"), self.path("again.rmap"), "--rig", self.rig)
+        self.assertEqual(err, "")
+        self.assertNotIn("remapdp-convert: loading", out)
+
     def test_refuses_a_rig_that_does_not_fit_the_checkpoint(self):
         # The default (published RoboTwin) rig renders 224x224; the small model reads 28x28.
         status, _, err = run_converter(fixture("small.ckpt"), self.path("out.rmap"))
@@ -258,7 +282,6 @@ class ConverterTest(unittest.TestCase):
         self.assertEqual(status, 0, err)
         self.assertIn("375 (3.4 M parameters), 303 stored", out)
         self.assertIn("skipped        21 unused published tensors", out)
-        self.assertIn("converting", err)  # tqdm progress
 
 
 def dotted_paths(tree, prefix=""):
