@@ -3,9 +3,9 @@
 // A U-Net step is a few dozen parallel regions (its convolutions) of well under a millisecond
 // each, so what a worker costs per region decides how far two threads get from twice one.
 // BM_WorkerStart times a dispatch to the moment the worker begins its part, after the caller has
-// been away for `gap_us` (the worker polls for ThreadPool::kSpinBeforeSleep, 2 ms, then sleeps:
-// the 5000 us row is a sleeping worker's wake-up). BM_EmptyRegion is a whole region with nothing
-// to do: dispatch, both parts and the join.
+// been away for `gap_us`, with the worker polling for `spin_us` before it sleeps (the default is
+// 2000; 0 sleeps at once, so every row is a wake-up). BM_EmptyRegion is a whole region with
+// nothing to do: dispatch, both parts and the join.
 #include <atomic>
 #include <chrono>
 
@@ -24,7 +24,10 @@ void spin_for(std::chrono::microseconds gap) {
 }
 
 void BM_WorkerStart(benchmark::State& state) {
-  remapdp::ThreadPool pool(2);
+  remapdp::ThreadPoolOptions options;
+  options.threads = 2;
+  options.spin_before_sleep = std::chrono::microseconds(state.range(1));
+  remapdp::ThreadPool pool(options);
   const std::chrono::microseconds gap(state.range(0));
   pool.parallel_for(2, [](std::size_t, std::size_t) {});  // the worker exists and has run once
   for (auto _ : state) {
@@ -39,8 +42,8 @@ void BM_WorkerStart(benchmark::State& state) {
     state.SetIterationTime(std::chrono::duration<double>(latency).count());
   }
 }
-BENCHMARK(BM_WorkerStart)->ArgName("gap_us")->Arg(0)->Arg(100)->Arg(1000)->Arg(5000)->Iterations(300)->UseManualTime()
-    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_WorkerStart)->ArgNames({"gap_us", "spin_us"})->ArgsProduct({{0, 100, 1000, 5000}, {2000, 0}})
+    ->Iterations(300)->UseManualTime()->Unit(benchmark::kMicrosecond);
 
 void BM_EmptyRegion(benchmark::State& state) {
   remapdp::ThreadPool pool(2);

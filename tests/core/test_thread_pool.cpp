@@ -1,6 +1,6 @@
 // ThreadPool: every index of a parallel_for runs once, in contiguous in-order blocks, one per
-// thread; a worker's exception reaches the caller; and workers that went to sleep after their
-// polling window wake for the next task.
+// thread; a worker's exception reaches the caller; workers that went to sleep after their polling
+// window (or at once, without one) wake for the next task; callers on several threads share a pool.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -79,10 +79,9 @@ TEST(ThreadPool, AWorkersExceptionReachesTheCallerAndThePoolStaysUsable) {
   EXPECT_EQ(sum.load(), 4950u);
 }
 
-TEST(ThreadPool, WorkersWakeAfterSleepingPastTheirPollingWindow) {
-  ThreadPool pool(2);
+void expect_the_worker_runs_after_sleeping(ThreadPool& pool) {
   for (int round = 0; round < 3; ++round) {
-    std::this_thread::sleep_for(ThreadPool::kSpinBeforeSleep * 3);  // long enough to fall asleep
+    std::this_thread::sleep_for(pool.spin_before_sleep() * 3 + std::chrono::milliseconds(1));  // asleep by now
     std::vector<std::thread::id> ran_on(2);
     pool.parallel_for(2, [&](std::size_t begin, std::size_t) { ran_on[begin] = std::this_thread::get_id(); });
     EXPECT_EQ(ran_on[0], std::this_thread::get_id()) << "the caller runs block 0";
@@ -90,6 +89,64 @@ TEST(ThreadPool, WorkersWakeAfterSleepingPastTheirPollingWindow) {
   }
 }
 
-TEST(ThreadPool, ZeroThreadsIsRefused) { EXPECT_THROW(ThreadPool(0), remapdp::Error); }
+TEST(ThreadPool, WorkersWakeAfterSleepingPastTheirPollingWindow) {
+  ThreadPool pool(2);
+  expect_the_worker_runs_after_sleeping(pool);
+}
+
+TEST(ThreadPool, WorkersThatNeverSpinWakeForEveryTask) {
+  remapdp::ThreadPoolOptions options;
+  options.threads = 2;
+  options.spin_before_sleep = std::chrono::microseconds(0);
+  ThreadPool pool(options);
+  expect_the_worker_runs_after_sleeping(pool);
+  std::atomic<std::size_t> sum{0};
+  for (int task = 0; task < 200; ++task) {
+    pool.parallel_for(2, [&](std::size_t begin, std::size_t end) { sum += end - begin; });
+  }
+  EXPECT_EQ(sum.load(), 400u);
+}
+
+TEST(ThreadPool, CallersOnSeveralThreadsShareOnePool) {
+  ThreadPool pool(2);
+  constexpr int kTasksPerCaller = 2000;
+  std::atomic<long> sum{0};
+  auto caller = [&] {
+    for (int task = 0; task < kTasksPerCaller; ++task) {
+      pool.parallel_for(10, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t i = begin; i < end; ++i) sum += long(i);
+      });
+    }
+  };
+  std::thread first(caller), second(caller);
+  first.join();
+  second.join();
+  EXPECT_EQ(sum.load(), 2L * kTasksPerCaller * 45);
+}
+
+TEST(ThreadPool, PinnedAndLoweredWorkersStillRun) {
+  remapdp::ThreadPoolOptions options;
+  options.threads = 2;
+  options.worker_cpus = {0};
+  options.worker_niceness = 5;
+  ThreadPool pool(options);
+  expect_the_worker_runs_after_sleeping(pool);
+}
+
+TEST(ThreadPool, BadOptionsAreRefused) {
+  EXPECT_THROW(ThreadPool(0), remapdp::Error);
+  remapdp::ThreadPoolOptions options;
+  options.threads = 3;
+  options.worker_cpus = {0};
+  EXPECT_THROW(ThreadPool{options}, remapdp::Error);
+  options.worker_cpus = {0, 1 << 20};  // a CPU no machine has: refused, the first worker stopped
+  EXPECT_THROW(ThreadPool{options}, remapdp::Error);
+  options.worker_cpus.clear();
+  options.spin_before_sleep = std::chrono::microseconds(-1);
+  EXPECT_THROW(ThreadPool{options}, remapdp::Error);
+  options.spin_before_sleep = std::chrono::microseconds(0);
+  options.worker_niceness = -1;
+  EXPECT_THROW(ThreadPool{options}, remapdp::Error);
+}
 
 }  // namespace

@@ -3,6 +3,7 @@
 // Static splitting means item i always runs the same code on the same data whatever the thread
 // count, so kernels that give each output to exactly one item are bit-identical for 1..N threads.
 // A dispatch does not allocate: the task is passed as a pointer to the caller's callable.
+// Several policies may share one pool from their own threads: their parallel regions take turns.
 #pragma once
 
 #include <algorithm>
@@ -15,40 +16,64 @@
 #include <thread>
 #include <vector>
 
+#if defined(__linux__)
+#include <pthread.h>
+#include <sched.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+#endif
+
 #include "remapdp/core/error.hpp"
 #include "remapdp/core/isa.hpp"
 
 namespace remapdp {
 
+// How a pool's workers behave between tasks and where they run.
+struct ThreadPoolOptions {
+  int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));  // the caller's included
+  // How long an idle worker polls for the next task before it sleeps; zero sleeps at once. A
+  // model's parallel regions follow each other within the default window, so its workers never
+  // sleep mid-call; waking a sleeping worker costs a sizeable share of a U-Net convolution.
+  std::chrono::microseconds spin_before_sleep{2000};
+  // Added to each worker's nice value (Linux): positive yields the cores to the robot's own threads.
+  int worker_niceness = 0;
+  // CPU of each worker, in order (Linux); empty leaves them to the scheduler.
+  std::vector<int> worker_cpus;
+};
+
 class ThreadPool {
  public:
   // threads = 0 is refused; the caller's thread is one of the `threads`.
-  explicit ThreadPool(int threads = default_thread_count()) {
-    require(threads >= 1, "thread count must be at least 1, got ", threads);
-    for (int i = 1; i < threads; ++i) workers_.emplace_back([this, i] { worker_loop(i); });
+  explicit ThreadPool(int threads = default_thread_count()) : ThreadPool(with_threads(threads)) {}
+  explicit ThreadPool(const ThreadPoolOptions& options) : spin_before_sleep_(options.spin_before_sleep) {
+    require(options.threads >= 1, "thread count must be at least 1, got ", options.threads);
+    require(options.spin_before_sleep.count() >= 0, "thread pool: spin_before_sleep must not be negative");
+    require(options.worker_cpus.empty() || options.worker_cpus.size() == std::size_t(options.threads - 1),
+            "thread pool: worker_cpus names ", options.worker_cpus.size(), " CPUs for ", options.threads - 1,
+            " workers");
+    require(options.worker_niceness >= 0, "thread pool: worker_niceness lowers priority and must not be negative, got ",
+            options.worker_niceness);
+    try {
+      for (int i = 1; i < options.threads; ++i) {
+        workers_.emplace_back([this, i, niceness = options.worker_niceness] {
+          lower_this_thread(niceness);
+          worker_loop(i);
+        });
+        if (!options.worker_cpus.empty()) pin(workers_.back(), options.worker_cpus[std::size_t(i - 1)]);
+      }
+    } catch (...) {
+      stop_workers();
+      throw;
+    }
   }
   ThreadPool(const ThreadPool&) = delete;
   ThreadPool& operator=(const ThreadPool&) = delete;
-  ~ThreadPool() {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      stopping_ = true;
-      generation_.fetch_add(1, std::memory_order_release);
-    }
-    wake_.notify_all();
-    for (auto& worker : workers_) worker.join();
-  }
+  ~ThreadPool() { stop_workers(); }
 
-  // How long an idle worker polls for the next task before it sleeps. Waking a sleeping worker
-  // costs a sizeable share of a U-Net convolution on a VM; a model's parallel regions follow each
-  // other within this window, so its workers never sleep mid-call, and a worker left idle burns at
-  // most this long.
-  static constexpr std::chrono::microseconds kSpinBeforeSleep{2000};
-
-  static int default_thread_count() {
-    return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  }
+  static int default_thread_count() { return ThreadPoolOptions{}.threads; }
   int size() const { return static_cast<int>(workers_.size()) + 1; }
+  std::chrono::microseconds spin_before_sleep() const { return spin_before_sleep_; }
 
   // Calls body(begin, end) on disjoint blocks covering [0, count); thread t gets block t of an even
   // split. Blocks are contiguous and in order, so per-item results never depend on the split.
@@ -91,7 +116,49 @@ class ThreadPool {
     task.invoke(task.context, begin, end);
   }
 
+  static ThreadPoolOptions with_threads(int threads) {
+    ThreadPoolOptions options;
+    options.threads = threads;
+    return options;
+  }
+
+  void stop_workers() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stopping_ = true;
+      generation_.fetch_add(1, std::memory_order_release);
+    }
+    wake_.notify_all();
+    for (auto& worker : workers_) worker.join();
+  }
+
+  static void pin(std::thread& worker, int cpu) {
+#if defined(__linux__)
+    require(cpu >= 0 && cpu < CPU_SETSIZE, "thread pool: no CPU ", cpu);
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(cpu, &set);
+    require(pthread_setaffinity_np(worker.native_handle(), sizeof(set), &set) == 0, "thread pool: cannot pin a worker to CPU ",
+            cpu, " (not one this process may use)");
+#else
+    (void)worker;
+    require(false, "thread pool: pinning workers to CPUs ", cpu, " needs Linux");
+#endif
+  }
+
+  // On Linux a nice value is each thread's own: this lowers only the calling worker.
+  static void lower_this_thread(int niceness) {
+#if defined(__linux__)
+    if (niceness == 0) return;
+    const auto thread_id = static_cast<id_t>(syscall(SYS_gettid));
+    setpriority(PRIO_PROCESS, thread_id, getpriority(PRIO_PROCESS, thread_id) + niceness);
+#else
+    (void)niceness;
+#endif
+  }
+
   void run(const Task& task) {
+    std::lock_guard<std::mutex> turn(dispatch_);  // one caller's region at a time
     task_ = &task;
     pending_.store(static_cast<int>(workers_.size()), std::memory_order_relaxed);
     {
@@ -112,9 +179,10 @@ class ThreadPool {
     if (failure) std::rethrow_exception(failure);
   }
 
-  // The generation once it differs from `seen`, or `seen` after kSpinBeforeSleep of polling.
+  // The generation once it differs from `seen`, or `seen` after spin_before_sleep_ of polling.
   unsigned poll_generation(unsigned seen) const {
-    const auto give_up = std::chrono::steady_clock::now() + kSpinBeforeSleep;
+    if (spin_before_sleep_.count() == 0) return generation_.load(std::memory_order_acquire);
+    const auto give_up = std::chrono::steady_clock::now() + spin_before_sleep_;
     for (unsigned polls = 1;; ++polls) {
       const unsigned now = generation_.load(std::memory_order_acquire);
       if (now != seen) return now;
@@ -146,7 +214,9 @@ class ThreadPool {
     }
   }
 
+  const std::chrono::microseconds spin_before_sleep_;
   std::vector<std::thread> workers_;
+  std::mutex dispatch_;
   std::mutex mutex_;
   std::condition_variable wake_;
   std::atomic<unsigned> generation_{0};
