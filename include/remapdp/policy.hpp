@@ -18,6 +18,7 @@
 // include "remapdp/policy_implementation.hpp" in exactly one (docs/getting-started.md).
 #pragma once
 
+#include <atomic>
 #include <cstddef>
 #include <memory>
 #include <optional>
@@ -48,6 +49,9 @@ class PolicyEngine;
 
 struct PolicyOptions {
   int threads = ThreadPool::default_thread_count();
+  // A pool shared with other policies (their parallel regions take turns); when set, `threads` is
+  // the pool's and the field above is not used.
+  std::shared_ptr<ThreadPool> pool;
   // kBF16: matrices stored bf16; kBF16Dot (fast mode): bf16 activations too, in every GEMM and conv.
   nn::WeightFormat weights = nn::WeightFormat::kF32;
   // Published (QUIRK): points outside a virtual view pile up on its border; kDiscard drops them.
@@ -60,6 +64,17 @@ enum class SamplerKind { kTrained, kDdim };
 struct SamplerOptions {
   SamplerKind kind = SamplerKind::kTrained;  // the checkpoint's scheduler (DDPM, 100 steps, published)
   int steps = 10;                            // DDIM steps, for kDdim
+};
+
+// What a predict() call may hold fixed, and how it may be stopped.
+struct PredictControl {
+  // The first held_rows rows of the executed chunk (held_rows x action_dim, action units): they come
+  // out exactly as given, and the rest of the trajectory is inpainted to join them
+  // (diffusion::HeldSpan): real-time chunk stitching.
+  const float* held_actions = nullptr;
+  int held_rows = 0;
+  // Raised from another thread: predict() stops before its next denoising step and throws Cancelled.
+  const std::atomic<bool>* cancel = nullptr;
 };
 
 // One view made by the caller: rgb CV_8UC3 in the model's channel order, pointmap CV_32FC3 (world xyz).
@@ -117,7 +132,8 @@ class Policy {
 
   // Samples an action chunk conditioned on the last n_obs_steps frames; throws rather than return a
   // non-finite action.
-  const ActionChunk& predict(diffusion::NoiseSource& noise, const SamplerOptions& options = {});
+  const ActionChunk& predict(diffusion::NoiseSource& noise, const SamplerOptions& options = {},
+                             const PredictControl& control = {});
 
   // Feature of history slot i (0 = oldest of the n_obs_steps frames the next predict() uses).
   const float* history_feature(std::size_t i) const;

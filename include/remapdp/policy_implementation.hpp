@@ -45,11 +45,11 @@ class PolicyEngine {
   PolicyEngine(const std::string& model_path, const PolicyOptions& options)
       : weights_(io::Weights::open(model_path)),
         config_(io::checked_model_config(weights_)),
-        pool_(options.threads),
-        context_{&pool_, cpu_features().best_isa()},
+        pool_(options.pool ? options.pool : std::make_shared<ThreadPool>(options.threads)),
+        context_{pool_.get(), cpu_features().best_isa()},
         builder_(network_rig(options.rig ? *options.rig : model_rig()), options.out_of_view),
         encoder_(weights_, config_, nn::PackingOptions{context_.isa, options.weights}),
-        unet_(weights_, config_.unet, options.weights, pool_),
+        unet_(weights_, config_.unet, options.weights, *pool_),
         trained_(config_.scheduler, config_.horizon, config_.action_dim) {
     map_views_to_keys(model_path);
     for (std::size_t d : config_.lowdim_dims) state_dim_ += d;
@@ -89,7 +89,7 @@ class PolicyEngine {
   // One control step: the cameras are fused and reprojected, the frame encoded and kept.
   void observe(const std::vector<geometry::RgbdFrame>& cameras, const float* state, std::size_t state_size) {
     const auto start = Clock::now();
-    const std::vector<geometry::RenderedView>& views = builder_.build(cameras, &pool_);
+    const std::vector<geometry::RenderedView>& views = builder_.build(cameras, pool_.get());
     store_views(views, push_frame(state, state_size));
     timings_.reproject_ms = elapsed_ms(start);
     encode_history();
@@ -107,8 +107,13 @@ class PolicyEngine {
 
   // Samples an action chunk conditioned on the last n_obs_steps frames; throws rather than return a
   // non-finite action.
-  const ActionChunk& predict(diffusion::NoiseSource& noise, const SamplerOptions& options = {}) {
+  const ActionChunk& predict(diffusion::NoiseSource& noise, const SamplerOptions& options = {},
+                             const PredictControl& control = {}) {
     require(observed_ > 0, "predict: no frame observed yet; call observe() first");
+    require(control.held_rows >= 0 && control.held_rows <= config_.n_action_steps, "predict: held_rows must be in [0, ",
+            config_.n_action_steps, "] (n_action_steps), got ", control.held_rows);
+    require(control.held_rows == 0 || control.held_actions != nullptr, "predict: held_rows ", control.held_rows,
+            " without held_actions");
     const auto start = Clock::now();
     for (int i = 0; i < config_.n_obs_steps; ++i) {
       const float* feature = history_feature(static_cast<std::size_t>(i));
@@ -117,8 +122,9 @@ class PolicyEngine {
     unet_.set_global_condition(condition_.data());
     diffusion::Sampler& sampler = sampler_for(options);
     sampler.sample(noise, [this](const float* x, int t, float* eps) { unet_.predict_noise(x, t, eps); },
-                   sample_.data());
+                   sample_.data(), sample_control(control));
     unnormalize_actions();
+    hold_exactly(control);
     timings_.sample_ms = elapsed_ms(start);
     return chunk_;
   }
@@ -190,6 +196,7 @@ class PolicyEngine {
     window_decisions_.resize(encoder_.views());
     condition_.resize(static_cast<std::size_t>(config_.n_obs_steps) * encoder_.feature_dim());
     sample_.resize(static_cast<std::size_t>(config_.horizon * config_.action_dim));
+    held_.resize(static_cast<std::size_t>(config_.n_action_steps * config_.action_dim));
     chunk_.n_action_steps = config_.n_action_steps;
     chunk_.horizon = config_.horizon;
     chunk_.action_dim = config_.action_dim;
@@ -236,7 +243,7 @@ class PolicyEngine {
   // Every view into the record's planes, views in parallel (each writes its own key's planes).
   template <typename View>
   void store_views(const std::vector<View>& views, FrameRecord& record) {
-    pool_.parallel_for(views.size(), [&](std::size_t begin, std::size_t end) {
+    pool_->parallel_for(views.size(), [&](std::size_t begin, std::size_t end) {
       for (std::size_t v = begin; v < end; ++v) store_view(views[v].rgb, views[v].pointmap, v, record);
     });
   }
@@ -309,6 +316,30 @@ class PolicyEngine {
     return *ddim_;
   }
 
+  // The held rows normalised as training normalised actions (x * scale + offset), as the sampler's span.
+  diffusion::SampleControl sample_control(const PredictControl& control) {
+    const io::NormalizerConfig& action = config_.normalizer("action");
+    const std::size_t dim = static_cast<std::size_t>(config_.action_dim);
+    const std::size_t count = static_cast<std::size_t>(control.held_rows) * dim;
+    for (std::size_t i = 0; i < count; ++i) {
+      require(std::isfinite(control.held_actions[i]), "predict: held action ", i / dim, ", dimension ", i % dim,
+              " is not finite");
+      held_[i] = control.held_actions[i] * action.scale[i % dim] + action.offset[i % dim];
+    }
+    return {{executed_offset(), count, held_.data()}, control.cancel};
+  }
+
+  // Un-normalising may move a held value by a rounding; the caller gets back exactly what it gave.
+  void hold_exactly(const PredictControl& control) {
+    const std::size_t count = static_cast<std::size_t>(control.held_rows * config_.action_dim);
+    std::copy(control.held_actions, control.held_actions + count, chunk_.executed.begin());
+    std::copy(control.held_actions, control.held_actions + count,
+              chunk_.trajectory.begin() + static_cast<std::ptrdiff_t>(executed_offset()));
+  }
+
+  // Where the executed rows start in the horizon: row n_obs_steps - 1.
+  std::size_t executed_offset() const { return static_cast<std::size_t>((config_.n_obs_steps - 1) * config_.action_dim); }
+
   // (x - offset) / scale per action dimension, as the reference un-normalises.
   void unnormalize_actions() {
     const io::NormalizerConfig& action = config_.normalizer("action");
@@ -322,13 +353,13 @@ class PolicyEngine {
                 ", dimension ", d, " is ", chunk_.trajectory[i], ", not a finite value");
       }
     }
-    const auto first = chunk_.trajectory.begin() + (config_.n_obs_steps - 1) * config_.action_dim;
+    const auto first = chunk_.trajectory.begin() + static_cast<std::ptrdiff_t>(executed_offset());
     std::copy(first, first + config_.n_action_steps * config_.action_dim, chunk_.executed.begin());
   }
 
   io::Weights weights_;
   io::ModelConfig config_;
-  ThreadPool pool_;
+  std::shared_ptr<ThreadPool> pool_;
   nn::Context context_;
   geometry::ObservationBuilder builder_;
   nn::ObservationEncoder encoder_;
@@ -346,6 +377,7 @@ class PolicyEngine {
   nn::FrameObservation observation_;
   AlignedBuffer<float> condition_;
   AlignedBuffer<float> sample_;
+  AlignedBuffer<float> held_;  // n_action_steps x action_dim, normalised
   ActionChunk chunk_;
   StageTimings timings_;
 };
@@ -385,8 +417,8 @@ REMAPDP_POLICY_INLINE void Policy::observe_views(const std::vector<ViewImages>& 
   engine_->observe_views(views, state, state_size);
 }
 REMAPDP_POLICY_INLINE const ActionChunk& Policy::predict(diffusion::NoiseSource& noise,
-                                                         const SamplerOptions& options) {
-  return engine_->predict(noise, options);
+                                                         const SamplerOptions& options, const PredictControl& control) {
+  return engine_->predict(noise, options, control);
 }
 REMAPDP_POLICY_INLINE const float* Policy::history_feature(std::size_t i) const {
   return engine_->history_feature(i);

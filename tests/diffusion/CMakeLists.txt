@@ -10,6 +10,7 @@ remapdp_add_python_step(diffusion_scheduler_goldens SCRIPT ${here}/make_schedule
 remapdp_add_test(test_scheduler SOURCES test_scheduler.cpp PROGRAM diffusion_tests
                  GTEST_FILTER GaussianNoise.* NoiseSchedule.* RecordedNoise.* Scheduler.* SchedulerConfig.*
                  FIXTURES scheduler_goldens)
+remapdp_add_test(test_sampler SOURCES test_sampler.cpp PROGRAM diffusion_tests GTEST_FILTER Sampler.*)
 
 foreach(model small small_k3_bias small_groups4 small_identity)
   remapdp_add_python_step(diffusion_unet_goldens_${model} SCRIPT ${here}/make_unet_goldens.py ARGS ${model} ${model}

@@ -15,6 +15,12 @@ class Error : public std::runtime_error {
   explicit Error(const std::string& message) : std::runtime_error(message) {}
 };
 
+// Thrown by work whose caller raised its cancellation flag; the work is left unfinished.
+class Cancelled : public Error {
+ public:
+  Cancelled() : Error("cancelled") {}
+};
+
 namespace detail {
 template <typename... Parts>
 std::string concat(Parts&&... parts) {
