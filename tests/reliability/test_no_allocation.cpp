@@ -1,46 +1,15 @@
 // Real-time hygiene: after warm-up, a control step (observe + predict) does not touch the heap.
-// This source replaces the global operator new, for the whole program it is built into, to count allocations.
+// This source counts allocations for the whole program it is built into (counting_allocator.hpp).
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <cstdlib>
-#include <new>
 #include <vector>
 
+#include "../support/counting_allocator.hpp"
 #include "reliability_test_util.hpp"
 #include "remapdp/diffusion/noise.hpp"
 #include "remapdp/io/episode.hpp"
 #include "remapdp/policy.hpp"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"  // GCC pairs the inlined free() with new, wrongly
-#endif
-
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return operator new(size); }
-void* operator new(std::size_t size, std::align_val_t align) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  const std::size_t a = static_cast<std::size_t>(align);
-  if (void* p = std::aligned_alloc(a, (size + a - 1) / a * a)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size, std::align_val_t align) { return operator new(size, align); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 
 namespace remapdp {
 namespace {
@@ -63,9 +32,9 @@ class NoAllocation : public ::testing::TestWithParam<int> {
     Policy policy(small_golden("model.rmap"), options);
     diffusion::GaussianNoise noise(3);
     for (std::size_t f = 0; f < frames_.size(); ++f) step(policy, noise, f, sampler);
-    const long before = g_allocations.load();
+    const long before = test::allocations();
     for (std::size_t f = 0; f < frames_.size(); ++f) step(policy, noise, f, sampler);
-    return g_allocations.load() - before;
+    return test::allocations() - before;
   }
 
   io::Episode episode_;
@@ -93,11 +62,29 @@ TEST_P(NoAllocation, ObserveWithDistortedCamerasAndPredictDoNotAllocateAfterWarm
 
 std::vector<int> g_escaping;  // a global, so the compiler cannot elide its allocation
 
-TEST(AllocationCounter, CountsAnAllocation) {  // the counter itself works, so a zero above means something
-  const long before = g_allocations.load();
+void* volatile g_escaping_block = nullptr;
+
+// The counter itself works, so a zero above means something.
+TEST(AllocationCounter, CountsOperatorNew) {
+  const long before = test::allocations();
   g_escaping.resize(1000);
-  EXPECT_EQ(g_allocations.load() - before, 1);
+  EXPECT_GE(test::allocations() - before, 1);
 }
+
+#if defined(REMAPDP_TEST_COUNTS_MALLOC)
+TEST(AllocationCounter, CountsMallocAndAlignedAllocations) {
+  for (int way = 0; way < 3; ++way) {
+    const long before = test::allocations_on_this_thread();
+    void* p = nullptr;
+    if (way == 0) p = std::malloc(64);
+    if (way == 1 && ::posix_memalign(&p, 64, 256) != 0) p = nullptr;
+    if (way == 2) p = std::aligned_alloc(64, 256);
+    g_escaping_block = p;
+    std::free(p);
+    EXPECT_EQ(test::allocations_on_this_thread() - before, 1) << "way " << way;
+  }
+}
+#endif
 
 INSTANTIATE_TEST_SUITE_P(Threads, NoAllocation, ::testing::Values(1, 2));
 
