@@ -16,7 +16,8 @@ option(REMAPDP_BUILD_BENCHMARKS "Build the Google Benchmark microbenchmarks" ON)
 option(REMAPDP_BUILD_TOOLS "Build the remapdp command-line tool" ON)
 option(REMAPDP_BUILD_EXAMPLES "Build the examples in-tree" ON)
 option(REMAPDP_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
-option(REMAPDP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(REMAPDP_SANITIZE "Build with sanitizers (REMAPDP_SANITIZERS)" OFF)
+set(REMAPDP_SANITIZERS "address,undefined" CACHE STRING "-fsanitize= list of a REMAPDP_SANITIZE build, e.g. thread")
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(GNUInstallDirs)
@@ -54,9 +55,9 @@ add_library(remapdp_build_flags INTERFACE)
 target_compile_options(remapdp_build_flags INTERFACE -Wall -Wextra)
 if(REMAPDP_SANITIZE)
   # GCC 12's -Wmaybe-uninitialized misfires on std::optional copies once ASan instruments them.
-  target_compile_options(remapdp_build_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
-                         -fno-sanitize-recover=undefined $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
-  target_link_options(remapdp_build_flags INTERFACE -fsanitize=address,undefined)
+  target_compile_options(remapdp_build_flags INTERFACE -fsanitize=${REMAPDP_SANITIZERS} -fno-omit-frame-pointer
+                         -fno-sanitize-recover=all $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
+  target_link_options(remapdp_build_flags INTERFACE -fsanitize=${REMAPDP_SANITIZERS})
 endif()
 
 # The Policy's implementation compiled once for this project's own programs, which include

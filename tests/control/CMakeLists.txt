@@ -1,0 +1,9 @@
+# The real-time controller: the action schedule alone, then the controller over the small policy in
+# simulated time (exact schedules) and on real threads (no allocation, no waiting, a stress run).
+remapdp_add_test_program(control_tests)
+remapdp_add_test(control_action_schedule SOURCES test_action_schedule.cpp PROGRAM control_tests
+                 GTEST_FILTER ActionSchedule.*)
+remapdp_add_test(control_controller SOURCES test_controller.cpp PROGRAM control_tests
+                 GTEST_FILTER ControllerSchedule.* FIXTURES policy_goldens_small)
+remapdp_add_test(control_real_time SOURCES test_controller_realtime.cpp PROGRAM control_tests
+                 GTEST_FILTER ControllerRealTime.* FIXTURES policy_goldens_small)
