@@ -26,6 +26,7 @@ const std::map<std::string, std::string>& canonical_help() {
       {"--model", "the policy (.rmap file"},
       {"--episode", "episode JSON file"},
       {"--episode-index", "which episode of --dataset"},
+      {"--episodes", "number of episodes"},
       {"--dataset", "zarr ReplayBuffer"},
       {"--views", "folder of views already made"},
       {"--frame", "frame index of --episode"},
@@ -97,7 +98,7 @@ std::map<std::string, std::string> flags_of(const std::string& help) {
 
 TEST(CliVocabulary, EverySubcommandIsListed) {
   EXPECT_THAT(subcommands(), ::testing::IsSupersetOf({"reproject", "render-episode", "inspect", "init-model",
-                                                      "predict", "replay", "demo"}));
+                                                      "predict", "replay", "demo", "record-dataset"}));
 }
 
 TEST(CliVocabulary, EachFlagHasItsOneMeaningInEverySubcommand) {

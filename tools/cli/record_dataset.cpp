@@ -69,11 +69,11 @@ void add_record_dataset_command(CLI::App& app) {
   auto options = std::make_shared<RecordDatasetOptions>();
   CLI::App* command =
       app.add_subcommand("record-dataset", "Record the scripted expert on the tabletop task as a zarr training set");
-  command->add_option("--out", options->out, "Output zarr directory (DIR.zarr), must not exist")->required();
-  command->add_option("--episodes", options->episodes, "Number of episodes")->capture_default_str();
-  command->add_option("--seed", options->seed, "Seed of the first episode; episode k uses seed + k")
+  command->add_option("--out", options->out, "main output: the zarr directory (DIR.zarr), which must not exist")->required();
+  command->add_option("--episodes", options->episodes, "number of episodes")->capture_default_str();
+  command->add_option("--seed", options->seed, "random seed of the first episode; episode k uses seed + k")
       ->capture_default_str();
-  command->add_option("--rig", options->rig, "Rig JSON of the views (default: the tabletop rig, examples/data/sim/tabletop_rig.json)");
+  command->add_option("--rig", options->rig, "rig JSON file of the views (default: the tabletop rig, examples/data/sim/tabletop_rig.json)");
   command->callback([options] { record_dataset(*options); });
 }
 
