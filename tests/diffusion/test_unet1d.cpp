@@ -2,25 +2,12 @@
 // predictions with f32 and bf16 weights, thread-count independence, and a whole DDPM sample.
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
 #include <string>
 #include <vector>
 
+#include "../support/counting_allocator.hpp"  // counts this program's allocations, to check the per-step path
 #include "remapdp/diffusion/sampler.hpp"
 #include "unet_golden.hpp"
-
-// Every operator new of this program is counted, to check the per-step path does not allocate
-// (noinline: GCC would otherwise pair the inlined malloc/free against new/delete and warn).
-static std::atomic<long> g_allocations{0};
-__attribute__((noinline)) void* operator new(std::size_t size) {
-  ++g_allocations;
-  if (void* p = std::malloc(size ? size : 1)) return p;
-  throw std::bad_alloc();
-}
-__attribute__((noinline)) void operator delete(void* p) noexcept { std::free(p); }
-__attribute__((noinline)) void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace remapdp::nn {
 namespace {
@@ -88,10 +75,10 @@ TEST(ConditionalUnet1D, ConditioningPredictingAndSamplingDoNotAllocateAfterConst
   diffusion::GaussianNoise noise(1);
   std::vector<float> actions(sampler.sample_size());
   const auto model = [&](const float* x, int t, float* eps) { unet.predict_noise(x, t, eps); };
-  const long before = g_allocations.load();
+  const long before = test::allocations();
   unet.set_global_condition(g.cond.data());
   sampler.sample(noise, model, actions.data());
-  EXPECT_EQ(g_allocations.load(), before);
+  EXPECT_EQ(test::allocations(), before);
 }
 
 TEST(ConditionalUnet1D, RefusesToPredictBeforeTheGlobalConditionIsSet) {
