@@ -7,3 +7,10 @@ remapdp_add_test(control_controller SOURCES test_controller.cpp PROGRAM control_
                  GTEST_FILTER ControllerSchedule.* FIXTURES policy_goldens_small)
 remapdp_add_test(control_real_time SOURCES test_controller_realtime.cpp PROGRAM control_tests
                  GTEST_FILTER ControllerRealTime.* FIXTURES policy_goldens_small)
+# Closed-loop episodes of the tabletop task. Not sanitised: sim_eval_cli runs the same code in the
+# sanitised CLI.
+remapdp_add_test(control_closed_loop SOURCES test_closed_loop.cpp PROGRAM control_tests
+                 GTEST_FILTER ClosedLoop.* SuccessRate.* NOT_SANITIZED)
+if(TARGET control_tests)
+  target_link_libraries(control_tests PRIVATE remapdp_seeded_model)
+endif()
