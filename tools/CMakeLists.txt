@@ -1,11 +1,13 @@
 find_package(CLI11 REQUIRED)
+# eval films episodes with OpenCV's video writer; only the tool links it.
+find_package(OpenCV REQUIRED COMPONENTS videoio)
 
 # The `remapdp` command-line tool: one file per subcommand under cli/.
 file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(remapdp_cli ${cli_sources})
 set_target_properties(remapdp_cli PROPERTIES OUTPUT_NAME remapdp)
 target_link_libraries(remapdp_cli PRIVATE remapdp::sim remapdp::zarr remapdp_policy_implementation remapdp_seeded_model
-                      remapdp_build_flags CLI11::CLI11)
+                      remapdp_build_flags CLI11::CLI11 opencv_videoio)
 # The installed data is found from the tool's own directory, so a package unpacked anywhere works.
 file(RELATIVE_PATH data_from_bindir ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_DATADIR}/remapdp)
 target_compile_definitions(remapdp_cli PRIVATE

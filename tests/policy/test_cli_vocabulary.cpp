@@ -51,6 +51,9 @@ const std::map<std::string, std::string>& canonical_help() {
       {"--config", "JSON file {\"model\""},
       {"--cloud", "also write the fused, cropped cloud"},
       {"--discard-out-of-view", "drop points outside a view"},
+      {"--expert", "run the scripted expert instead of a policy"},
+      {"--realtime", "run the policy beside the loop through the real-time controller"},
+      {"--video-episodes", "episode indices (from 0) to film into --out"},
   };
   return table;
 }

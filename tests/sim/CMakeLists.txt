@@ -12,3 +12,7 @@ target_link_libraries(sim_record_dataset PRIVATE remapdp::zarr)
 # zarr-python and, given REMAPDP_PUBLISHED, the published ReplayBuffer open a recorded dataset.
 remapdp_add_python_step(sim_dataset_python SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/check_dataset.py
   ARGS ${REMAPDP_TEST_DATA}/sim)
+
+# `remapdp eval` in closed loop: the expert, an untrained policy (filmed), the controller, refusals.
+remapdp_add_test(sim_eval_cli SOURCES test_eval_cli.cpp DEPENDS remapdp_cli)
+target_link_libraries(sim_eval_cli PRIVATE opencv_videoio)

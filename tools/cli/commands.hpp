@@ -24,5 +24,6 @@ void add_predict_command(CLI::App& app);
 void add_replay_command(CLI::App& app);
 void add_demo_command(CLI::App& app);
 void add_record_dataset_command(CLI::App& app);
+void add_eval_command(CLI::App& app);
 
 }  // namespace remapdp::cli

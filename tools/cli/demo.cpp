@@ -12,6 +12,7 @@
 #include <CLI/CLI.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "bundled_data.hpp"
 #include "commands.hpp"
 #include "progress.hpp"
 #include "remapdp/diffusion/noise.hpp"
@@ -34,19 +35,6 @@ struct DemoOptions {
   SamplingOptions run;
 };
 
-// The bundled data: --data, else the source tree's examples/data, else the copy installed beside
-// this executable.
-std::string data_dir(const DemoOptions& o) {
-  if (!o.data.empty()) return o.data;
-  const std::filesystem::path installed =
-      std::filesystem::read_symlink("/proc/self/exe").parent_path() / REMAPDP_INSTALLED_DATA_FROM_BINDIR;
-  for (const std::filesystem::path& dir : {std::filesystem::path(REMAPDP_SOURCE_DATA_DIR), installed}) {
-    if (std::filesystem::exists(dir / "scene/tabletop.obj")) return dir.lexically_normal().string();
-  }
-  throw Error("demo: bundled data not found in " REMAPDP_SOURCE_DATA_DIR " or " + installed.lexically_normal().string() +
-              "; pass --data");
-}
-
 std::string demo_model(const DemoOptions& o, const std::string& data) {
   if (!o.model.empty()) return o.model;
   const std::string path = o.out + "/demo_model.rmap";
@@ -63,7 +51,7 @@ void run_demo(const DemoOptions& o) {
   o.run.check();
   const Progress progress("demo");
   std::filesystem::create_directories(o.out);
-  const std::string data = data_dir(o);
+  const std::string data = o.data.empty() ? bundled_data_dir("scene/tabletop.obj", "demo", "; pass --data") : o.data;
   const std::string model = demo_model(o, data);
 
   progress.line("loading %s", model.c_str());

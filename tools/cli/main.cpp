@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   remapdp::cli::add_replay_command(app);
   remapdp::cli::add_demo_command(app);
   remapdp::cli::add_record_dataset_command(app);
+  remapdp::cli::add_eval_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

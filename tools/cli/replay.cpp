@@ -12,6 +12,7 @@
 
 #include "commands.hpp"
 #include "frame_arrays.hpp"
+#include "latency_summary.hpp"
 #include "progress.hpp"
 #include "remapdp/io/npy.hpp"
 #include "remapdp/io/zarr.hpp"
@@ -28,19 +29,6 @@ struct ReplayOptions {
   std::optional<std::size_t> control_steps;
   SamplingOptions run;
   Report report;
-};
-
-// The mean and the largest of a stage's latency over the steps.
-class LatencySummary {
- public:
-  void add(double ms) { sum_ += ms, max_ = std::max(max_, ms), ++n_; }
-  double mean() const { return n_ ? sum_ / double(n_) : 0.0; }
-  double max() const { return max_; }
-  nlohmann::json json() const { return {{"mean_ms", mean()}, {"max_ms", max()}}; }
-
- private:
-  double sum_ = 0, max_ = 0;
-  std::size_t n_ = 0;
 };
 
 // The ReplayBuffer layout: data/KEY arrays of N rows, meta/episode_ends the cumulative episode ends.

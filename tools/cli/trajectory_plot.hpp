@@ -77,24 +77,39 @@ inline void draw_legend(cv::Mat& picture, const std::vector<std::string>& names,
 
 }  // namespace detail
 
-// The horizon's action dimensions over time; the executed steps on a shaded band.
-inline cv::Mat trajectory_picture(const ActionChunk& chunk, int n_obs_steps, const TrajectoryLabels& labels) {
+// A shaded band over rows [first, last] of a plot, with its label.
+struct SeriesBand {
+  int first = 0, last = 0;
+  std::string label;
+};
+
+// Rows of values over time, one line per dimension; the time axis in control steps from 0.
+struct SeriesPlot {
+  const std::vector<float>& values;  // rows x dims
+  int rows = 0, dims = 0;
+  std::string title;
+  std::optional<SeriesBand> band;
+};
+
+inline cv::Mat series_picture(const SeriesPlot& plot, const TrajectoryLabels& labels) {
+  require(plot.rows >= 1 && plot.dims >= 1 && plot.values.size() == std::size_t(plot.rows) * std::size_t(plot.dims),
+          "plot: ", plot.values.size(), " values are not ", plot.rows, " rows of ", plot.dims);
   const int plot_w = 560, plot_h = 300, left = 70, top = 30, bottom = labels.control_rate_hz ? 80 : 60;
   const int legend_w = detail::legend_width(labels.dimensions, plot_h);
   cv::Mat picture(top + plot_h + bottom, left + plot_w + 20 + legend_w + 10, CV_8UC3, cv::Scalar::all(255));
-  const int last = std::max(1, chunk.horizon - 1);
+  const int last = std::max(1, plot.rows - 1);
   const auto x_of = [&](double t) { return left + int(t * plot_w / last); };
 
-  float lo = chunk.trajectory.front(), hi = lo;
-  for (float v : chunk.trajectory) lo = std::min(lo, v), hi = std::max(hi, v);
-  const double pad = std::max(0.05 * (hi - lo), 1e-3);
-  const double y_lo = lo - pad, y_hi = hi + pad;
+  const auto [lo, hi] = std::minmax_element(plot.values.begin(), plot.values.end());
+  const double pad = std::max(0.05 * (*hi - *lo), 1e-3);
+  const double y_lo = *lo - pad, y_hi = *hi + pad;
   const auto y_of = [&](double v) { return top + plot_h - int((v - y_lo) / (y_hi - y_lo) * plot_h); };
 
-  const int first_executed = n_obs_steps - 1, last_executed = n_obs_steps - 2 + chunk.n_action_steps;
-  cv::rectangle(picture, {x_of(first_executed), top}, {x_of(last_executed), top + plot_h}, cv::Scalar(225, 240, 225),
-                cv::FILLED);
-  draw_text_centred(picture, "executed", (x_of(first_executed) + x_of(last_executed)) / 2, top + 10);
+  if (plot.band) {
+    cv::rectangle(picture, {x_of(plot.band->first), top}, {x_of(plot.band->last), top + plot_h},
+                  cv::Scalar(225, 240, 225), cv::FILLED);
+    draw_text_centred(picture, plot.band->label, (x_of(plot.band->first) + x_of(plot.band->last)) / 2, top + 10);
+  }
 
   const double y_step = tick_step(y_lo, y_hi, 8);
   for (double v : ticks(y_lo, y_hi, 8)) {
@@ -116,18 +131,25 @@ inline cv::Mat trajectory_picture(const ActionChunk& chunk, int n_obs_steps, con
           ? "time: control steps (black), seconds at " + tick_text(*labels.control_rate_hz, 0.1) + " Hz (grey)"
           : "time: control steps (the model config gives no control_rate_hz)";
   draw_text_centred(picture, time_axis, left + plot_w / 2, top + plot_h + bottom - 14);
-  draw_text(picture, "action (the training data's units), horizon of " + std::to_string(chunk.horizon) + " steps",
-            left, top - 14);
+  draw_text(picture, plot.title, left, top - 14);
 
-  for (int d = 0; d < chunk.action_dim; ++d) {
-    const cv::Scalar colour = detail::dimension_colour(d, chunk.action_dim);
-    for (int t = 1; t < chunk.horizon; ++t) {
-      cv::line(picture, {x_of(t - 1), y_of(chunk.trajectory[std::size_t((t - 1) * chunk.action_dim + d)])},
-               {x_of(t), y_of(chunk.trajectory[std::size_t(t * chunk.action_dim + d)])}, colour, 2, cv::LINE_AA);
+  const auto value = [&](int t, int d) { return plot.values[std::size_t(t) * std::size_t(plot.dims) + std::size_t(d)]; };
+  for (int d = 0; d < plot.dims; ++d) {
+    const cv::Scalar colour = detail::dimension_colour(d, plot.dims);
+    for (int t = 1; t < plot.rows; ++t) {
+      cv::line(picture, {x_of(t - 1), y_of(value(t - 1, d))}, {x_of(t), y_of(value(t, d))}, colour, 2, cv::LINE_AA);
     }
   }
   detail::draw_legend(picture, labels.dimensions, left + plot_w + 20, top, top + plot_h);
   return picture;
+}
+
+// The horizon's action dimensions over time; the executed steps on a shaded band.
+inline cv::Mat trajectory_picture(const ActionChunk& chunk, int n_obs_steps, const TrajectoryLabels& labels) {
+  return series_picture({chunk.trajectory, chunk.horizon, chunk.action_dim,
+                         "action (the training data's units), horizon of " + std::to_string(chunk.horizon) + " steps",
+                         SeriesBand{n_obs_steps - 1, n_obs_steps - 2 + chunk.n_action_steps, "executed"}},
+                        labels);
 }
 
 }  // namespace remapdp::cli
