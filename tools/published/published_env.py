@@ -13,7 +13,10 @@ network or takes from a newer PyTorch:
 - two packages whose __init__ imports modules the repository does not contain (so the published
   train.py and deploy_policy.py fail on them too) are entered without it:
   diffusion_policy.workspace, and diffusion_policy.model.vision.models, which then exports what its
-  __init__ exports from the modules that exist (dino_encoder, RGB_extractor).
+  __init__ exports from the modules that exist (dino_encoder, RGB_extractor);
+- the published diffusion_policy folder itself goes last on sys.path: the published dataset
+  (dataset/pmp_dataset.py) imports `common.*` and `model.*` from it, through a sys.path entry of
+  its authors' machine.
 """
 import functools
 import importlib
@@ -39,6 +42,8 @@ os.environ.setdefault("XFORMERS_DISABLED", "1")
 for path in (os.path.join(HERE, "standins"), DINOV2, os.path.join(PUBLISHED, "ReMAP-DP"), PUBLISHED):
     if path not in sys.path:
         sys.path.insert(0, path)
+if os.path.join(PUBLISHED, "diffusion_policy") not in sys.path:
+    sys.path.append(os.path.join(PUBLISHED, "diffusion_policy"))
 
 # None: DINOv2 ViT-S/14 as dinov2's hub builds it; else the sizes of a test model
 # (embed_dim, depth, num_heads, mlp_ratio, img_size).
