@@ -1,6 +1,7 @@
 // Controller on real threads: the control thread's action_at never takes heap memory and never
 // waits for an inference, and two controllers sharing one thread pool, fed from two threads each,
-// lose and repeat no chunk over thousands of control steps and shut down cleanly.
+// lose and repeat no chunk over thousands of control steps and shut down cleanly; an idle
+// controller's thread sleeps until it is given work.
 // This source counts allocations for the whole program it is built into (counting_allocator.hpp).
 #include <gtest/gtest.h>
 
@@ -11,6 +12,8 @@
 #include <set>
 #include <thread>
 #include <vector>
+
+#include <sys/resource.h>
 
 #include "../support/counting_allocator.hpp"
 #include "control_test_util.hpp"
@@ -110,6 +113,26 @@ void expect_no_lost_or_repeated_chunk(const RobotRun& run, std::uint64_t inferen
   ASSERT_FALSE(seen.empty());
   EXPECT_GE(seen.size() + 1, inferences);
   EXPECT_EQ(*seen.rbegin(), std::uint64_t(seen.size())) << "no chunk skipped";
+}
+
+// Voluntary context switches of the whole process: each sleep and wake-up of a thread adds one.
+long voluntary_switches() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return usage.ru_nvcsw;
+}
+
+TEST(ControllerRealTime, AnIdleControllerNeverWakesUp) {
+  PolicyOptions one_thread;  // no pool workers: every switch below is the controller's or this thread's
+  one_thread.threads = 1;
+  Policy policy(test::control_model(), one_thread);
+  Controller controller(policy);
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));  // the inference thread has gone to sleep
+  const long before = voluntary_switches();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  // This thread's sleep is one, a sanitiser's own thread may add a few; a controller polling its
+  // queue every 2 ms would add about 150.
+  EXPECT_LT(voluntary_switches() - before, 30);
 }
 
 TEST(ControllerRealTime, TwoControllersOnASharedPoolLoseAndRepeatNothing) {

@@ -33,6 +33,7 @@
 #include "remapdp/control/action_schedule.hpp"
 #include "remapdp/control/clock.hpp"
 #include "remapdp/control/observation_store.hpp"
+#include "remapdp/control/wakeup.hpp"
 #include "remapdp/core/error.hpp"
 #include "remapdp/diffusion/noise.hpp"
 #include "remapdp/policy.hpp"
@@ -91,7 +92,7 @@ class Controller {
       stopping_ = true;
       cancel_ = true;
     }
-    wake_.notify_all();
+    wakeup_.give();
     worker_.join();
   }
 
@@ -109,13 +110,13 @@ class Controller {
     require(!cameras.empty(), "controller: an observation needs at least one camera frame");
     check_state(state_size);
     store_.push_cameras(stamp, cameras, state, state_size);
-    wake_.notify_one();
+    wakeup_.give();
   }
   void push_views(Timestamp stamp, const std::vector<ViewImages>& views, const float* state, std::size_t state_size) {
     check_views(views);
     check_state(state_size);
     store_.push_views(stamp, views, state, state_size);
-    wake_.notify_one();
+    wakeup_.give();
   }
 
   // The action due at `t` into out[0, action_dim) (unless kNone); from the control thread only.
@@ -130,7 +131,7 @@ class Controller {
     if (current && wants_inference(t)) {  // a request not yet taken up moves to the newer time
       requested_at_.store(t.count(), std::memory_order_relaxed);
       requested_.store(true, std::memory_order_release);
-      wake_.notify_one();
+      wakeup_.give();
     }
     return action;
   }
@@ -153,7 +154,7 @@ class Controller {
       if (in_flight_) cancel_ = true;
       reset_pending_ = true;
     }
-    wake_.notify_all();
+    wakeup_.give();
     settle();
   }
 
@@ -240,9 +241,11 @@ class Controller {
       Timestamp started{};
       {
         std::unique_lock<std::mutex> lock(mutex_);
-        // A push notifies without the lock; the timeout bounds a wake-up lost to that race.
-        wake_.wait_for(lock, std::chrono::milliseconds(2),
-                       [&] { return stopping_ || reset_pending_ || startable(); });
+        while (!(stopping_ || reset_pending_ || startable())) {
+          lock.unlock();
+          wakeup_.wait();
+          lock.lock();
+        }
         if (stopping_) return;
         if (reset_pending_) {
           forget_episode();
@@ -385,7 +388,7 @@ class Controller {
   ObservationStore store_;
 
   mutable std::mutex mutex_;  // guards what follows up to publish_mutex_
-  std::condition_variable wake_, settled_;
+  std::condition_variable settled_;
   bool stopping_ = false, reset_pending_ = false, in_flight_ = false;
   std::atomic<bool> cancel_{false};
   ActionSchedule planned_;  // every chunk so far, as the inference thread plans with them
@@ -404,6 +407,7 @@ class Controller {
   std::atomic<std::uint64_t> held_ticks_{0}, late_actions_{0};
 
   // Shared without the lock.
+  Wakeup wakeup_;  // of the inference thread: given without the lock, never lost
   std::atomic<bool> requested_{false}, in_flight_flag_{false};
   std::atomic<Duration::rep> requested_at_{0};
 
