@@ -2,7 +2,7 @@
 // FMA and vdpbf16ps peaks this benchmark measures and against OpenBLAS sgemm in the same run.
 //
 // OpenBLAS picks its kernels when the library loads, from OPENBLAS_CORETYPE: run this program once
-// as the environment has it and once with it unset to see both (docs/benchmarks-nn.md).
+// as the environment has it and once with it unset to see both (docs/performance.md).
 #include <benchmark/benchmark.h>
 
 #include <time.h>

@@ -33,9 +33,9 @@ class AlignedBuffer {
   void reserve(std::size_t count) {
     if (count <= capacity_) return;
     // Buffers of half a huge page or more (packed weights) take whole huge pages and ask for them:
-    // first-touch faults of 4 KiB pages dominated loading a published model on a VM, and a
-    // streamed gigabyte then crosses 500 page boundaries instead of 250 000, which lifts the read
-    // rate of one core by several percent (docs/benchmarks-unet.md).
+    // first-touch faults of 4 KiB pages dominate loading a published model otherwise, and a
+    // streamed gigabyte then crosses 500 page boundaries instead of 250 000, which lifts one
+    // core's read rate (docs/design/conv1d-weight-streaming.md, "Packed layout").
     const std::size_t wanted = count * sizeof(T);
     const std::size_t alignment = wanted >= kHugePage / 2 ? kHugePage : kCacheLine;
     const std::size_t bytes = (wanted + alignment - 1) / alignment * alignment;

@@ -199,7 +199,8 @@ struct AttentionWorkspace {
     if (bf16_products) qkv_bf16.resize(max_tokens * 3 * heads * head_dim);
   }
   // Rows of scores start 64-byte aligned: softmax on DINOv2's 257-token rows is markedly slower
-  // on rows 257 floats apart, whose vectors straddle cache lines (docs/benchmarks.md).
+  // on rows 257 floats apart, whose vectors straddle cache lines (docs/design/encoder-threads.md,
+  // "Attention").
   static std::size_t score_stride(std::size_t tokens) { return (tokens + 15) / 16 * 16; }
   MatrixRef score_block(std::size_t h, std::size_t rows, std::size_t tokens) {
     return MatrixRef(scores[h].data(), rows, tokens, score_stride(tokens));

@@ -23,8 +23,8 @@
 // order, are cut into T consecutive shares (McNaughton's wrap-around rule), so a view cut in two
 // starts at the front of one thread's share and ends at the back of the previous thread's, after
 // that thread's whole views: 3 views on 2 threads run as 1.5 views per thread where rounds of
-// whole views left the third split op by op (docs/benchmarks.md, "AVX-512 tails, aligned
-// attention scores and views cut by steps").
+// whole views left the third split op by op (docs/design/encoder-threads.md, "Views cut by
+// steps, one thread each").
 // With more threads than views, each operation is split across the pool instead. Every view has
 // its own workspace lane, and the features are the same bits on any schedule, since every
 // kernel's results are independent of the thread count.

@@ -21,7 +21,7 @@ namespace remapdp::nn::conv1d_detail {
 inline constexpr int kLanes = 16;  // output channels per packed block
 // Weights are read once per step, so each vector is prefetched this far ahead of its load, past
 // the caches (non-temporal): the hardware prefetcher alone left a thread at about half of its
-// read bandwidth (docs/benchmarks.md).
+// read bandwidth (docs/design/conv1d-weight-streaming.md, "Prefetch").
 inline constexpr int kPrefetchBytes = 4096;
 
 // Conv1d with K taps and stride S over an input padded by the conv's padding: output position l

@@ -4,7 +4,8 @@
 // version of the same algorithms (a 16-lane block as two 8-lane halves, its sums added in the same
 // lanes and reduction tree) and a scalar version using <cmath>, in scalar/, avx2/ and
 // avx512/vector_math.hpp; vector_kernels picks one ISA's set. The SIMD rows exist because the
-// scalar ones (std::exp, std::erf) are a large part of a DINOv2 view (docs/benchmarks.md).
+// scalar ones (std::exp, std::erf) are a large part of a DINOv2 view
+// (docs/design/encoder-threads.md, "Fewer passes over the rows").
 #pragma once
 
 #include <cstddef>

@@ -63,7 +63,7 @@ REMAPDP_TARGET_AVX2 inline __m256 erf_avx2(__m256 x) {
 
 // The lanes of x[i, i + 8) below n, as a mask and as a load that reads zeros past n. Only a
 // row's tail is masked: AMD's Zen cores take about 5 times as long for vmaskmovps stores as for
-// plain ones (docs/benchmarks.md, "AVX2 tails").
+// plain ones (docs/design/encoder-threads.md, "Fewer passes over the rows").
 struct Half {
   __m256 mask;
   __m256 values;

@@ -74,7 +74,8 @@ REMAPDP_TARGET_AVX512_BF16_VBMI REMAPDP_CONV1D_INLINE void tap_coded(__m512* acc
                                                                      const std::uint32_t* x,
                                                                      std::integer_sequence<int, Cs...>) {
   const std::uint8_t* unit = units + K * coded_unit_bytes(G);
-  // The plain layout's distance: 6 and 8 KiB were no faster in a whole call (docs/benchmarks.md).
+  // The plain layout's distance: longer ones were no faster in a whole call
+  // (docs/design/conv1d-weight-streaming.md, "The coded layout").
   for (std::size_t line = 0; line < coded_unit_bytes(G); line += 64) prefetch_ahead(unit + line);
   __m512bh wk[G];
   decode_unit<G>(unit, table, exception_mark, exceptions, wk);

@@ -56,8 +56,8 @@ REMAPDP_TARGET_AVX512 inline __mmask16 tail_mask(std::size_t remaining) {
 }
 
 // The lanes of x[i, i + 16) below n, as a mask and as a load that reads zeros past n. Only a
-// row's tail is masked: masked loads and stores on every vector slow softmax down on Zen 5
-// (docs/benchmarks.md), as vmaskmovps stores do on AVX2.
+// row's tail is masked: masked loads and stores on every vector slow softmax down on Zen 5, as
+// vmaskmovps stores do on AVX2 (docs/design/encoder-threads.md, "Fewer passes over the rows").
 struct Lanes {
   __mmask16 mask;
   __m512 values;
