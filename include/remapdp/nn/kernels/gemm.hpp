@@ -23,9 +23,9 @@
 
 namespace remapdp::nn {
 
-// K block depth. Measured on Zen 5 (257 x K x N, K up to 1536): L1-sized blocks (K 192) ran 5-8%
-// slower than none, the C reloads costing more than the reuse gains; a 1536 x 32 float32 panel
-// (192 KiB) stays in L2 across the row tiles. Deeper K is still blocked, so no panel outgrows L2.
+// K block depth. L1-sized blocks cost more in C reloads than their reuse gains at the encoder's
+// shapes (257 x K x N, K up to 1536), while a 1536 x 32 float32 panel (192 KiB) stays in L2 across
+// the row tiles. Deeper K is still blocked, so no panel outgrows L2.
 inline constexpr std::size_t kGemmKc = 1536;
 
 namespace detail {
@@ -91,8 +91,7 @@ void gemm_tiles(const T* a, std::size_t lda, std::size_t m, const PackedMatrix& 
   if (threads == 1) return run_row_items(0, row_tiles * panels);
   // Threads take contiguous rows when there are enough: each then reads the rows of A and writes
   // the rows of C that the row kernels (LayerNorm, GELU, residual adds) give the same thread, and
-  // no row moves between the cores' caches (2 threads, bf16-dot: a frame's encode -7%, a fusion
-  // view -10% against splitting panels). The split is by items in row order, so a tile count that
+  // no row moves between the cores' caches. The split is by items in row order, so a tile count that
   // does not divide (19 tiles of DINOv2's 257 tokens) shares its middle tile by panels instead of
   // giving one thread a whole tile more. The split points are placed by rows, not by tiles, as
   // the short last tile does less work: 257 rows on 2 threads give 127.75 and 129.25, not 133 and
