@@ -1,7 +1,12 @@
 // ThreadPool: every index of a parallel_for runs once, in contiguous in-order blocks, one per
-// thread; a worker's exception reaches the caller; workers that went to sleep after their polling
-// window (or at once, without one) wake for the next task; callers on several threads share a pool.
+// thread; the caller runs the blocks of a worker that does not show up; a worker's exception
+// reaches the caller; workers that went to sleep after their polling window (or at once, without
+// one) wake for the next task; callers on several threads share a pool.
 #include <gtest/gtest.h>
+
+#include <pthread.h>
+#include <sched.h>
+#include <signal.h>
 
 #include <algorithm>
 #include <atomic>
@@ -79,13 +84,25 @@ TEST(ThreadPool, AWorkersExceptionReachesTheCallerAndThePoolStaysUsable) {
   EXPECT_EQ(sum.load(), 4950u);
 }
 
+// The threads that ran the two blocks of a parallel_for whose blocks wait (a few seconds at most)
+// for each other to start: two threads when a worker took the block the caller did not.
+std::vector<pthread_t> threads_of_two_meeting_blocks(ThreadPool& pool) {
+  std::vector<pthread_t> ran_on(2);
+  std::atomic<int> started{0};
+  pool.parallel_for(2, [&](std::size_t begin, std::size_t) {
+    ran_on[begin] = pthread_self();
+    started.fetch_add(1);
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    while (started.load() < 2 && std::chrono::steady_clock::now() < give_up) std::this_thread::yield();
+  });
+  return ran_on;
+}
+
 void expect_the_worker_runs_after_sleeping(ThreadPool& pool) {
   for (int round = 0; round < 3; ++round) {
     std::this_thread::sleep_for(pool.spin_before_sleep() * 3 + std::chrono::milliseconds(1));  // asleep by now
-    std::vector<std::thread::id> ran_on(2);
-    pool.parallel_for(2, [&](std::size_t begin, std::size_t) { ran_on[begin] = std::this_thread::get_id(); });
-    EXPECT_EQ(ran_on[0], std::this_thread::get_id()) << "the caller runs block 0";
-    EXPECT_NE(ran_on[1], std::this_thread::get_id()) << "a worker runs block 1";
+    const std::vector<pthread_t> ran_on = threads_of_two_meeting_blocks(pool);
+    EXPECT_FALSE(pthread_equal(ran_on[0], ran_on[1])) << "a worker woke and ran a block";
   }
 }
 
@@ -105,6 +122,37 @@ TEST(ThreadPool, WorkersThatNeverSpinWakeForEveryTask) {
     pool.parallel_for(2, [&](std::size_t begin, std::size_t end) { sum += end - begin; });
   }
   EXPECT_EQ(sum.load(), 400u);
+}
+
+// A worker held in a signal handler stands for one the OS has descheduled.
+std::atomic<bool> worker_held{false}, worker_released{false};
+extern "C" void hold_this_thread(int) {
+  worker_held.store(true);
+  while (!worker_released.load()) sched_yield();
+}
+
+TEST(ThreadPool, TheCallerRunsTheBlocksAWorkerHasNotStarted) {
+  worker_held.store(false);
+  worker_released.store(false);
+  ThreadPool pool(2);
+  const std::vector<pthread_t> met = threads_of_two_meeting_blocks(pool);
+  const pthread_t worker = pthread_equal(met[0], pthread_self()) ? met[1] : met[0];
+  ASSERT_FALSE(pthread_equal(worker, pthread_self()));
+  struct sigaction hold = {}, previous = {};
+  hold.sa_handler = hold_this_thread;
+  ASSERT_EQ(sigaction(SIGUSR1, &hold, &previous), 0);
+  ASSERT_EQ(pthread_kill(worker, SIGUSR1), 0);
+  while (!worker_held.load()) std::this_thread::yield();
+
+  for (std::size_t count : {2, 7}) {
+    std::vector<pthread_t> ran_on(2);
+    pool.parallel_for(count, [&](std::size_t begin, std::size_t) { ran_on[begin == 0 ? 0 : 1] = pthread_self(); });
+    EXPECT_TRUE(pthread_equal(ran_on[0], pthread_self()) && pthread_equal(ran_on[1], pthread_self())) << count;
+  }
+  worker_released.store(true);
+  ASSERT_EQ(sigaction(SIGUSR1, &previous, nullptr), 0);
+  const std::vector<pthread_t> after = threads_of_two_meeting_blocks(pool);
+  EXPECT_FALSE(pthread_equal(after[0], after[1])) << "the released worker runs blocks again";
 }
 
 TEST(ThreadPool, CallersOnSeveralThreadsShareOnePool) {

@@ -2,6 +2,8 @@
 //
 // Static splitting means item i always runs the same code on the same data whatever the thread
 // count, so kernels that give each output to exactly one item are bit-identical for 1..N threads.
+// Which thread runs a block is not fixed: every thread, the caller's included, claims the next
+// block no thread has started, so a worker the OS has descheduled delays no one.
 // A dispatch does not allocate: the task is passed as a pointer to the caller's callable.
 // Several policies may share one pool from their own threads: their parallel regions take turns.
 #pragma once
@@ -11,9 +13,11 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstddef>
+#include <cstdint>
 #include <exception>
 #include <mutex>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #if defined(__linux__)
@@ -44,10 +48,13 @@ struct ThreadPoolOptions {
 
 class ThreadPool {
  public:
+  static constexpr int kMaxThreads = 0xffff;  // a task's parts fit claim_word's 16 bits
+
   // threads = 0 is refused; the caller's thread is one of the `threads`.
   explicit ThreadPool(int threads = default_thread_count()) : ThreadPool(with_threads(threads)) {}
   explicit ThreadPool(const ThreadPoolOptions& options) : spin_before_sleep_(options.spin_before_sleep) {
     require(options.threads >= 1, "thread count must be at least 1, got ", options.threads);
+    require(options.threads <= kMaxThreads, "thread count must be at most ", kMaxThreads, ", got ", options.threads);
     require(options.spin_before_sleep.count() >= 0, "thread pool: spin_before_sleep must not be negative");
     require(options.worker_cpus.empty() || options.worker_cpus.size() == std::size_t(options.threads - 1),
             "thread pool: worker_cpus names ", options.worker_cpus.size(), " CPUs for ", options.threads - 1,
@@ -56,9 +63,9 @@ class ThreadPool {
             options.worker_niceness);
     try {
       for (int i = 1; i < options.threads; ++i) {
-        workers_.emplace_back([this, i, niceness = options.worker_niceness] {
+        workers_.emplace_back([this, niceness = options.worker_niceness] {
           lower_this_thread(niceness);
-          worker_loop(i);
+          worker_loop();
         });
         if (!options.worker_cpus.empty()) pin(workers_.back(), options.worker_cpus[std::size_t(i - 1)]);
       }
@@ -75,8 +82,9 @@ class ThreadPool {
   int size() const { return static_cast<int>(workers_.size()) + 1; }
   std::chrono::microseconds spin_before_sleep() const { return spin_before_sleep_; }
 
-  // Calls body(begin, end) on disjoint blocks covering [0, count); thread t gets block t of an even
-  // split. Blocks are contiguous and in order, so per-item results never depend on the split.
+  // Calls body(begin, end) on disjoint blocks covering [0, count): the blocks of an even split into
+  // min(count, size()) parts, each run once, by whichever thread claims it first. Blocks are
+  // contiguous and in order, so per-item results never depend on the split.
   template <typename Body>
   void parallel_for(std::size_t count, Body&& body) {
     if (count == 0) return;
@@ -92,7 +100,8 @@ class ThreadPool {
     run(task);
   }
 
-  // One call per thread index in [0, size()): body(thread_index, size()).
+  // One call per thread index in [0, size()): body(thread_index, size()), each index on one thread
+  // (a thread may run several, one after another).
   template <typename Body>
   void for_each_thread(Body&& body) {
     const std::size_t n = static_cast<std::size_t>(size());
@@ -109,11 +118,31 @@ class ThreadPool {
     void (*invoke)(void*, std::size_t, std::size_t);
   };
 
-  static void run_part(const Task& task, std::size_t part) {
-    if (part >= task.parts) return;
-    const std::size_t begin = task.count * part / task.parts;
-    const std::size_t end = task.count * (part + 1) / task.parts;
-    task.invoke(task.context, begin, end);
+  // claims_ holds the task's generation, its part count and the next unclaimed part in one word,
+  // so that a thread that saw an older task can never take a part of the next one.
+  static std::uint64_t claim_word(unsigned generation, std::size_t parts, std::size_t next_part) {
+    return (std::uint64_t(generation) << 32) | (std::uint64_t(parts) << 16) | std::uint64_t(next_part);
+  }
+
+  // Claims and runs parts of generation `generation` until none is left; a failure is kept for
+  // the caller. Each finished part counts in done_, which the caller waits for.
+  void run_parts(unsigned generation) {
+    std::uint64_t word = claims_.load(std::memory_order_acquire);
+    for (;;) {
+      const std::size_t part = std::size_t(word & 0xffffu), parts = std::size_t((word >> 16) & 0xffffu);
+      if (unsigned(word >> 32) != generation || part >= parts) return;
+      if (!claims_.compare_exchange_weak(word, word + 1, std::memory_order_acq_rel, std::memory_order_acquire))
+        continue;
+      const Task& task = *task_;  // live until all of this generation's parts are done
+      try {
+        task.invoke(task.context, task.count * part / task.parts, task.count * (part + 1) / task.parts);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (!failure_) failure_ = std::current_exception();
+      }
+      done_.fetch_add(1, std::memory_order_acq_rel);
+      word = claims_.load(std::memory_order_acquire);
+    }
   }
 
   static ThreadPoolOptions with_threads(int threads) {
@@ -160,22 +189,23 @@ class ThreadPool {
   void run(const Task& task) {
     std::lock_guard<std::mutex> turn(dispatch_);  // one caller's region at a time
     task_ = &task;
-    pending_.store(static_cast<int>(workers_.size()), std::memory_order_relaxed);
+    done_.store(0, std::memory_order_relaxed);
+    unsigned generation;
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      generation_.fetch_add(1, std::memory_order_release);
+      generation = generation_.load(std::memory_order_relaxed) + 1;
+      claims_.store(claim_word(generation, task.parts, 0), std::memory_order_release);
+      generation_.store(generation, std::memory_order_release);
     }
     wake_.notify_all();
+    run_parts(generation);
+    // Only parts other threads have started remain: balanced, they end within microseconds of ours.
+    while (done_.load(std::memory_order_acquire) != task.parts) std::this_thread::yield();
     std::exception_ptr failure;
-    try {
-      run_part(task, 0);
-    } catch (...) {
-      failure = std::current_exception();
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      std::swap(failure, failure_);
     }
-    // Spin briefly: the parts are balanced, so the workers finish within microseconds of us.
-    while (pending_.load(std::memory_order_acquire) != 0) std::this_thread::yield();
-    if (!failure) failure = worker_failure_;
-    worker_failure_ = nullptr;
     if (failure) std::rethrow_exception(failure);
   }
 
@@ -193,7 +223,7 @@ class ThreadPool {
     }
   }
 
-  void worker_loop(int index) {
+  void worker_loop() {
     unsigned seen = 0;
     for (;;) {
       unsigned now = poll_generation(seen);
@@ -204,13 +234,7 @@ class ThreadPool {
       }
       seen = now;
       if (stopping_) return;
-      try {
-        run_part(*task_, static_cast<std::size_t>(index));
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(mutex_);
-        if (!worker_failure_) worker_failure_ = std::current_exception();
-      }
-      pending_.fetch_sub(1, std::memory_order_acq_rel);
+      run_parts(now);
     }
   }
 
@@ -220,9 +244,10 @@ class ThreadPool {
   std::mutex mutex_;
   std::condition_variable wake_;
   std::atomic<unsigned> generation_{0};
-  std::atomic<int> pending_{0};
+  std::atomic<std::uint64_t> claims_{0};
+  std::atomic<std::size_t> done_{0};
   const Task* task_ = nullptr;
-  std::exception_ptr worker_failure_;
+  std::exception_ptr failure_;
   std::atomic<bool> stopping_{false};
 };
 
