@@ -50,6 +50,8 @@ sys.path.insert(0, os.path.join(SOURCE, "tools", "reference"))
 import published_env  # noqa: E402  (paths and stand-ins first)
 from omegaconf import OmegaConf  # noqa: E402
 
+import published_cfg  # noqa: E402
+
 from remapdp_reference.rmap import read_rmap  # noqa: E402
 
 SEED = 7
@@ -85,26 +87,14 @@ def dinov2_sizes(size):
 
 
 def compose_cfg(size):
-    config = os.path.join(published_env.PUBLISHED, "diffusion_policy", "config")
-    dp = OmegaConf.load(os.path.join(config, "dp.yaml"))
-    task = OmegaConf.load(os.path.join(config, "task", "beat_block_hammer.yaml"))
-    train = OmegaConf.load(os.path.join(config, "train_dp_robotwin.yaml"))
-    for node in (dp, train):
-        node.pop("defaults")
-    cfg = OmegaConf.merge(dp, {"task": task}, train)
-    cfg.pop("hydra")  # hydra's own settings are not part of the job's cfg
+    cfg = published_cfg.compose_train_cfg("beat_block_hammer")
     if size == "small":
         for key, meta in cfg.task.shape_meta.obs.items():
             if meta.type in ("rgb", "pointmap"):
                 meta.shape = [SMALL["image"], SMALL["image"], 3]
         cfg.policy = OmegaConf.merge(cfg.policy, SMALL["policy"], {"obs_encoder": SMALL["obs_encoder"]})
     cfg.training.device = "cpu"
-    if not OmegaConf.has_resolver("eval"):
-        OmegaConf.register_new_resolver("eval", eval)
-    if not OmegaConf.has_resolver("now"):
-        OmegaConf.register_new_resolver("now", lambda pattern: "2026.01.01-00.00.00")
-    OmegaConf.resolve(cfg)
-    return cfg
+    return published_cfg.resolve(cfg, now=lambda pattern: "2026.01.01-00.00.00")
 
 
 def read_episode(path=EPISODE):

@@ -29,6 +29,8 @@ sys.path.insert(0, os.path.join(HERE, "..", "published"))
 import published_env  # noqa: E402  (paths and stand-ins first)
 from omegaconf import OmegaConf  # noqa: E402
 
+import published_cfg  # noqa: E402
+
 CONFIG = os.path.join(HERE, "tabletop.yaml")
 TASK = "beat_block_hammer"
 # What a resumed run must share with the run that wrote its checkpoint.
@@ -38,21 +40,10 @@ RESUMED_AS_SAVED = ("task.dataset.zarr_path", "training.seed")
 def compose_cfg(dataset, seed):
     """The cfg hydra composes for `train.py --config-name=train_dp_robotwin task=TASK` with
     tabletop.yaml merged last, resolved as train.py resolves it."""
-    config = os.path.join(published_env.PUBLISHED, "diffusion_policy", "config")
-    dp = OmegaConf.load(os.path.join(config, "dp.yaml"))
-    task = OmegaConf.load(os.path.join(config, "task", f"{TASK}.yaml"))
-    train = OmegaConf.load(os.path.join(config, "train_dp_robotwin.yaml"))
-    for node in (dp, train):
-        node.pop("defaults")
-    cfg = OmegaConf.merge(dp, {"task": task}, train, OmegaConf.load(CONFIG))
-    cfg.pop("hydra")  # hydra's own settings are not part of the job's cfg
+    cfg = published_cfg.compose_train_cfg(TASK, OmegaConf.load(CONFIG))
     cfg.task.dataset.zarr_path = os.path.abspath(dataset)
     cfg.training.seed = seed
-    for name, resolver in (("eval", eval), ("now", lambda fmt: time.strftime(fmt, time.gmtime()))):
-        if not OmegaConf.has_resolver(name):
-            OmegaConf.register_new_resolver(name, resolver)
-    OmegaConf.resolve(cfg)
-    return cfg
+    return published_cfg.resolve(cfg, now=lambda pattern: time.strftime(pattern, time.gmtime()))
 
 
 def use_dinov2_sizes(cfg):
