@@ -24,7 +24,8 @@ set(prefix ${WORK}/root/usr)
 foreach(file bin/remapdp bin/remapdp-convert include/remapdp/version.hpp lib/cmake/remapdp/remapdpConfig.cmake
              lib/cmake/remapdp/remapdpSimTargets.cmake include/remapdp/sim/tabletop_env.hpp
              lib/pkgconfig/remapdp.pc lib/pkgconfig/remapdp-sim.pc share/remapdp/published_model_config.json
-             share/remapdp/sim/tabletop_rig.json)
+             share/remapdp/sim/tabletop_rig.json
+             share/remapdp/sim/tabletop_policy.rmap)
   if(NOT EXISTS ${prefix}/${file})
     message(FATAL_ERROR "the package has no /usr/${file}")
   endif()

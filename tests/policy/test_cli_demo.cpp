@@ -29,7 +29,7 @@ std::string published_golden(const std::string& name) {
 TEST(DemoCli, RunsEveryStageAndGivesThePublishedActions) {
   const std::string out = test::test_data("policy_demo");
   std::filesystem::remove_all(out);
-  const auto result = test::run_cli("demo --model " + test::test_data("published/small/model.rmap") +
+  const auto result = test::run_cli("demo --published-size --model " + test::test_data("published/small/model.rmap") +
                                         " --control-steps 2 --threads 2 --noise " + published_golden("demo_noise.npy") +
                                         " --out " + out,
                                     /*keep_stderr=*/false);
@@ -52,7 +52,7 @@ TEST(DemoCli, RunsEveryStageAndGivesThePublishedActions) {
 
 TEST(DemoCli, ShowsEachControlStepOnATerminal) {
   const auto result = test::run_cli_with_terminal_stderr(
-      "demo --model " + test::test_data("published/small/model.rmap") +
+      "demo --published-size --model " + test::test_data("published/small/model.rmap") +
       " --control-steps 2 --sampler ddim --steps 2 --threads 2 --out " + test::test_data("policy_demo_progress"));
   ASSERT_EQ(result.status, 0) << result.output;
   EXPECT_THAT(result.output, HasSubstr("demo: loading "));
@@ -61,7 +61,7 @@ TEST(DemoCli, ShowsEachControlStepOnATerminal) {
 }
 
 TEST(DemoCli, ZeroControlStepsIsRefused) {
-  const auto result = test::run_cli("demo --model " + test::test_data("published/small/model.rmap") +
+  const auto result = test::run_cli("demo --published-size --model " + test::test_data("published/small/model.rmap") +
                                     " --control-steps 0 --out " + test::test_data("policy_demo_zero"));
   EXPECT_NE(result.status, 0);
   EXPECT_THAT(result.output, HasSubstr("--control-steps must be at least 1"));

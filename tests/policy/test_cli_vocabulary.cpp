@@ -54,6 +54,8 @@ const std::map<std::string, std::string>& canonical_help() {
       {"--expert", "run the scripted expert instead of a policy"},
       {"--realtime", "run the policy beside the loop through the real-time controller"},
       {"--video-episodes", "episode indices (from 0) to film into --out"},
+      {"--join", "how --realtime joins overlapping chunks"},
+      {"--published-size", "instead: a rendered tabletop scene through a policy of the published size"},
   };
   return table;
 }

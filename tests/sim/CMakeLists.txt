@@ -16,3 +16,11 @@ remapdp_add_python_step(sim_dataset_python SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/ch
 # `remapdp eval` in closed loop: the expert, an untrained policy (filmed), the controller, refusals.
 remapdp_add_test(sim_eval_cli SOURCES test_eval_cli.cpp DEPENDS remapdp_cli)
 target_link_libraries(sim_eval_cli PRIVATE opencv_videoio)
+
+# The bundled trained policy: the published code's actions on an unseen episode
+# (tests/data/published/tabletop), and `remapdp demo`'s closed loop in the fast mode. Not
+# sanitised: sim_eval_cli runs the same code paths under the sanitisers.
+remapdp_add_test(sim_trained_policy SOURCES test_trained_policy.cpp DEPENDS remapdp_cli NOT_SANITIZED)
+if(TARGET sim_trained_policy)  # a sanitised build leaves it out
+  target_link_libraries(sim_trained_policy PRIVATE opencv_videoio)
+endif()

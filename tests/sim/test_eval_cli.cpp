@@ -1,6 +1,7 @@
 // `remapdp eval`: the expert succeeds on every episode, an untrained policy on none; the JSON holds
-// the success rate, per-episode outcomes and latency; --out gets a playable MP4 and a plot of
-// each --video-episodes episode; --realtime reports the controller's figures; refusals name the problem.
+// the success rate, per-episode outcomes, latency and how far the targets move; --out gets a
+// playable MP4 and a plot of each --video-episodes episode; --realtime reports the controller's
+// figures; refusals name the problem.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -52,6 +53,8 @@ TEST(EvalCli, ExpertSucceedsOnEveryEpisode) {
     EXPECT_EQ(report["per_episode"][k]["success"], true);
   }
   EXPECT_EQ(report["interval95"][1], 1.0);
+  // Its targets are where the gripper is next, and the gripper moves at most 0.03 m a step.
+  EXPECT_LE(report["target_step_m"]["max"].get<double>(), 0.03 + 1e-9);
 }
 
 TEST(EvalCli, UntrainedPolicyPlacesNoCubeAndItsEpisodeIsFilmed) {
@@ -61,6 +64,8 @@ TEST(EvalCli, UntrainedPolicyPlacesNoCubeAndItsEpisodeIsFilmed) {
   EXPECT_EQ(report["mode"], "receding_horizon");
   EXPECT_EQ(report["successes"], 0);
   EXPECT_EQ(report["steps"], 2);
+  EXPECT_GT(report["target_step_m"]["max"].get<double>(), 0);
+  EXPECT_GE(report["target_step_m"]["max"].get<double>(), report["target_step_m"]["mean"].get<double>());
   for (const char* stage : {"reproject", "encode", "sample", "inference"}) {
     EXPECT_GT(report["latency"][stage]["mean_ms"].get<double>(), 0) << stage;
   }
@@ -85,8 +90,9 @@ TEST(EvalCli, FilmsTheVideoEpisodesOnly) {
 
 TEST(EvalCli, RealtimeReportsTheControllersFigures) {
   const nlohmann::json report =
-      eval_json("--model " + untrained_policy() + " --episodes 1 --realtime --sampler ddim --steps 2");
+      eval_json("--model " + untrained_policy() + " --episodes 1 --realtime --join inpaint --sampler ddim --steps 2");
   EXPECT_EQ(report["mode"], "realtime");
+  EXPECT_EQ(report["join"], "inpaint");
   EXPECT_GT(report["realtime"]["inferences"].get<int>(), 0);
   EXPECT_GE(report["realtime"]["late_actions"].get<int>(), 0);
   EXPECT_GE(report["realtime"]["held_ticks"].get<int>(), 0);
@@ -97,8 +103,15 @@ TEST(EvalCli, RefusesWhatItCannotRun) {
   const test::CliResult both = test::run_cli("eval --expert --model " + untrained_policy());
   EXPECT_NE(both.status, 0);
   EXPECT_THAT(both.output, HasSubstr("--model excludes --expert"));
-  test::expect_one_line_error(test::run_cli("eval --expert --episodes 2 --video-episodes 2"),
+  const std::string out = test::fresh_dir_for_this_test("sim/eval_refused_");
+  test::expect_one_line_error(test::run_cli("eval --expert --episodes 2 --video-episodes 2 --out " + out),
                               "--video-episodes 2 is not one of the 2 episodes (0 to 1)");
+  const test::CliResult unfilmed = test::run_cli("eval --expert --episodes 2 --video-episodes 1");
+  EXPECT_NE(unfilmed.status, 0);
+  EXPECT_THAT(unfilmed.output, HasSubstr("--video-episodes requires --out"));
+  const test::CliResult joined = test::run_cli("eval --model " + untrained_policy() + " --join inpaint");
+  EXPECT_NE(joined.status, 0);
+  EXPECT_THAT(joined.output, HasSubstr("--join requires --realtime"));
   test::expect_one_line_error(test::run_cli("eval --expert --episodes 0"), "--episodes must be at least 1, got 0");
   test::expect_one_line_error(test::run_cli("eval --model " + untrained_policy() + " --steps 4"),
                               "--steps 4 sets DDIM's denoising steps");

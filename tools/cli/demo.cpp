@@ -1,7 +1,9 @@
-// `remapdp demo`: the main job on the bundled default. Three RGB-D cameras film the tabletop mesh
-// scene over several control steps; each step is reprojected, encoded and sampled by a policy of
-// the published size, with per-stage latency, and the views and trajectory are written as pictures.
-// Without --model the policy is a seeded, UNTRAINED model: its actions are meaningless motion.
+// `remapdp demo`: the main job on the bundled default. The bundled trained tabletop policy runs a
+// few seeded evaluation episodes in closed loop, in the fast mode this machine supports; it prints
+// their outcomes, the success rate and the latency, and films every episode.
+// With --published-size, three RGB-D cameras film the tabletop mesh scene over a few control steps
+// instead, each reprojected, encoded and sampled by a policy of the published size (by default a
+// seeded, UNTRAINED one: its actions are meaningless motion), for the latency at that size.
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -13,6 +15,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "bundled_data.hpp"
+#include "closed_loop_eval.hpp"
 #include "commands.hpp"
 #include "progress.hpp"
 #include "remapdp/diffusion/noise.hpp"
@@ -31,9 +34,27 @@ namespace {
 
 struct DemoOptions {
   std::string out = "out/demo", model, data;
+  bool published_size = false;
+  int episodes = 5;
   int control_steps = 3;
   SamplingOptions run;
+  bool sampler_given = false, weights_given = false;
 };
+
+// The closed-loop demo: eval's episodes, every one filmed, in the fast mode unless told otherwise.
+void run_closed_loop_demo(const DemoOptions& o) {
+  EvalOptions eval;
+  eval.command = "demo";
+  eval.model = o.model;
+  eval.out = o.out;
+  eval.episodes = o.episodes;
+  eval.video_episodes.clear();
+  for (int k = 0; k < o.episodes; ++k) eval.video_episodes.push_back(k);
+  eval.run = o.run;
+  if (!o.sampler_given) eval.run.sampler = "ddim";
+  if (!o.weights_given) eval.run.weights = fast_weight_format();
+  run_eval(eval);
+}
 
 std::string demo_model(const DemoOptions& o, const std::string& data) {
   if (!o.model.empty()) return o.model;
@@ -46,7 +67,7 @@ std::string demo_model(const DemoOptions& o, const std::string& data) {
   return path;
 }
 
-void run_demo(const DemoOptions& o) {
+void run_published_size_demo(const DemoOptions& o) {
   require(o.control_steps >= 1, "--control-steps must be at least 1, got ", o.control_steps);
   o.run.check();
   const Progress progress("demo");
@@ -105,16 +126,33 @@ void run_demo(const DemoOptions& o) {
 
 void add_demo_command(CLI::App& app) {
   auto o = std::make_shared<DemoOptions>();
-  CLI::App* cmd = app.add_subcommand("demo", "The main job: a rendered tabletop scene through a published-size policy");
-  cmd->add_option("--out", o->out, "main output: the folder of pictures, actions.npy and the seeded model")
+  CLI::App* cmd = app.add_subcommand(
+      "demo",
+      "The main job: the bundled trained policy in closed loop, in the fast mode (--sampler ddim and --weights "
+      "bf16, or bf16-dot with AVX512-BF16, where not given), films each episode (docs/simulator.md)");
+  cmd->add_option("--out", o->out, "main output: the folder of videos and plots (with --published-size: of "
+                                   "pictures, actions.npy and the seeded model)")
       ->capture_default_str();
-  cmd->add_option("--control-steps", o->control_steps, "number of control steps, one camera frame each")
-      ->capture_default_str();
-  cmd->add_option("--model", o->model, "the policy (.rmap file; default: a seeded, untrained published-size model)")
+  cmd->add_option("--model", o->model,
+                  "the policy (.rmap file; default: the bundled trained one, with --published-size a seeded, "
+                  "untrained published-size model)")
       ->check(CLI::ExistingFile);
-  cmd->add_option("--data", o->data, "the bundled data folder (scene, model config)");
-  add_sampling_options(cmd, o->run);
-  cmd->callback([o] { run_demo(*o); });
+  CLI::Option* published_size = cmd->add_flag(
+      "--published-size", o->published_size,
+      "instead: a rendered tabletop scene through a policy of the published size, for its latency (f32, DDPM)");
+  cmd->add_option("--episodes", o->episodes, "number of episodes")->capture_default_str()->excludes(published_size);
+  cmd->add_option("--control-steps", o->control_steps, "number of control steps, one camera frame each")
+      ->capture_default_str()
+      ->needs(published_size);
+  cmd->add_option("--data", o->data, "the bundled data folder (scene, model config)")->needs(published_size);
+  const SamplingFlags flags = add_sampling_options(cmd, o->run);
+  flags.noise->needs(published_size);
+  flags.seed->needs(published_size);
+  cmd->callback([o, flags] {
+    o->sampler_given = flags.sampler->count() > 0;
+    o->weights_given = flags.weights->count() > 0;
+    o->published_size ? run_published_size_demo(*o) : run_closed_loop_demo(*o);
+  });
 }
 
 }  // namespace remapdp::cli

@@ -1,9 +1,7 @@
-// `remapdp eval`: a policy in closed loop on the tabletop task (docs/simulator.md). Seeded episodes
-// run with receding-horizon execution (or, with --realtime, beside simulated time through the
-// real-time controller; or by the scripted expert); it reports each episode's outcome, the success
-// rate with its 95% interval, the latency per stage and whether inference keeps up with the
-// control rate, and films chosen episodes.
+// `remapdp eval`: a policy in closed loop on the tabletop task (closed_loop_eval.hpp says what it
+// runs and reports).
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
@@ -17,6 +15,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "bundled_data.hpp"
+#include "closed_loop_eval.hpp"
 #include "commands.hpp"
 #include "episode_film.hpp"
 #include "latency_summary.hpp"
@@ -32,38 +31,32 @@
 namespace remapdp::cli {
 namespace {
 
-// Record-dataset's training sets start at seed 0 (its default): evaluations start far past them.
-constexpr std::uint64_t kFirstEvaluationSeed = 1000000;
 constexpr const char* kBundledPolicy = "sim/tabletop_policy.rmap";
 // --realtime asks for the next chunk when this many rows of the current one remain: as receding
 // horizon, a chunk's rows run out before the next one replaces it, with a period of slack.
 constexpr int kStartWhenRemaining = 2;
 
-struct EvalOptions {
-  std::string model, out;
-  int episodes = 50;
-  std::uint64_t seed = kFirstEvaluationSeed;
-  bool expert = false, realtime = false;
-  std::vector<int> video_episodes{0};
-  SamplingOptions run;
-  Report report;
-
-  const char* mode() const { return expert ? "expert" : realtime ? "realtime" : "receding_horizon"; }
-};
-
 using EpisodeRunner = std::function<sim::EpisodeOutcome(std::uint64_t seed)>;
 
 std::string policy_path(const EvalOptions& o) {
   if (!o.model.empty()) return o.model;
-  const std::string data = bundled_data_dir(kBundledPolicy, "eval", "; pass --model FILE (or --expert)");
+  const char* hint = o.command == "eval" ? "; pass --model FILE (or --expert)" : "; pass --model FILE";
+  const std::string data = bundled_data_dir(kBundledPolicy, o.command, hint);
   return data + "/" + kBundledPolicy;
 }
 
-// The facts of every mode: per episode its seed and outcome, and the success rate.
+// The facts of every mode: per episode its seed and outcome, the success rate, and how far the
+// executed target moves from one control period to the next (a jump where chunks join shows here).
 class Outcomes {
  public:
   void add(const sim::EpisodeOutcome& e) {
     rate_.add(e.success);
+    constexpr std::size_t n = sim::TabletopAction::kSize;
+    for (std::size_t i = n; i + n <= e.actions.size(); i += n) {
+      const double* a = e.actions.data() + i;
+      const double step = std::hypot(a[0] - a[-4], a[1] - a[-3], a[2] - a[-2]);
+      target_step_sum_ += step, target_step_max_ = std::max(target_step_max_, step), ++target_steps_;
+    }
     episodes_.push_back(
         {{"seed", e.seed}, {"success", e.success}, {"steps", e.steps}, {"cube_to_pad_m", e.cube_to_pad_m}});
   }
@@ -77,10 +70,15 @@ class Outcomes {
     report.object["success_rate"] = rate_.rate();
     report.object["interval95"] = interval;
     report.object["per_episode"] = episodes_;
+    const double mean = target_steps_ ? target_step_sum_ / double(target_steps_) : 0.0;
+    report.text("executed target, moved per control period: mean %.4f m, largest %.4f m\n", mean, target_step_max_);
+    report.object["target_step_m"] = {{"mean", mean}, {"max", target_step_max_}};
   }
 
  private:
   sim::SuccessRate rate_;
+  double target_step_sum_ = 0, target_step_max_ = 0;
+  std::size_t target_steps_ = 0;
   nlohmann::json episodes_ = nlohmann::json::array();
 };
 
@@ -151,7 +149,7 @@ void film_episode(const sim::EpisodeOutcome& e, const geometry::Rig& rig, const 
 
 void run_episodes(EvalOptions& o, const geometry::Rig& rig, const EpisodeRunner& run_episode) {
   if (!o.out.empty()) std::filesystem::create_directories(o.out);
-  const Progress progress("eval");
+  const Progress progress(o.command.c_str());
   Outcomes outcomes;
   nlohmann::json written = nlohmann::json::array();
   for (int k = 0; k < o.episodes; ++k) {
@@ -176,6 +174,13 @@ void run_episodes(EvalOptions& o, const geometry::Rig& rig, const EpisodeRunner&
   o.report.object["written"] = written;
 }
 
+// --join's names, as its IsMember check admits them.
+control::ChunkJoin chunk_join(const std::string& name) {
+  return name == "inpaint"    ? control::ChunkJoin::kInpaint
+         : name == "ensemble" ? control::ChunkJoin::kTemporalEnsemble
+                              : control::ChunkJoin::kReplace;
+}
+
 void check(const EvalOptions& o) {
   require(o.episodes >= 1, "--episodes must be at least 1, got ", o.episodes);
   for (int k : o.video_episodes) {
@@ -185,12 +190,14 @@ void check(const EvalOptions& o) {
   o.run.check();
 }
 
+}  // namespace
+
 void run_eval(EvalOptions& o) {
   check(o);
   Report& report = o.report;
   report.object = {{"mode", o.mode()}, {"first_seed", o.seed}, {"control_rate_hz", sim::TabletopLayout::kControlRateHz}};
   if (o.expert) {
-    report.text("eval: the scripted expert, %d episodes from seed %llu\n", o.episodes,
+    report.text("%s: the scripted expert, %d episodes from seed %llu\n", o.command.c_str(), o.episodes,
                 static_cast<unsigned long long>(o.seed));
     sim::ExpertRun expert;
     run_episodes(o, sim::tabletop_rig(), [&](std::uint64_t seed) { return expert.run(seed); });
@@ -203,14 +210,18 @@ void run_eval(EvalOptions& o) {
   report.object["weights"] = o.run.weights;
   report.object["threads"] = o.run.threads;
   report.object.update(o.run.sampler_json(policy));
-  report.text("eval: %s (%s weights, %s, %d threads), %d episodes from seed %llu, %s\n", model.c_str(),
-              o.run.weights.c_str(), o.run.sampler_name().c_str(), o.run.threads, o.episodes,
-              static_cast<unsigned long long>(o.seed),
-              o.realtime ? "beside simulated time (the real-time controller)" : "receding horizon");
+  const std::string loop = o.realtime
+                               ? "beside simulated time (the real-time controller, chunks joined by " + o.join + ")"
+                               : "receding horizon";
+  report.text("%s: %s (%s weights, %s, %d threads), %d episodes from seed %llu, %s\n", o.command.c_str(),
+              model.c_str(), o.run.weights.c_str(), o.run.sampler_name().c_str(), o.run.threads, o.episodes,
+              static_cast<unsigned long long>(o.seed), loop.c_str());
   if (o.realtime) {
     control::ControllerOptions options;
     options.sampler = o.run.sampling();
     options.start_when_remaining = kStartWhenRemaining;
+    options.join = chunk_join(o.join);
+    report.object["join"] = o.join;
     sim::ControllerRun run(policy, options);
     run_episodes(o, policy.rig(), [&](std::uint64_t seed) { return run.run(seed); });
     report_realtime(run, report);
@@ -221,8 +232,6 @@ void run_eval(EvalOptions& o) {
   }
   report.finish();
 }
-
-}  // namespace
 
 void add_eval_command(CLI::App& app) {
   auto o = std::make_shared<EvalOptions>();
@@ -236,13 +245,21 @@ void add_eval_command(CLI::App& app) {
   CLI::Option* realtime =
       cmd->add_flag("--realtime", o->realtime, "run the policy beside the loop through the real-time controller, "
                                                "in simulated time charged each inference's real duration");
-  const std::vector<CLI::Option*> sampler = add_sampler_options(cmd, o->run);
+  cmd->add_option("--join", o->join,
+                  "how --realtime joins overlapping chunks: replace (the newest alone), ensemble (temporal "
+                  "ensembling) or inpaint (the next chunk sampled to agree with the rows run meanwhile)")
+      ->check(CLI::IsMember({"replace", "ensemble", "inpaint"}))
+      ->capture_default_str()
+      ->needs(realtime);
+  const SamplingFlags sampler = add_sampler_options(cmd, o->run);
   CLI::Option* expert = cmd->add_flag("--expert", o->expert, "run the scripted expert instead of a policy");
   expert->excludes(model)->excludes(realtime);
-  for (CLI::Option* option : sampler) expert->excludes(option);
+  for (CLI::Option* option : sampler.how_the_policy_runs()) expert->excludes(option);
+  CLI::Option* out =
+      cmd->add_option("--out", o->out, "main output: the folder of videos and plots (none written without it)");
   cmd->add_option("--video-episodes", o->video_episodes,
-                  "episode indices (from 0) to film into --out as MP4 with a plot of their actions (default 0)");
-  cmd->add_option("--out", o->out, "main output: the folder of videos and plots (none written without it)");
+                  "episode indices (from 0) to film into --out as MP4 with a plot of their actions (default 0)")
+      ->needs(out);
   add_json_flag(cmd, o->report);
   cmd->callback([o] { run_eval(*o); });
 }

@@ -69,28 +69,41 @@ struct SamplingOptions {
   }
 };
 
-// --sampler, --steps, --threads, --weights: how the policy runs. Returns the four options.
-inline std::vector<CLI::Option*> add_sampler_options(CLI::App* cmd, SamplingOptions& o) {
-  return {cmd->add_option("--sampler", o.sampler,
-                          "ddpm: the checkpoint's trained scheduler and its steps (default); ddim: DDIM with --steps")
-              ->check(CLI::IsMember({"ddpm", "ddim"})),
-          cmd->add_option("--steps", o.steps, "denoising steps of --sampler ddim (default 10)")
-              ->check(CLI::Range(1, 1000)),
-          cmd->add_option("--threads", o.threads, "worker threads")->check(CLI::Range(1, 256)),
-          cmd->add_option("--weights", o.weights,
-                          "weight format the kernels run: f32 (published), bf16 (matrices stored bf16) or bf16-dot "
-                          "(also bf16 activations in every GEMM and conv; AVX512-BF16)")
-              ->check(CLI::IsMember({"f32", "bf16", "bf16-dot"}))};
+// The options that add_sampler_options adds (noise and seed: add_sampling_options only).
+struct SamplingFlags {
+  CLI::Option *sampler = nullptr, *steps = nullptr, *threads = nullptr, *weights = nullptr;
+  CLI::Option *noise = nullptr, *seed = nullptr;
+
+  std::vector<CLI::Option*> how_the_policy_runs() const { return {sampler, steps, threads, weights}; }
+};
+
+// --sampler, --steps, --threads, --weights: how the policy runs.
+inline SamplingFlags add_sampler_options(CLI::App* cmd, SamplingOptions& o) {
+  SamplingFlags flags;
+  flags.sampler =
+      cmd->add_option("--sampler", o.sampler,
+                      "ddpm: the checkpoint's trained scheduler and its steps (default); ddim: DDIM with --steps")
+          ->check(CLI::IsMember({"ddpm", "ddim"}));
+  flags.steps =
+      cmd->add_option("--steps", o.steps, "denoising steps of --sampler ddim (default 10)")->check(CLI::Range(1, 1000));
+  flags.threads = cmd->add_option("--threads", o.threads, "worker threads")->check(CLI::Range(1, 256));
+  flags.weights = cmd->add_option("--weights", o.weights,
+                                  "weight format the kernels run: f32 (published), bf16 (matrices stored bf16) or "
+                                  "bf16-dot (also bf16 activations in every GEMM and conv; AVX512-BF16)")
+                      ->check(CLI::IsMember({"f32", "bf16", "bf16-dot"}));
+  return flags;
 }
 
 // The sampler's options and its noise: --noise or --seed.
-inline void add_sampling_options(CLI::App* cmd, SamplingOptions& o) {
-  CLI::Option* noise = cmd->add_option("--noise", o.noise,
-                                       "recorded noise: float32 .npy of draws (draws, horizon, action_dim), in the "
-                                       "order of docs/published-semantics.md §3")
-                           ->check(CLI::ExistingFile);
-  cmd->add_option("--seed", o.seed, "random seed of the Gaussian noise (default 0; not with --noise)")->excludes(noise);
-  add_sampler_options(cmd, o);
+inline SamplingFlags add_sampling_options(CLI::App* cmd, SamplingOptions& o) {
+  SamplingFlags flags = add_sampler_options(cmd, o);
+  flags.noise = cmd->add_option("--noise", o.noise,
+                                "recorded noise: float32 .npy of draws (draws, horizon, action_dim), in the order of "
+                                "docs/published-semantics.md §3")
+                    ->check(CLI::ExistingFile);
+  flags.seed = cmd->add_option("--seed", o.seed, "random seed of the Gaussian noise (default 0; not with --noise)")
+                   ->excludes(flags.noise);
+  return flags;
 }
 
 }  // namespace remapdp::cli
