@@ -247,13 +247,13 @@ def published_times(policy, observation, obs, noise, repeats):
 def peak_rss_mb():
     """This process's peak resident set."""
     with open("/proc/self/status") as f:
-        return next(int(line.split()[1]) for line in f if line.startswith("VmHWM")) / 1024
+        return next(int(line.split()[1]) for line in f if line.startswith("VmHWM")) * 1024 / 1e6
 
 
 def cli_actions(cli, model, source, noise_path, cache, threads, weights, sampler):
-    """remapdp predict's executed chunk, its load time in ms and its peak RSS in MB (by /usr/bin/time:
-    a child's getrusage would count this process's memory); source: the frames' option and path
-    (--episode FILE or --views DIR)."""
+    """remapdp predict's executed chunk, its load time in ms and its memory: peak RSS in MB (by
+    /usr/bin/time: a child's getrusage would count this process's memory) and the MB of packed
+    weights it reports; source: the frames' option and path (--episode FILE or --views DIR)."""
     out = os.path.join(cache, f"action_{weights}_{sampler}_{source[0][2:]}.npy")
     rss_path = os.path.join(cache, "rss_kb")
     args = ["/usr/bin/time", "-f", "%M", "-o", rss_path, cli, "predict", "--model", model, *source, "--noise", noise_path, "--out", out,
@@ -261,8 +261,9 @@ def cli_actions(cli, model, source, noise_path, cache, threads, weights, sampler
     args += ["--sampler", "ddim", "--steps", "10"] if sampler == "ddim10" else ["--sampler", "ddpm"]
     log = subprocess.run(args, check=True, capture_output=True, text=True).stdout
     load_ms = float(log.split("load")[1].split("ms")[0])
+    weight_mb = float(log.split("peak resident, ")[1].split("MB")[0])
     with open(rss_path) as f:
-        return np.load(out), load_ms, int(f.read().split()[-1]) / 1024
+        return np.load(out), load_ms, (int(f.read().split()[-1]) * 1024 / 1e6, weight_mb)
 
 
 def save_views(cache, views):
@@ -402,16 +403,18 @@ def main():
               f"{fmt_ms(peer_ms)} | {ratio(peer_ms, ours)} | {fmt_ms(bound)} | {over} | {how} |")
     print("The published policy samples with DDPM only (DDPMScheduler, 100 steps): it has no DDIM-10 time. "
           "ONNX Runtime's DDPM-100 chunk is 100 x its step, its predict call its 1-frame encoder + that.")
-    print("| engine, process | load ms | first call ms | peak RSS MB |")
-    print("| --- | --- | --- | --- |")
+    print("| engine, process | load ms | first call ms | peak RSS MB | / packed weights |")
+    print("| --- | --- | --- | --- | --- |")
     for stage in ("encode", "unet_step"):
         figures = ort[stage]
         print(f"| ONNX Runtime, {stage} model alone | {figures['load_ms']:.0f} | {figures['cold_ms']:.1f} | "
-              f"{figures['max_rss_mb']:.0f} |")
-    print(f"| remapdp predict, f32 DDPM-100 (load + 1 call) | {load_f32:.0f} | | {rss_f32:.0f} |")
-    print(f"| remapdp predict, {fast} DDIM-10 (load + 1 call) | {load_fast:.0f} | | {rss_fast:.0f} |")
+              f"{figures['max_rss_mb']:.0f} | |")
+    for name, load_ms, (rss_mb, weight_mb) in (("f32 DDPM-100", load_f32, rss_f32),
+                                               (f"{fast} DDIM-10", load_fast, rss_fast)):
+        print(f"| remapdp predict, {name} (load + 1 call; {weight_mb:.0f} MB of packed weights) | {load_ms:.0f} | | "
+              f"{rss_mb:.0f} | {rss_mb / weight_mb:.2f}x |")
     print(f"| PyTorch: this script's process after the published timings (training workspace: model and EMA "
-          f"model) | | | {torch_rss:.0f} |")
+          f"model) | | | {torch_rss:.0f} | |")
     gap = lambda a, b: np.abs(a - b).max()  # noqa: E731
     print(f"actions (executed chunk, frames {len(frames) - 2},{len(frames) - 1}, same noise): max |remapdp f32 "
           f"DDPM-100 - published predict_action| = {gap(f32_ddpm, torch_action):.2e} from the camera frames (the "

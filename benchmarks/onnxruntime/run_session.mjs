@@ -46,7 +46,7 @@ function writeNpy(path, tensor) {
 // VmHWM, not process.resourceUsage().maxRSS: Linux's maxRSS keeps the spawning process's peak across exec.
 function peakRssMb() {
   const status = readFileSync("/proc/self/status", "latin1");
-  return Number(status.match(/^VmHWM:\s*(\d+) kB/m)[1]) / 1024;
+  return (Number(status.match(/^VmHWM:\s*(\d+) kB/m)[1]) * 1024) / 1e6;
 }
 
 async function timedMs(fn) {

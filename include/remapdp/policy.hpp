@@ -109,6 +109,9 @@ class Policy {
   int action_dim() const;
   std::size_t state_dim() const;
   std::size_t feature_dim() const;
+  // Bytes of packed weights the policy holds (shared copies once): what a predict call streams, and
+  // about what it keeps resident, the file's pages being given back as each tensor is packed.
+  std::size_t weight_bytes() const;
   const geometry::Rig& rig() const;
   const io::ModelConfig& config() const;        // the parsed model configuration
   const nlohmann::json& model_config() const;   // the same, as the file holds it

@@ -65,6 +65,7 @@ class PolicyEngine {
   int action_dim() const { return config_.action_dim; }
   std::size_t state_dim() const { return state_dim_; }
   std::size_t feature_dim() const { return encoder_.feature_dim(); }
+  std::size_t weight_bytes() const { return encoder_.weight_bytes() + unet_.weight_bytes(); }
   const geometry::Rig& rig() const { return builder_.rig(); }
   const io::ModelConfig& config() const { return config_; }
   const nlohmann::json& model_config() const { return weights_.model_config(); }
@@ -396,6 +397,7 @@ REMAPDP_POLICY_INLINE int Policy::n_action_steps() const { return engine_->n_act
 REMAPDP_POLICY_INLINE int Policy::action_dim() const { return engine_->action_dim(); }
 REMAPDP_POLICY_INLINE std::size_t Policy::state_dim() const { return engine_->state_dim(); }
 REMAPDP_POLICY_INLINE std::size_t Policy::feature_dim() const { return engine_->feature_dim(); }
+REMAPDP_POLICY_INLINE std::size_t Policy::weight_bytes() const { return engine_->weight_bytes(); }
 REMAPDP_POLICY_INLINE const geometry::Rig& Policy::rig() const { return engine_->rig(); }
 REMAPDP_POLICY_INLINE const io::ModelConfig& Policy::config() const { return engine_->config(); }
 REMAPDP_POLICY_INLINE const nlohmann::json& Policy::model_config() const { return engine_->model_config(); }

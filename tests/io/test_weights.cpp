@@ -128,6 +128,59 @@ TEST(WeightsWriter, StoresIdenticalTensorsOnce) {
   EXPECT_NO_THROW(w.verify_checksums());
 }
 
+TEST(Weights, SameStorageComparesTwoPrefixesSuffixForSuffix) {
+  const std::vector<float> v(64, 1.0f);
+  std::vector<float> other = v;
+  other[0] = 2.0f;
+  WeightsWriter writer;
+  for (const char* prefix : {"copy_a", "copy_b", "copy_bb"}) {
+    writer.add(std::string(prefix) + ".weight", DType::kF32, {8, 8}, v.data());
+    writer.add(std::string(prefix) + ".bias", DType::kF32, {64}, v.data());
+  }
+  writer.add("copy_bb.extra", DType::kF32, {64}, v.data());
+  writer.add("changed.weight", DType::kF32, {8, 8}, v.data());
+  writer.add("changed.bias", DType::kF32, {64}, other.data());
+  writer.add("reshaped.weight", DType::kF32, {64}, v.data());
+  writer.add("reshaped.bias", DType::kF32, {64}, v.data());
+  const std::string path = scratch("same_storage");
+  writer.write(path);
+  const Weights w = Weights::open(path);
+  EXPECT_TRUE(w.same_storage("copy_a", "copy_b"));
+  EXPECT_FALSE(w.same_storage("copy_b", "copy_bb")) << "copy_bb has a tensor more";
+  EXPECT_FALSE(w.same_storage("copy_a", "changed")) << "another bias";
+  EXPECT_FALSE(w.same_storage("copy_a", "reshaped")) << "same bytes, another shape";
+  EXPECT_FALSE(w.same_storage("absent", "missing")) << "no tensors are no network";
+}
+
+double sum_of(const TensorView& t) {
+  double sum = 0;
+  for (std::size_t i = 0; i < t.numel(); ++i) sum += t.f32()[i];
+  return sum;
+}
+
+TEST(Weights, AReleasedTensorLeavesResidentMemoryAndReadsTheSame) {
+  constexpr std::int64_t kCount = std::int64_t(8) << 20;  // 32 MiB
+  std::vector<float> v(static_cast<std::size_t>(kCount));
+  for (std::size_t i = 0; i < v.size(); ++i) v[i] = float(i % 1000);
+  WeightsWriter writer;
+  writer.add("big", DType::kF32, {kCount}, v.data());
+  const std::string path = scratch("release");
+  writer.write(path);
+  v = {};
+  for (const Weights::Load load : {Weights::Load::kMap, Weights::Load::kRead}) {
+    const Weights w = Weights::open(path, load);
+    const TensorView& big = w.tensor("big");
+    const double sum = sum_of(big);
+    const long touched = remapdp::test::resident_file_kib();
+    w.release(big);
+    const long released = remapdp::test::resident_file_kib();
+    EXPECT_EQ(sum_of(big), sum) << "the bytes read back after release (read-in bytes must be kept)";
+    if (load == Weights::Load::kMap) {
+      EXPECT_LT(released, touched - 24 * 1024) << "RssFile " << touched << " KiB before, " << released << " after";
+    }
+  }
+}
+
 TEST(WeightsOpen, RefusesAMissingFile) {
   EXPECT_THAT([] { Weights::open(scratch("does_not_exist")); },
               ::testing::ThrowsMessage<Error>(HasSubstr("cannot open .rmap file")));

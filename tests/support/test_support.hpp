@@ -1,5 +1,5 @@
-// Shared by the test suites: paths handed in by CTest, whole-file bytes, running the CLI, comparing arrays,
-// the ISAs this machine runs.
+// Shared by the test suites: paths handed in by CTest, whole-file bytes, resident memory, running the
+// CLI, comparing arrays, the ISAs this machine runs.
 #pragma once
 
 #include <sys/wait.h>
@@ -38,6 +38,15 @@ inline void write_bytes(const std::string& path, const std::string& bytes) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
   if (!out) throw Error(path + ": cannot write");
+}
+
+// This process's resident pages of mapped files (RssFile), in KiB.
+inline long resident_file_kib() {
+  std::ifstream status("/proc/self/status");
+  for (std::string line; std::getline(status, line);) {
+    if (line.rfind("RssFile:", 0) == 0) return std::stol(line.substr(8));
+  }
+  throw Error("/proc/self/status has no RssFile line");
 }
 
 struct CliResult {

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -92,6 +93,16 @@ nlohmann::json rows_json(const std::vector<float>& values, int rows, int columns
   return out;
 }
 
+// The most memory this program has held resident so far: VmHWM, not getrusage's maxrss, which
+// Linux keeps across exec and so may report the launching process's peak.
+double peak_resident_mb() {
+  std::ifstream status("/proc/self/status");
+  for (std::string line; std::getline(status, line);) {
+    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) * 1024.0 / 1e6;  // in KiB
+  }
+  throw Error("/proc/self/status has no VmHWM line");
+}
+
 void run_predict(PredictOptions& o) {
   require(o.episode.empty() != o.views.empty(), "predict: give --episode or --views");
   o.run.check();
@@ -121,6 +132,10 @@ void run_predict(PredictOptions& o) {
   const ActionChunk& chunk = policy.predict(*noise, o.run.sampling());
   report.text("sample     %8.1f ms  (%s)\n", policy.timings().sample_ms, o.run.sampler_name().c_str());
   report.object.update(o.run.sampler_json(policy));
+  const double weight_mb = double(policy.weight_bytes()) / 1e6, peak_mb = peak_resident_mb();
+  report.text("memory     %8.1f MB peak resident, %.1f MB of packed weights (%.2fx)\n", peak_mb, weight_mb,
+              peak_mb / weight_mb);
+  report.object["memory"] = {{"peak_resident_mb", peak_mb}, {"weight_mb", weight_mb}};
   report.object.update({{"sample_ms", policy.timings().sample_ms},
                         {"executed_shape", {chunk.n_action_steps, chunk.action_dim}},
                         {"horizon_shape", {chunk.horizon, chunk.action_dim}},

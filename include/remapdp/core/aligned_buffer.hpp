@@ -16,6 +16,7 @@ namespace remapdp {
 
 inline constexpr std::size_t kCacheLine = 64;
 inline constexpr std::size_t kHugePage = std::size_t(2) << 20;  // x86-64 transparent huge page
+inline constexpr std::size_t kSmallPage = std::size_t(4) << 10;
 
 template <typename T>
 class AlignedBuffer {
@@ -32,17 +33,21 @@ class AlignedBuffer {
   // resize), and no page is faulted in until it is written, so reserving for a bound is cheap.
   void reserve(std::size_t count) {
     if (count <= capacity_) return;
-    // Buffers of half a huge page or more (packed weights) take whole huge pages and ask for them:
-    // first-touch faults of 4 KiB pages dominate loading a published model otherwise, and a
-    // streamed gigabyte then crosses 500 page boundaries instead of 250 000, which lifts one
-    // core's read rate (docs/design/conv1d-weight-streaming.md, "Packed layout").
+    // Buffers of half a huge page or more (packed weights) start on a huge page and ask for huge
+    // pages: first-touch faults of 4 KiB pages dominate loading a published model otherwise, and
+    // a streamed gigabyte then crosses 500 page boundaries instead of 250 000, which lifts one
+    // core's read rate (docs/design/conv1d-weight-streaming.md, "Packed layout"). They end on a
+    // small page, not a huge one: the kernel backs the last partial huge page with small pages,
+    // so no buffer holds up to 2 MiB it does not use.
     const std::size_t wanted = count * sizeof(T);
-    const std::size_t alignment = wanted >= kHugePage / 2 ? kHugePage : kCacheLine;
-    const std::size_t bytes = (wanted + alignment - 1) / alignment * alignment;
+    const bool huge = wanted >= kHugePage / 2;
+    const std::size_t alignment = huge ? kHugePage : kCacheLine;
+    const std::size_t granule = huge ? kSmallPage : kCacheLine;
+    const std::size_t bytes = (wanted + granule - 1) / granule * granule;
     void* memory = nullptr;
     if (::posix_memalign(&memory, alignment, bytes) != 0) throw std::bad_alloc();
 #ifdef MADV_HUGEPAGE
-    if (alignment == kHugePage) ::madvise(memory, bytes, MADV_HUGEPAGE);
+    if (huge) ::madvise(memory, bytes, MADV_HUGEPAGE);
 #endif
     data_.reset(static_cast<T*>(memory));
     capacity_ = count;

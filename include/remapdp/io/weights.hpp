@@ -18,6 +18,7 @@
 #include <memory>
 #include <numeric>
 #include <string>
+#include <tuple>
 #include <unordered_map>
 #include <utility>
 #include <vector>
@@ -171,6 +172,17 @@ class FileBytes {
   std::size_t size() const { return size_; }
   bool mapped() const { return file_mapped_; }
 
+  // Gives the resident pages wholly inside [bytes, bytes + n) back to the kernel. The bytes stay
+  // readable: a mapped file's pages are read again from the file when touched. Read-in contents
+  // have no such source and are kept.
+  void release(const std::byte* bytes, std::size_t n) const {
+    if (!file_mapped_ || n == 0) return;
+    const auto page = static_cast<std::uintptr_t>(::sysconf(_SC_PAGESIZE));
+    const auto begin = (reinterpret_cast<std::uintptr_t>(bytes) + page - 1) / page * page;
+    const auto end = (reinterpret_cast<std::uintptr_t>(bytes) + n) / page * page;
+    if (end > begin) ::madvise(reinterpret_cast<void*>(begin), end - begin, MADV_DONTNEED);
+  }
+
  private:
   // Page-aligned anonymous memory; huge pages where the kernel offers them cut first-touch faults 512x.
   void read_all(int fd, const std::string& path) {
@@ -277,6 +289,26 @@ class Weights {
     return t;
   }
   const std::vector<TensorView>& tensors() const { return tensors_; }
+
+  // Once a tensor is packed elsewhere its file pages need not stay resident (see FileBytes::release);
+  // the view stays valid.
+  void release(const TensorView& t) const { file_->release(t.data, t.bytes); }
+
+  // Whether the tensors named `a`.* and `b`.* are the same stored tensors, suffix for suffix (the
+  // frozen copies of one network that the writer stored once).
+  bool same_storage(const std::string& a, const std::string& b) const {
+    const auto storage = [&](const std::string& prefix) {
+      std::vector<std::tuple<std::string, std::uint64_t, DType, std::vector<std::int64_t>>> suffixes;
+      for (const TensorView& t : tensors_) {
+        if (t.name.compare(0, prefix.size() + 1, prefix + ".") == 0)
+          suffixes.emplace_back(t.name.substr(prefix.size()), t.offset, t.dtype, t.shape);
+      }
+      std::sort(suffixes.begin(), suffixes.end());
+      return suffixes;
+    };
+    const auto first = storage(a);
+    return !first.empty() && first == storage(b);
+  }
 
   // Reads every stored byte once (shared tensors once); throws naming the first bad tensor.
   void verify_checksums() const {

@@ -73,6 +73,8 @@ class Linear {
   std::size_t in_features() const { return weight_.k(); }
   std::size_t out_features() const { return weight_.n(); }
   const PackedMatrix& weight() const { return weight_; }
+  // Packed weight bytes, what a forward streams.
+  std::size_t weight_bytes() const { return weight_.bytes(); }
 
   void forward(ConstMatrixRef x, MatrixRef y, const Context& ctx) const {
     gemm(x, weight_, bias_.empty() ? nullptr : bias_.data(), y, ctx.pool, false, ctx.bf16_activations);
@@ -306,6 +308,7 @@ class PatchEmbedding {
   }
   std::size_t patch() const { return patch_; }
   std::size_t out_features() const { return proj_.out_features(); }
+  std::size_t weight_bytes() const { return proj_.weight_bytes(); }
   std::size_t patches(std::size_t height, std::size_t width) const { return (height / patch_) * (width / patch_); }
 
   // columns: scratch of at least patches(height, width) x C p^2 floats.

@@ -65,6 +65,12 @@ class Fusion {
 
   const FusionShape& shape() const { return shape_; }
   std::size_t width() const { return shape_.block.width; }
+  // Packed matrix bytes, what a forward streams.
+  std::size_t weight_bytes() const {
+    std::size_t bytes = rgb_proj_.weight_bytes() + pmp_proj_.weight_bytes();
+    for (const PostNormBlock& b : blocks_) bytes += b.weight_bytes();
+    return bytes;
+  }
 
   // feature (width() values) from one view's rgb tokens and pointmap tokens.
   void forward(ConstMatrixRef rgb, ConstMatrixRef pmp, float* feature, FusionWorkspace& ws, const Context& ctx) const {

@@ -75,14 +75,14 @@ class ObservationEncoder {
     for (const std::string& key : rgb_keys_) {
       chains_.emplace_back(Normalizer::of(config.normalizer(key)), buffer3(w, io::EncoderNames::rgb_mean(key)),
                            buffer3(w, io::EncoderNames::rgb_std(key)));
-      dino_.push_back(load_dinov2(w, key, config));
+      dino_.push_back(dinov2_of(weights, w, key, config));
     }
     for (const std::string& key : pointmap_keys_) {
       pointmap_normalizers_.push_back(Normalizer::of(config.normalizer(key)));
       pointmap_vit_.push_back(load_pointmap_vit(w, key, config));
     }
     for (const std::string& key : lowdim_keys_) lowdim_normalizers_.push_back(Normalizer::of(config.normalizer(key)));
-    const VitShape& rgb = dino_[0].shape();
+    const VitShape& rgb = dino_[0]->shape();
     const VitShape& pmp = pointmap_vit_[0].shape();
     fusion_ = Fusion(w, Fusion::shape_of(config.fusion, rgb.patches(), rgb.width, pmp.patches(), pmp.width));
     pixels_ = rgb.image_height * rgb.image_width;
@@ -98,6 +98,15 @@ class ObservationEncoder {
   const std::vector<std::string>& pointmap_keys() const { return pointmap_keys_; }
   const std::vector<std::string>& lowdim_keys() const { return lowdim_keys_; }
   std::size_t views() const { return rgb_keys_.size(); }
+  // Packed matrix bytes held, each shared DINOv2 once: what encoding a frame streams.
+  std::size_t weight_bytes() const {
+    std::size_t bytes = fusion_.weight_bytes();
+    for (auto it = dino_.begin(); it != dino_.end(); ++it) {
+      if (std::find(dino_.begin(), it, *it) == it) bytes += (*it)->weight_bytes();
+    }
+    for (const PointMapViT& vit : pointmap_vit_) bytes += vit.weight_bytes();
+    return bytes;
+  }
   std::size_t image_pixels() const { return pixels_; }
   std::size_t feature_dim() const {
     std::size_t d = views() * fusion_.width();
@@ -195,11 +204,11 @@ class ObservationEncoder {
     for (std::size_t s = first; s < end; ++s) {
       if (s == 0) {
         chains_[i].apply(frame.rgb[i], pixels_, decisions[i], lane.image.data());
-        dino_[i].embed(lane.image.data(), lane.dino, ctx);
+        dino_[i]->embed(lane.image.data(), lane.dino, ctx);
       } else if (s <= depth) {
-        dino_[i].run_blocks(s - 1, s, lane.dino, ctx);
+        dino_[i]->run_blocks(s - 1, s, lane.dino, ctx);
       } else {
-        dino_[i].finish(lane.rgb_tokens.matrix(), lane.dino, ctx);
+        dino_[i]->finish(lane.rgb_tokens.matrix(), lane.dino, ctx);
         pointmap_normalizers_[i].apply_planes(frame.pointmaps[i], pixels_, lane.image.data());
         pointmap_vit_[i].forward(lane.image.data(), lane.pointmap_tokens.matrix(), lane.pointmap, ctx);
         fusion_.forward(lane.rgb_tokens.matrix(), lane.pointmap_tokens.matrix(), feature + i * fusion_.width(),
@@ -254,6 +263,17 @@ class ObservationEncoder {
     return state == kReady;
   }
 
+  // DINOv2 of rgb key `key`: an earlier key's where the file stores the two as one (the frozen
+  // copies of the published policy), so that one packed copy serves every view.
+  std::shared_ptr<const DinoV2> dinov2_of(const io::Weights& weights, const WeightLoader& w, const std::string& key,
+                                          const io::ModelConfig& config) const {
+    const std::string model = io::VitNames::dinov2(key).model;
+    for (std::size_t j = 0; j < dino_.size(); ++j) {
+      if (weights.same_storage(io::VitNames::dinov2(rgb_keys_[j]).model, model)) return dino_[j];
+    }
+    return std::make_shared<const DinoV2>(load_dinov2(w, key, config));
+  }
+
   static std::vector<std::string> sorted(std::vector<std::string> keys) {
     std::sort(keys.begin(), keys.end());
     return keys;
@@ -274,7 +294,7 @@ class ObservationEncoder {
   std::vector<std::string> lowdim_keys_;
   std::vector<std::size_t> lowdim_dims_;
   std::vector<RgbChain> chains_;
-  std::vector<DinoV2> dino_;
+  std::vector<std::shared_ptr<const DinoV2>> dino_;  // per rgb key; frozen copies stored once share one
   std::vector<Normalizer> pointmap_normalizers_;
   std::vector<PointMapViT> pointmap_vit_;
   std::vector<Normalizer> lowdim_normalizers_;

@@ -88,6 +88,10 @@ class PreNormBlock {
         ls2_(w.values(names.ls2_gamma(), {std::int64_t(s.width)})),
         heads_(s.heads) {}
 
+  std::size_t weight_bytes() const {
+    return qkv_.weight_bytes() + proj_.weight_bytes() + fc1_.weight_bytes() + fc2_.weight_bytes();
+  }
+
   void forward(MatrixRef x, TransformerWorkspace& ws, const Context& ctx) const {
     const std::size_t t = x.rows;
     MatrixRef h = detail::rows_of(ws.h, t);
@@ -124,6 +128,10 @@ class PostNormBlock {
         norm1_(w.layer_norm(names.norm1(), s.width, eps)),
         norm2_(w.layer_norm(names.norm2(), s.width, eps)),
         heads_(s.heads) {}
+
+  std::size_t weight_bytes() const {
+    return in_proj_.weight_bytes() + out_proj_.weight_bytes() + linear1_.weight_bytes() + linear2_.weight_bytes();
+  }
 
   void forward(MatrixRef x, TransformerWorkspace& ws, const Context& ctx) const {
     const std::size_t t = x.rows;

@@ -106,6 +106,13 @@ class ConditionalUnet1D {
     return bytes;
   }
 
+  // Packed weight bytes held: a step's and FiLM's global part, which each chunk streams once.
+  std::size_t weight_bytes() const {
+    std::size_t bytes = weight_bytes_per_step();
+    for_each_block([&](const ResidualBlock& b) { bytes += b.film_global.weight_bytes(); });
+    return bytes;
+  }
+
   // FiLM's global part for the following predict_noise() calls; `cond` holds global_cond_dim floats.
   void set_global_condition(const float* cond) {
     std::copy(cond, cond + config_.global_cond_dim, mish_cond_.begin());

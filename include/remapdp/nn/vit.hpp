@@ -71,6 +71,12 @@ class VisionTransformer {
   }
 
   const VitShape& shape() const { return shape_; }
+  // Packed matrix bytes (the patch embedding's and the blocks'), what a forward streams.
+  std::size_t weight_bytes() const {
+    std::size_t bytes = patch_embed_.weight_bytes();
+    for (const Block& b : blocks_) bytes += b.weight_bytes();
+    return bytes;
+  }
 
   // image: (3, H, W) float32 as the model sees it; tokens: patches x width.
   void forward(const float* image, MatrixRef tokens, VitWorkspace& ws, const Context& ctx) const {

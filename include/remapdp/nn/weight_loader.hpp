@@ -16,27 +16,42 @@ class WeightLoader {
   WeightLoader(const io::Weights& weights, PackingOptions packing) : weights_(weights), packing_(packing) {}
   const PackingOptions& packing() const { return packing_; }
 
-  // The values of `name`, which must have exactly `shape`, widened to float32.
+  // The values of `name`, which must have exactly `shape`, widened to float32. Every tensor is
+  // read through here or floats() to be packed, so its file pages are released once read: the
+  // packed copy is what stays resident.
   std::vector<float> values(const std::string& name, const std::vector<std::int64_t>& shape) const {
-    return weights_.tensor(name, shape).to_f32();
+    const io::TensorView& t = weights_.tensor(name, shape);
+    std::vector<float> v = t.to_f32();
+    weights_.release(t);
+    return v;
   }
 
-  // A tensor as float32: `data` points into the mapped file when stored f32, else into `widened`.
-  struct Floats {
+  // A tensor as float32: `data` points into the mapped file when stored f32, else into `widened`;
+  // the file pages are released when it goes.
+  class Floats {
+   public:
+    Floats(const io::Weights& weights, const io::TensorView& t) : weights_(weights), tensor_(t) {
+      if (t.dtype == io::DType::kF32) {
+        data = t.f32();
+      } else {
+        widened = t.to_f32();
+        data = widened.data();
+      }
+    }
+    Floats(const Floats&) = delete;
+    Floats& operator=(const Floats&) = delete;
+    ~Floats() { weights_.release(tensor_); }
+
     std::vector<float> widened;
     const float* data = nullptr;
+
+   private:
+    const io::Weights& weights_;
+    const io::TensorView& tensor_;
   };
   // values(), without copying an f32 tensor: the packers of large convolutions read it in place.
   Floats floats(const std::string& name, const std::vector<std::int64_t>& shape) const {
-    const io::TensorView& t = weights_.tensor(name, shape);
-    Floats f;
-    if (t.dtype == io::DType::kF32) {
-      f.data = t.f32();
-    } else {
-      f.widened = t.to_f32();
-      f.data = f.widened.data();
-    }
-    return f;
+    return Floats(weights_, weights_.tensor(name, shape));
   }
 
   // nn.Linear `module`.weight [out, in] and `module`.bias [out].
