@@ -53,9 +53,12 @@ class Outcomes {
     rate_.add(e.success);
     constexpr std::size_t n = sim::TabletopAction::kSize;
     for (std::size_t i = n; i + n <= e.actions.size(); i += n) {
-      const double* a = e.actions.data() + i;
-      const double step = std::hypot(a[0] - a[-4], a[1] - a[-3], a[2] - a[-2]);
-      target_step_sum_ += step, target_step_max_ = std::max(target_step_max_, step), ++target_steps_;
+      const double* now = e.actions.data() + i;
+      const double* before = now - n;
+      const double step = std::hypot(now[0] - before[0], now[1] - before[1], now[2] - before[2]);
+      target_step_sum_ += step;
+      target_step_max_ = std::max(target_step_max_, step);
+      ++target_steps_;
     }
     episodes_.push_back(
         {{"seed", e.seed}, {"success", e.success}, {"steps", e.steps}, {"cube_to_pad_m", e.cube_to_pad_m}});
