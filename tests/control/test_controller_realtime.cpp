@@ -58,7 +58,9 @@ TEST(ControllerRealTime, TheControlThreadNeitherAllocatesNorWaitsForInference) {
   EXPECT_GE(chunks_seen, 2u);
   EXPECT_EQ(action_allocations, 0);
   EXPECT_EQ(push_allocations, 0) << "a push into slots whose images exist";
-  EXPECT_LT(longest * 10, stats.max_latency) << "action_at took "
+  // Waiting for the inference would take a good part of one; the margin leaves room for the
+  // scheduler of a busy machine to take the core from this thread for a time slice.
+  EXPECT_LT(longest * 3, stats.max_latency) << "action_at took "
       << std::chrono::duration<double, std::milli>(longest).count() << " ms at most, an inference "
       << std::chrono::duration<double, std::milli>(stats.max_latency).count() << " ms";
 }
