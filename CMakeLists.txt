@@ -30,6 +30,10 @@ target_include_directories(remapdp INTERFACE
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_features(remapdp INTERFACE cxx_std_17)
+# Eigen aligns its fixed-size types to the widest vectors a file is compiled for (16 bytes for
+# SSE, 32 for AVX, 64 for AVX-512), so a struct holding a pose changes layout with -march. One
+# bound for every includer lets files built with different flags share the SDK's types.
+target_compile_definitions(remapdp INTERFACE EIGEN_MAX_ALIGN_BYTES=16)
 target_link_libraries(remapdp INTERFACE ${REMAPDP_DEPENDENCY_TARGETS})
 
 # The SDK with geometry/scene.hpp's assimp (the mesh scenes of the demo, tools and tests).

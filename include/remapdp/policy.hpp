@@ -35,6 +35,13 @@
 #include "remapdp/geometry/rig.hpp"
 #include "remapdp/nn/weight_format.hpp"
 
+#ifdef REMAPDP_SEPARATE_IMPLEMENTATION
+// Frames and rigs cross from this file into the implementation's: both must lay them out alike,
+// and Eigen's alignment, which follows -march unless bounded, decides that layout.
+static_assert(EIGEN_MAX_STATIC_ALIGN_BYTES == 16,
+              "compile every file that includes remapdp with -DEIGEN_MAX_ALIGN_BYTES=16 (remapdp::remapdp does)");
+#endif
+
 namespace remapdp {
 
 namespace geometry {
