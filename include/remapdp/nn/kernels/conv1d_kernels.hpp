@@ -59,29 +59,26 @@ constexpr ByChunkAndBlocks<typename Family::Kernel> by_chunk_and_blocks() {
   return by_chunk_and_blocks<Family>(std::make_index_sequence<kPowersOfTwo>());
 }
 
-// The kernels of each ISA, as Families. NB * chunk <= 16 accumulators; AVX2 keeps to 8.
-template <typename Taps, typename W>
-struct ScalarKernels {
+// The kernels of each ISA, as Families, with NB * chunk <= 16 accumulators (AVX2 keeps to 8).
+// PlainKernels: f32 or bf16 weights (W), float32 arithmetic.
+template <Isa kIsa, typename Taps, typename W>
+struct PlainKernels {
   using Kernel = Microkernel;
-  static constexpr bool runs(int chunk, int nb) { return nb * chunk <= 16; }
+  static constexpr bool runs(int chunk, int nb) { return nb * chunk <= (kIsa == Isa::kAvx2 ? 8 : 16); }
   template <int Chunk, int NB>
-  static constexpr Kernel kernel() { return &microkernel_scalar<Taps, Chunk, NB, W>; }
+  static constexpr Kernel kernel() {
+    if constexpr (kIsa == Isa::kScalar) {
+      return &microkernel_scalar<Taps, Chunk, NB, W>;
+#if defined(REMAPDP_X86)
+    } else if constexpr (kIsa == Isa::kAvx2) {
+      return &microkernel_avx2<Taps, Chunk, NB, W>;
+    } else {
+      return &microkernel_avx512<Taps, Chunk, NB, W>;
+#endif
+    }
+  }
 };
 #if defined(REMAPDP_X86)
-template <typename Taps, typename W>
-struct Avx2Kernels {
-  using Kernel = Microkernel;
-  static constexpr bool runs(int chunk, int nb) { return nb * chunk <= 8; }
-  template <int Chunk, int NB>
-  static constexpr Kernel kernel() { return &microkernel_avx2<Taps, Chunk, NB, W>; }
-};
-template <typename Taps, typename W>
-struct Avx512Kernels {
-  using Kernel = Microkernel;
-  static constexpr bool runs(int chunk, int nb) { return nb * chunk <= 16; }
-  template <int Chunk, int NB>
-  static constexpr Kernel kernel() { return &microkernel_avx512<Taps, Chunk, NB, W>; }
-};
 template <typename Taps>
 struct Avx512DotKernels {
   using Kernel = DotMicrokernel;
@@ -125,16 +122,16 @@ struct Conv1dKernels {
 
 template <typename Taps>
 const Conv1dKernels& conv1d_kernels(Isa isa) {
-  static const Conv1dKernels scalar{16, 1, by_chunk_and_blocks<ScalarKernels<Taps, float>>(),
-                                    by_chunk_and_blocks<ScalarKernels<Taps, std::uint16_t>>(), {}, {}};
+  static const Conv1dKernels scalar{16, 1, by_chunk_and_blocks<PlainKernels<Isa::kScalar, Taps, float>>(),
+                                    by_chunk_and_blocks<PlainKernels<Isa::kScalar, Taps, std::uint16_t>>(), {}, {}};
 #if defined(REMAPDP_X86)
-  static const Conv1dKernels avx2{8, 4, by_chunk_and_blocks<Avx2Kernels<Taps, float>>(),
-                                  by_chunk_and_blocks<Avx2Kernels<Taps, std::uint16_t>>(), {}, {}};
+  static const Conv1dKernels avx2{8, 4, by_chunk_and_blocks<PlainKernels<Isa::kAvx2, Taps, float>>(),
+                                  by_chunk_and_blocks<PlainKernels<Isa::kAvx2, Taps, std::uint16_t>>(), {}, {}};
   static const Conv1dKernels avx512{
       16,
       16,
-      by_chunk_and_blocks<Avx512Kernels<Taps, float>>(),
-      by_chunk_and_blocks<Avx512Kernels<Taps, std::uint16_t>>(),
+      by_chunk_and_blocks<PlainKernels<Isa::kAvx512, Taps, float>>(),
+      by_chunk_and_blocks<PlainKernels<Isa::kAvx512, Taps, std::uint16_t>>(),
       runs_avx512_bf16(Isa::kAvx512) ? by_chunk_and_blocks<Avx512DotKernels<Taps>>()
                                      : ByChunkAndBlocks<DotMicrokernel>{},
       runs_avx512_vbmi2(Isa::kAvx512) ? by_chunk_and_blocks<Avx512CodedKernels<Taps>>()

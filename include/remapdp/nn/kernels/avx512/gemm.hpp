@@ -26,21 +26,26 @@ REMAPDP_TARGET_AVX512 inline __m512 load16_avx512(const std::uint16_t* p) {
   return _mm512_castsi512_ps(_mm512_maskz_slli_epi32(__mmask16(0xffff), wide, 16));
 }
 
-// Column masks of a 32-wide tile n columns wide: columns [0, 16) and [16, 32).
-REMAPDP_TARGET_AVX512 inline __mmask16 column_mask_avx512(int n, int base) {
-  const int width = n - base;
-  return width >= 16 ? __mmask16(0xffff) : width > 0 ? __mmask16((1u << width) - 1u) : __mmask16(0);
+// Lane masks of the first `count` of 32 values (all 32 from 32 on), as two halves of 16: a tile's
+// columns, a row's tail.
+struct HalfMasks {
+  __mmask16 low, high;
+};
+
+inline HalfMasks first_lanes_of_32(std::size_t count) {
+  const auto first = [](std::size_t n) { return n >= 16 ? __mmask16(0xffff) : __mmask16((1u << n) - 1); };
+  return {first(count), first(count > 16 ? count - 16 : 0)};
 }
 
-// C (+)= the 2M accumulators (+ bias), columns past n masked.
+// C (+)= the 2M accumulators (+ bias), columns past t.n masked.
 template <int M>
-REMAPDP_TARGET_AVX512 inline void store_tile_avx512(const MicroTile& t, const __m512* acc0, const __m512* acc1,
-                                                    __mmask16 mask0, __mmask16 mask1) {
+REMAPDP_TARGET_AVX512 inline void store_tile_avx512(const MicroTile& t, const __m512* acc0, const __m512* acc1) {
+  const HalfMasks columns = first_lanes_of_32(static_cast<std::size_t>(t.n));
   __m512 bias0 = _mm512_setzero_ps();
   __m512 bias1 = _mm512_setzero_ps();
   if (t.bias != nullptr) {
-    bias0 = _mm512_maskz_loadu_ps(mask0, t.bias);
-    bias1 = _mm512_maskz_loadu_ps(mask1, t.bias + 16);
+    bias0 = _mm512_maskz_loadu_ps(columns.low, t.bias);
+    bias1 = _mm512_maskz_loadu_ps(columns.high, t.bias + 16);
   }
 #pragma GCC unroll 14
   for (int i = 0; i < M; ++i) {
@@ -48,31 +53,32 @@ REMAPDP_TARGET_AVX512 inline void store_tile_avx512(const MicroTile& t, const __
     __m512 r0 = acc0[i];
     __m512 r1 = acc1[i];
     if (t.accumulate) {
-      r0 = _mm512_add_ps(_mm512_maskz_loadu_ps(mask0, c), r0);
-      r1 = _mm512_add_ps(_mm512_maskz_loadu_ps(mask1, c + 16), r1);
+      r0 = _mm512_add_ps(_mm512_maskz_loadu_ps(columns.low, c), r0);
+      r1 = _mm512_add_ps(_mm512_maskz_loadu_ps(columns.high, c + 16), r1);
     }
     if (t.bias != nullptr) {
       r0 = _mm512_add_ps(r0, bias0);
       r1 = _mm512_add_ps(r1, bias1);
     }
-    _mm512_mask_storeu_ps(c, mask0, r0);
-    _mm512_mask_storeu_ps(c + 16, mask1, r1);
+    _mm512_mask_storeu_ps(c, columns.low, r0);
+    _mm512_mask_storeu_ps(c + 16, columns.high, r1);
   }
 }
 
-// AVX-512: M (<= 14) rows x 32 columns in 2M zmm accumulators; columns past n are masked.
+// The 2M accumulators of an M x 32 tile, before its first k.
+template <int M>
+REMAPDP_TARGET_AVX512 inline void zero_accumulators_avx512(__m512* acc0, __m512* acc1) {
+#pragma GCC unroll 14
+  for (int i = 0; i < M; ++i) acc0[i] = acc1[i] = _mm512_setzero_ps();
+}
+
+// AVX-512: M (<= 14) rows x 32 columns in 2M zmm accumulators; columns past t.n are masked.
 template <int M, typename BType>
 REMAPDP_TARGET_AVX512 void microkernel_avx512(const MicroTile& t) {
   constexpr int kNr = 32;
-  const __mmask16 mask0 = column_mask_avx512(t.n, 0);
-  const __mmask16 mask1 = column_mask_avx512(t.n, 16);
   __m512 acc0[M];
   __m512 acc1[M];
-#pragma GCC unroll 14
-  for (int i = 0; i < M; ++i) {
-    acc0[i] = _mm512_setzero_ps();
-    acc1[i] = _mm512_setzero_ps();
-  }
+  zero_accumulators_avx512<M>(acc0, acc1);
   const BType* b = static_cast<const BType*>(t.b);
   const float* a = static_cast<const float*>(t.a);
   const std::size_t lda = t.lda;
@@ -86,22 +92,16 @@ REMAPDP_TARGET_AVX512 void microkernel_avx512(const MicroTile& t) {
       acc1[i] = _mm512_fmadd_ps(ai, b1, acc1[i]);
     }
   }
-  store_tile_avx512<M>(t, acc0, acc1, mask0, mask1);
+  store_tile_avx512<M>(t, acc0, acc1);
 }
 
 // AVX512-BF16: M (<= 14) rows x 32 columns; per k-pair one 32-bit broadcast of A's two bf16 values
 // and two vdpbf16ps per row. kc is even (A rows and B panels are zero-padded to even K).
 template <int M>
 REMAPDP_TARGET_AVX512_BF16 void microkernel_avx512_bf16_dot(const MicroTile& t) {
-  const __mmask16 mask0 = column_mask_avx512(t.n, 0);
-  const __mmask16 mask1 = column_mask_avx512(t.n, 16);
   __m512 acc0[M];
   __m512 acc1[M];
-#pragma GCC unroll 14
-  for (int i = 0; i < M; ++i) {
-    acc0[i] = _mm512_setzero_ps();
-    acc1[i] = _mm512_setzero_ps();
-  }
+  zero_accumulators_avx512<M>(acc0, acc1);
   const std::uint16_t* b = static_cast<const std::uint16_t*>(t.b);
   const std::uint16_t* a = static_cast<const std::uint16_t*>(t.a);
   for (std::size_t k = 0; k < t.kc; k += 2) {
@@ -116,17 +116,7 @@ REMAPDP_TARGET_AVX512_BF16 void microkernel_avx512_bf16_dot(const MicroTile& t) 
       acc1[i] = _mm512_dpbf16_ps(acc1[i], ai, b1);
     }
   }
-  store_tile_avx512<M>(t, acc0, acc1, mask0, mask1);
-}
-
-// Lane masks of the first `count` (< 32) of 32 values, as two halves of 16.
-struct HalfMasks {
-  __mmask16 low, high;
-};
-
-inline HalfMasks first_lanes_of_32(std::size_t count) {
-  const auto first = [](std::size_t n) { return n >= 16 ? __mmask16(0xffff) : __mmask16((1u << n) - 1); };
-  return {first(count), first(count > 16 ? count - 16 : 0)};
+  store_tile_avx512<M>(t, acc0, acc1);
 }
 
 // bf16 of the first `count` (< 32) values of [lo | hi] into dst, and the zero that completes an
@@ -161,13 +151,12 @@ REMAPDP_TARGET_AVX512 inline void gather_pairs_bf16_avx512(const std::uint16_t* 
   const __m512i rows = _mm512_mullo_epi32(_mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15),
                                           _mm512_set1_epi32(static_cast<int>(ld * 2)));
   const __m512i second = _mm512_add_epi32(rows, _mm512_set1_epi32(static_cast<int>(ld * 32)));
-  const __mmask16 mask0 = column_mask_avx512(static_cast<int>(width), 0);
-  const __mmask16 mask1 = column_mask_avx512(static_cast<int>(width), 16);
+  const HalfMasks columns = first_lanes_of_32(width);
   for (std::size_t q = 0; q < pairs; ++q) {
     const void* base = src + 2 * q;
-    _mm512_storeu_si512(out + q * 64, _mm512_mask_i32gather_epi32(_mm512_setzero_si512(), mask0, rows, base, 1));
+    _mm512_storeu_si512(out + q * 64, _mm512_mask_i32gather_epi32(_mm512_setzero_si512(), columns.low, rows, base, 1));
     _mm512_storeu_si512(out + q * 64 + 32,
-                        _mm512_mask_i32gather_epi32(_mm512_setzero_si512(), mask1, second, base, 1));
+                        _mm512_mask_i32gather_epi32(_mm512_setzero_si512(), columns.high, second, base, 1));
   }
 }
 
