@@ -196,9 +196,8 @@ TEST_F(PolicyParity, FastModeWithBf16DotStaysNearTheReferenceInEveryDimension) {
   if (!nn::weight_format_supported(nn::WeightFormat::kBF16Dot, cpu_features().best_isa())) {
     GTEST_SKIP() << "no AVX512-BF16";
   }
-  // Twice the bf16 bound, as bf16 activations about doubled bf16's error in action units; not yet
-  // measured per dimension on a machine with AVX512-BF16.
-  expect_every_dimension_within(fast_mode_error_per_dimension(nn::WeightFormat::kBF16Dot, episode_, noise_), 0.3f);
+  // Three times the worst dimension's error when this bound was set, as for bf16.
+  expect_every_dimension_within(fast_mode_error_per_dimension(nn::WeightFormat::kBF16Dot, episode_, noise_), 0.18f);
 }
 
 TEST_F(PolicyParity, SameInputsGiveBitIdenticalActionsForAnyThreadCount) {
