@@ -94,6 +94,16 @@ inline bool runs_avx512_vbmi2(Isa isa) { return cpu_features().up_to(isa).avx512
   __attribute__((target("avx512f,avx512bw,avx512dq,avx512vl,avx512bf16,avx512vbmi,avx512vbmi2,popcnt,fma")))
 #endif
 
+// REMAPDP_TUNE_AVX512: schedules a kernel for an AVX-512 processor whatever the includer's -mtune.
+// Under GCC's generic tuning the f32 conv1d microkernel, which streams the U-Net's weights, runs
+// far slower than under the tuning of any AVX-512 processor. GCC inlines only always_inline
+// callees into a function tuned unlike them: put it on kernels built of those and intrinsics.
+#if defined(REMAPDP_X86) && defined(__GNUC__) && !defined(__clang__)
+#define REMAPDP_TUNE_AVX512 __attribute__((target("tune=icelake-server")))
+#else
+#define REMAPDP_TUNE_AVX512
+#endif
+
 // REMAPDP_EXACT_FLOAT: keeps a*b+c as two roundings inside a function, whatever the user's flags.
 // The published views are bit-exact functions of numpy's float32/float64 arithmetic; a fused
 // multiply-add (GCC contracts by default, -std=c++17 included, wherever FMA is enabled) changes

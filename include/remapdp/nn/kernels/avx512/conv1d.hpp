@@ -53,8 +53,9 @@ REMAPDP_TARGET_AVX512 REMAPDP_CONV1D_INLINE void channels_avx512(__m512* acc, co
 
 // NB * Chunk <= 16 accumulators, plus NB weight vectors and a broadcast, in 32 registers.
 template <typename Taps, int Chunk, int NB, typename W>
-REMAPDP_TARGET_AVX512 void microkernel_avx512(const void* weights, std::size_t interleave, const float* x,
-                                               std::size_t in_channels, std::size_t x_stride, float* out) {
+REMAPDP_TARGET_AVX512 REMAPDP_TUNE_AVX512 void microkernel_avx512(const void* weights, std::size_t interleave,
+                                                                   const float* x, std::size_t in_channels,
+                                                                   std::size_t x_stride, float* out) {
   __m512 acc[NB * Chunk];
   for (int c = 0; c < NB * Chunk; ++c) acc[c] = _mm512_setzero_ps();
   channels_avx512<Taps, Chunk>(acc, static_cast<const W*>(weights), interleave * kLanes, x, in_channels, x_stride,
