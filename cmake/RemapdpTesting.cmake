@@ -31,7 +31,7 @@ function(remapdp_sources_have_bf16_dot_tests out)
 endfunction()
 
 # remapdp_add_test(NAME SOURCES src... [PROGRAM program GTEST_FILTER pattern...] [DEPENDS target...]
-#                  [FIXTURES fixture...] [LABELS label...] [NOT_SANITIZED])
+#                  [FIXTURES fixture...] [LABELS label...] [NOT_SANITIZED] [REPLACES_OPERATOR_NEW])
 # One CTest test running the GoogleTest tests of SOURCES; FIXTURES names Python setup steps it needs.
 # Without PROGRAM, SOURCES make an executable of the test's own. With PROGRAM (see
 # remapdp_add_test_program), they are compiled into that program, and the test runs the program's
@@ -39,11 +39,17 @@ endfunction()
 # Tests named *Bf16Dot* (AVX512-BF16 only) run as a CTest test of their own, NAME_bf16_dot, so that
 # on a CPU without it that one reports skipped and NAME still reports what ran. A sanitised build
 # (REMAPDP_SANITIZE) builds neither the tests labelled published_size nor those NOT_SANITIZED
-# (whose code paths other sanitised tests already run).
+# (whose code paths other sanitised tests already run), and gives each REPLACES_OPERATOR_NEW test an
+# executable of its own: a program that replaces operator new turns off ASan's new/delete mismatch
+# checks for every test in it.
 function(remapdp_add_test name)
-  cmake_parse_arguments(ARG "NOT_SANITIZED" "PROGRAM" "SOURCES;GTEST_FILTER;DEPENDS;FIXTURES;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "NOT_SANITIZED;REPLACES_OPERATOR_NEW" "PROGRAM" "SOURCES;GTEST_FILTER;DEPENDS;FIXTURES;LABELS"
+                        ${ARGN})
   if(REMAPDP_SANITIZE AND (ARG_NOT_SANITIZED OR "published_size" IN_LIST ARG_LABELS))
     return()  # left out of the sanitised run, so not built there either
+  endif()
+  if(REMAPDP_SANITIZE AND ARG_REPLACES_OPERATOR_NEW)
+    unset(ARG_PROGRAM)
   endif()
   if(NOT ARG_GTEST_FILTER)
     set(ARG_GTEST_FILTER "*")
@@ -51,7 +57,7 @@ function(remapdp_add_test name)
   list(JOIN ARG_GTEST_FILTER ":" filter)
   list(TRANSFORM ARG_GTEST_FILTER APPEND "Bf16Dot*" OUTPUT_VARIABLE bf16_dot_patterns)
   list(JOIN bf16_dot_patterns ":" bf16_dot_filter)
-  if(ARG_PROGRAM AND NOT REMAPDP_SANITIZE)
+  if(ARG_PROGRAM)
     target_sources(${ARG_PROGRAM} PRIVATE ${ARG_SOURCES})
     set_property(TARGET ${ARG_PROGRAM} APPEND PROPERTY REMAPDP_GTEST_FILTERS ${ARG_GTEST_FILTER})
     set(target ${ARG_PROGRAM})
@@ -82,17 +88,12 @@ endfunction()
 
 # remapdp_add_test_program(NAME)
 # One GoogleTest executable for the sources of every remapdp_add_test(... PROGRAM NAME), compiled as
-# ONE translation unit (a unity build): at -O3 most of the build is instantiating the SDK's
-# templates, and this does it once per program rather than once per source. The sources share each
-# namespace's anonymous namespace, so their helpers need distinct names. NAME_runs_every_test fails
-# on, and lists, any test of the program that no test's GTEST_FILTER selects.
-# A sanitised build (REMAPDP_SANITIZE) keeps one executable per test instead: a program that
-# replaces operator new, as three of the tests do, turns off ASan's new/delete mismatch checks for
-# every test in it.
+# ONE translation unit (a unity build): most of the build is instantiating the SDK's templates, and
+# this does it once per program rather than once per source, in optimised and sanitised builds
+# alike. The sources share each namespace's anonymous namespace, so their helpers need distinct
+# names. NAME_runs_every_test fails on, and lists, any test of the program that no test's
+# GTEST_FILTER selects.
 function(remapdp_add_test_program name)
-  if(REMAPDP_SANITIZE)
-    return()
-  endif()
   add_executable(${name})
   target_link_libraries(${name} PRIVATE remapdp::scene remapdp_policy_implementation remapdp_build_flags
                         remapdp_test_main)

@@ -1,21 +1,24 @@
 # core: every public header of the SDK compiles alone, in its own translation unit.
-file(GLOB_RECURSE public_headers CONFIGURE_DEPENDS RELATIVE ${PROJECT_SOURCE_DIR}/include
-     ${PROJECT_SOURCE_DIR}/include/remapdp/*.hpp)
-set(header_sources)
-foreach(header ${public_headers})
-  string(MAKE_C_IDENTIFIER ${header} stem)
-  set(source ${CMAKE_CURRENT_BINARY_DIR}/headers_alone/${stem}.cpp)
-  file(CONFIGURE OUTPUT ${source} CONTENT "#include \"${header}\"\n#include \"${header}\"  // and twice: include guards\n")
-  list(APPEND header_sources ${source})
-endforeach()
-file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/headers_alone/main.cpp
-     CONTENT "// Each other source of this program includes one public header and nothing else.\nint main() { return 0; }\n")
-add_executable(core_every_header_compiles_alone ${CMAKE_CURRENT_BINARY_DIR}/headers_alone/main.cpp ${header_sources})
-target_link_libraries(core_every_header_compiles_alone PRIVATE remapdp::scene remapdp::zarr remapdp_build_flags)
-# Parsing is what is tested: skip optimisation, the slow part of building ~50 heavy translation units.
-# A host stack may build with -Wpedantic -Werror: a header must not warn there.
-target_compile_options(core_every_header_compiles_alone PRIVATE -O0 -Wpedantic -Werror)
-add_test(NAME core_every_header_compiles_alone COMMAND core_every_header_compiles_alone)
+# It checks parsing, which the sanitisers do not change: a sanitised build leaves it to the main build.
+if(NOT REMAPDP_SANITIZE)
+  file(GLOB_RECURSE public_headers CONFIGURE_DEPENDS RELATIVE ${PROJECT_SOURCE_DIR}/include
+       ${PROJECT_SOURCE_DIR}/include/remapdp/*.hpp)
+  set(header_sources)
+  foreach(header ${public_headers})
+    string(MAKE_C_IDENTIFIER ${header} stem)
+    set(source ${CMAKE_CURRENT_BINARY_DIR}/headers_alone/${stem}.cpp)
+    file(CONFIGURE OUTPUT ${source} CONTENT "#include \"${header}\"\n#include \"${header}\"  // and twice: include guards\n")
+    list(APPEND header_sources ${source})
+  endforeach()
+  file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/headers_alone/main.cpp
+       CONTENT "// Each other source of this program includes one public header and nothing else.\nint main() { return 0; }\n")
+  add_executable(core_every_header_compiles_alone ${CMAKE_CURRENT_BINARY_DIR}/headers_alone/main.cpp ${header_sources})
+  target_link_libraries(core_every_header_compiles_alone PRIVATE remapdp::scene remapdp::zarr remapdp_build_flags)
+  # Parsing is what is tested: skip optimisation, the slow part of building one heavy translation unit per header.
+  # A host stack may build with -Wpedantic -Werror: a header must not warn there.
+  target_compile_options(core_every_header_compiles_alone PRIVATE -O0 -Wpedantic -Werror)
+  add_test(NAME core_every_header_compiles_alone COMMAND core_every_header_compiles_alone)
+endif()
 
 remapdp_add_test(core_aligned_buffer SOURCES test_aligned_buffer.cpp)
 remapdp_add_test(core_thread_pool SOURCES test_thread_pool.cpp)

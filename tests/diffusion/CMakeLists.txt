@@ -18,7 +18,7 @@ foreach(model small small_k3_bias small_groups4 small_identity)
 endforeach()
 remapdp_add_test(test_unet1d SOURCES test_unet1d.cpp PROGRAM diffusion_tests GTEST_FILTER ConditionalUnet1D.*
                  FIXTURES unet_goldens_small unet_goldens_small_k3_bias unet_goldens_small_groups4
-                          unet_goldens_small_identity)
+                          unet_goldens_small_identity REPLACES_OPERATOR_NEW)
 
 # Published size: writes a 1.17 GB .rmap of seeded random weights into the test data directory.
 remapdp_add_python_step(diffusion_unet_goldens_published SCRIPT ${here}/make_unet_goldens.py ARGS published published

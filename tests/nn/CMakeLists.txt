@@ -19,4 +19,4 @@ remapdp_add_python_step(nn_encoder_goldens SCRIPT ${nn_scripts}/make_encoder_gol
   ARGS ${REMAPDP_TEST_DATA}/nn_encoder FIXTURE nn_encoder_goldens)
 remapdp_add_test(nn_encoder SOURCES test_encoder.cpp PROGRAM nn_tests
                  GTEST_FILTER DinoV2.* Fusion.* ObservationEncoder.* PointMapViT.* RgbChain.*
-                 FIXTURES nn_encoder_goldens)
+                 FIXTURES nn_encoder_goldens REPLACES_OPERATOR_NEW)

@@ -13,4 +13,4 @@ remapdp_add_test(reliability_determinism SOURCES test_determinism.cpp PROGRAM po
                  LABELS reliability)
 remapdp_add_test(reliability_no_allocation SOURCES test_no_allocation.cpp PROGRAM policy_tests
                  GTEST_FILTER Threads/NoAllocation.* AllocationCounter.* FIXTURES policy_goldens_small
-                 LABELS reliability)
+                 LABELS reliability REPLACES_OPERATOR_NEW)
