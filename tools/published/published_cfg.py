@@ -1,7 +1,8 @@
-"""The training cfg as hydra composes it for the published
-`train.py --config-name=train_dp_robotwin task=TASK`: dp.yaml, then the task yaml under `task`,
-then train_dp_robotwin.yaml, their `defaults` and hydra's own settings dropped (they are not part
-of the job's cfg). Import published_env first, which finds the checkout.
+"""The training cfg as hydra composes it for the published `train.py --config-name=NAME task=TASK`:
+NAME's `defaults` list followed in order (`_self_` the file itself, another config's name that
+config composed the same way, `task` the task yaml under `task`, TASK replacing the default's
+name), `defaults` and hydra's own settings dropped (they are not part of the job's cfg). Import
+published_env first, which finds the checkout.
 """
 import os
 
@@ -10,15 +11,30 @@ from omegaconf import OmegaConf
 import published_env
 
 
-def compose_train_cfg(task, *overrides):
+def _config_dir():
+    return os.path.join(published_env.PUBLISHED, "diffusion_policy", "config")
+
+
+def _compose(name, task):
+    node = OmegaConf.load(os.path.join(_config_dir(), f"{name}.yaml"))
+    defaults = node.pop("defaults", ["_self_"])
+    parts = []
+    for entry in defaults:
+        if entry == "_self_":
+            parts.append(node)
+        elif isinstance(entry, str):
+            parts.append(_compose(entry, task))
+        else:
+            (group, _default_task), = entry.items()
+            if group != "task":
+                raise ValueError(f"published_cfg: {name}.yaml: defaults group {group!r} is not handled")
+            parts.append({"task": OmegaConf.load(os.path.join(_config_dir(), "task", f"{task}.yaml"))})
+    return OmegaConf.merge(*parts)
+
+
+def compose_train_cfg(task, *overrides, config_name="train_dp_robotwin"):
     """The composed cfg, unresolved, with `overrides` (dicts or cfgs) merged last."""
-    config = os.path.join(published_env.PUBLISHED, "diffusion_policy", "config")
-    dp = OmegaConf.load(os.path.join(config, "dp.yaml"))
-    task_cfg = OmegaConf.load(os.path.join(config, "task", f"{task}.yaml"))
-    train = OmegaConf.load(os.path.join(config, "train_dp_robotwin.yaml"))
-    for node in (dp, train):
-        node.pop("defaults")
-    cfg = OmegaConf.merge(dp, {"task": task_cfg}, train, *overrides)
+    cfg = OmegaConf.merge(_compose(config_name, task), *overrides)
     cfg.pop("hydra")
     return cfg
 
