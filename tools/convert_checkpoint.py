@@ -52,7 +52,8 @@ DINO_DEFAULTS = {"embed_dim": 384, "depth": 12, "num_heads": 6, "mlp_dim": 1536,
 DINO_LN_EPS = 1e-6
 DINO_INTERPOLATE_OFFSET = 0.1
 FUSION = {"d_model": 256, "depth": 2, "num_heads": 4, "ff_dim": 1024}
-POINTMAP_VIT_DEFAULTS = {"patch_size": 8, "embed_dim": 128, "depth": 4, "num_heads": 4, "mlp_ratio": 4.0}
+POINTMAP_VIT_DEFAULTS = {"patch_size": 8, "embed_dim": 128, "depth": 4, "num_heads": 4, "mlp_ratio": 4.0,
+                         "out_dim": 256}
 TORCH_LN_EPS = 1e-5
 # ModuleAttrMixin's empty parameter, held by the policy and by its mask generator.
 DUMMY_VARIABLE = "_dummy_variable"
@@ -165,16 +166,45 @@ def image_hw(key, shape):
     fail(f"cfg: shape_meta.obs.{key}.shape {shape} is not [H, W, 3] or [3, H, W]")
 
 
-def pointmap_vit_config(encoder, h):
+def pointmap_vit_config(encoder, h, with_head):
     """The PointMapViT SpatialEncoder builds: its defaults, img_size from the observation's height,
-    then pointmap_cfg over both."""
+    then pointmap_cfg over both; its head's width where the encoder reads the head."""
     pm = dict(POINTMAP_VIT_DEFAULTS, img_size=h)
     pm.update({k: v for k, v in need(encoder, "pointmap_cfg").items() if v is not None})
     if int(pm["img_size"]) != h:
         fail(f"cfg: policy.obs_encoder.pointmap_cfg.img_size {pm['img_size']} differs from the observations' height {h}")
     embed = int(pm["embed_dim"])
-    return {"embed_dim": embed, "depth": int(pm["depth"]), "num_heads": int(pm["num_heads"]),
-            "ff_dim": int(embed * float(pm["mlp_ratio"])), "patch_size": int(pm["patch_size"]), "ln_eps": TORCH_LN_EPS}
+    vit = {"embed_dim": embed, "depth": int(pm["depth"]), "num_heads": int(pm["num_heads"]),
+           "ff_dim": int(embed * float(pm["mlp_ratio"])), "patch_size": int(pm["patch_size"]), "ln_eps": TORCH_LN_EPS}
+    if with_head:
+        vit["out_dim"] = int(pm["out_dim"])
+    return vit
+
+
+def check_encoder(encoder, rgb):
+    """SpatialEncoder with PointMap ViTs, and DINOv2 per rgb key through the spatial-attention fusion
+    (dp.yaml) or no rgb key (dp_pmp.yaml: each PointMap ViT's head, concatenated)."""
+    vit = get(encoder, "pointmap_cfg.model_type", "") == "vit"
+    if not rgb and vit and str(get(encoder, "_target_", "")).endswith("SpatialEncoder"):
+        return
+    if not (get(encoder, "use_spatial_attention", False) and vit
+            and "dinov2" in str(get(encoder, "rgb_model.name", "")) and not get(encoder, "share_rgb_model", True)):
+        fail("cfg: policy.obs_encoder is not one of ReMAP-DP's encoders (SpatialEncoder with PointMap ViTs, and "
+             "DINOv2 per rgb key with use_spatial_attention, or no rgb key); this SDK runs only those")
+
+
+def dino_config(encoder, state, rgb):
+    """DINOv2's sizes: SpatialEncoder sizes rgb_proj by `rgb_dim`; depth, heads, MLP and patch are the
+    hub model's unless the cfg's rgb_model says otherwise (remapdp's own small test models do)."""
+    dino = {k: int(get(encoder, f"rgb_model.{k}", v)) for k, v in DINO_DEFAULTS.items()}
+    dino["embed_dim"] = int(get(encoder, "rgb_dim", DINO_DEFAULTS["embed_dim"]))
+    pos_rows = tensor_shape(state, f"obs_encoder.key_model_map.{rgb[0]}.backbone.pos_embed")[1]
+    grid = int(round(math.sqrt(pos_rows - 1)))
+    if grid * grid != pos_rows - 1:
+        fail(f"tensor 'obs_encoder.key_model_map.{rgb[0]}.backbone.pos_embed': {pos_rows - 1} patch rows are not "
+             "a square grid")
+    dino.update({"ln_eps": DINO_LN_EPS, "pos_embed_grid": grid, "interpolate_offset": DINO_INTERPOLATE_OFFSET})
+    return dino
 
 
 def model_config_from_cfg(cfg, state, rig):
@@ -195,21 +225,14 @@ def model_config_from_cfg(cfg, state, rig):
 
     policy = need(cfg, "policy")
     encoder = need(policy, "obs_encoder")
-    if not (get(encoder, "use_spatial_attention", False) and get(encoder, "pointmap_cfg.model_type", "") == "vit"
-            and "dinov2" in str(get(encoder, "rgb_model.name", "")) and not get(encoder, "share_rgb_model", True)):
-        fail("cfg: policy.obs_encoder is not ReMAP-DP's spatial-attention encoder (DINOv2 per rgb key, "
-             "PointMap ViT, use_spatial_attention); this SDK runs only that one")
-    # SpatialEncoder sizes rgb_proj by `rgb_dim`; depth, heads, MLP and patch are the hub model's unless
-    # the cfg's rgb_model says otherwise (remapdp's own small test models do).
-    dino = {k: int(get(encoder, f"rgb_model.{k}", v)) for k, v in DINO_DEFAULTS.items()}
-    dino["embed_dim"] = int(get(encoder, "rgb_dim", DINO_DEFAULTS["embed_dim"]))
-    pos_rows = tensor_shape(state, f"obs_encoder.key_model_map.{rgb[0]}.backbone.pos_embed")[1] if rgb else 1
-    grid = int(round(math.sqrt(pos_rows - 1)))
-    if grid * grid != pos_rows - 1:
-        fail(f"tensor 'obs_encoder.key_model_map.{rgb[0]}.backbone.pos_embed': {pos_rows - 1} patch rows are not "
-             "a square grid")
-    dino.update({"ln_eps": DINO_LN_EPS, "pos_embed_grid": grid, "interpolate_offset": DINO_INTERPOLATE_OFFSET})
-    fusion = dict(FUSION, ln_eps=TORCH_LN_EPS)
+    if not pmp:
+        fail("cfg: shape_meta.obs has no pointmap key; ReMAP-DP's encoders read one per view")
+    check_encoder(encoder, rgb)
+    pointmap_vit = pointmap_vit_config(encoder, h, with_head=not rgb)
+    networks = {"pointmap_vit": pointmap_vit}
+    if rgb:
+        networks.update(dino=dino_config(encoder, state, rgb), fusion=dict(FUSION, ln_eps=TORCH_LN_EPS))
+    view_dim = FUSION["d_model"] if rgb else pointmap_vit["out_dim"]
 
     lowdim_dims = [int(need(obs, f"{key}.shape")[0]) for key in lowdim]
     action_dim = int(need(cfg, "shape_meta.action.shape")[0])
@@ -231,9 +254,9 @@ def model_config_from_cfg(cfg, state, rig):
         "horizon": int(need(policy, "horizon")), "n_obs_steps": n_obs_steps,
         "n_action_steps": int(need(policy, "n_action_steps")), "action_dim": action_dim,
         "rgb_keys": rgb, "pointmap_keys": pmp, "lowdim_keys": lowdim, "lowdim_dims": lowdim_dims,
-        "image_size": [h, w], "dino": dino, "pointmap_vit": pointmap_vit_config(encoder, h), "fusion": fusion,
+        "image_size": [h, w], **networks,
         "unet": {"input_dim": action_dim,
-                 "global_cond_dim": n_obs_steps * (len(rgb) * fusion["d_model"] + sum(lowdim_dims)),
+                 "global_cond_dim": n_obs_steps * (len(pmp) * view_dim + sum(lowdim_dims)),
                  "step_embed_dim": step_embed, "down_dims": [int(d) for d in get(policy, "down_dims", [256, 512, 1024])],
                  "kernel_size": int(get(policy, "kernel_size", 5)), "n_groups": int(get(policy, "n_groups", 8)),
                  "cond_predict_scale": bool(get(policy, "cond_predict_scale", True))},
@@ -294,16 +317,21 @@ def select_tensors(state, model):
     from remapdp_reference.checkpoint import is_unused_published
     from remapdp_reference.encoder import resize_pos_embed
     expected = {name: shape for name, shape in reference_shapes(model).items() if not is_unused_published(name, model)}
-    normalizers = normalizer_names(state, model["rgb_keys"] + model["pointmap_keys"] + model["lowdim_keys"] + ["action"])
+    keys = model["rgb_keys"] + model["pointmap_keys"] + model["lowdim_keys"] + ["action"]
+    normalizers = normalizer_names(state, keys)
+    # The published dataset's get_normalizer fits every plane it reads, also those the cfg's encoder
+    # does not (dp_pmp.yaml's policy holds the rgb planes' normalisers): unused, like the modules above.
+    unread_normalizers = {name for name in state if name.startswith("normalizer.params_dict.")} - normalizers
     for name in state:
         if is_dummy(name):
             if state[name].numel() != 0:
                 fail(f"tensor '{name}' {list(state[name].shape)} is not empty: ModuleAttrMixin's dummy never holds "
                      "values, so this is not a published checkpoint")
-        elif name not in expected and not is_unused_published(name, model) and name not in normalizers:
+        elif (name not in expected and not is_unused_published(name, model) and name not in normalizers
+              and name not in unread_normalizers):
             fail(f"unknown tensor '{name}' {list(state[name].shape)}: not part of the model the cfg describes")
     h, w = model["image_size"]
-    dino = model["dino"]
+    dino = model.get("dino")
     tensors = {}
     progress(f"checking {len(expected)} tensors against the model the cfg describes")
     for name in tqdm(sorted(expected), desc="converting", unit="tensor", file=sys.stderr, disable=None):
@@ -319,8 +347,24 @@ def select_tensors(state, model):
             # DINOv2's interpolate_pos_encoding, run once here instead of on every call.
             value = resize_pos_embed(value, h // dino["patch_size"], w // dino["patch_size"], dino["interpolate_offset"])
         tensors[name] = value.contiguous()
-    skipped = sorted(name for name in state if is_unused_published(name, model))
+    skipped = sorted(name for name in state if is_unused_published(name, model) or name in unread_normalizers)
     return tensors, skipped
+
+
+def skipped_summary(skipped):
+    """The modules the skipped tensors belong to, e.g. 'mask_token, attn_pool, proj, head'."""
+    groups = []
+    for name in skipped:
+        parts = name.split(".")
+        if name.startswith("normalizer.params_dict."):
+            group = f"normaliser of {parts[2]}"
+        elif name.startswith("obs_encoder.key_model_map.rgb."):
+            group = "the shared rgb model"
+        else:
+            group = parts[4] if parts[3] == "backbone" else parts[3]
+        if group not in groups:
+            groups.append(group)
+    return ", ".join(groups)
 
 
 # ----- the rig -----
@@ -360,7 +404,7 @@ def check_rig_fields(rig):
 
 def check_rig(rig, model):
     names = [view["name"] for view in rig["views"]]
-    rgb = sorted(f"{n}_plane" for n in names)
+    rgb = sorted(f"{n}_plane" for n in names) if model["rgb_keys"] else []
     pmp = sorted(f"pmp_{n}_plane" for n in names)
     if rgb != model["rgb_keys"] or pmp != model["pointmap_keys"]:
         fail(f"rig: views {names} feed {rgb} and {pmp}, the checkpoint has {model['rgb_keys']} and "
@@ -441,7 +485,7 @@ def summary(out, model, tensors, entries, skipped, taken, rig_source, dtype):
         f"  tensors        {len(entries)} ({params / 1e6:.1f} M parameters), {len(unique)} stored "
         f"({sum(unique.values()) / 1e6:.1f} MB; identical tensors stored once)",
         f"  rig            {rig_source}, channel order {model['rig']['channel_order']}",
-        f"  skipped        {len(skipped)} unused published tensors (mask_token, attn_pool, proj, head)",
+        f"  skipped        {len(skipped)} unused published tensors ({skipped_summary(skipped)})",
     ]
     print("\n".join(lines))
 

@@ -2,7 +2,9 @@
 
     make_io_fixtures.py OUT_DIR
 
-OUT_DIR gets small*.ckpt (workspace checkpoints; EMA and not), small_state_dict.pt + small_cfg.yaml,
+OUT_DIR gets small*.ckpt (workspace checkpoints; EMA and not; small_pmp.ckpt of the PointMap-only
+encoder, dp_pmp.yaml's, converted to small_pmp_f32.rmap with its expected tensors in pointmap_only/),
+small_state_dict.pt + small_cfg.yaml,
 rig_small.json, small_f32.rmap / small_bf16.rmap / small_model_weights.rmap (remapdp-convert),
 expected/<tensor>.npy (what the f32 file must hold, pos_embed resized here with torch's interpolate),
 expected_config.json, published_config.json and numpy-written .npy files.
@@ -84,6 +86,11 @@ def main(out):
     convert(os.path.join(out, "small.ckpt"), os.path.join(out, "small_bf16.rmap"), "--rig", rig_path, "--dtype", "bf16")
     convert(os.path.join(out, "small.ckpt"), os.path.join(out, "small_model_weights.rmap"), "--rig", rig_path,
             "--weights", "model")
+
+    pointmap_only = random_policy(model_config("small", pointmap_only=True), seed=8)
+    save_checkpoint(os.path.join(out, "small_pmp.ckpt"), pointmap_only, use_ema=True, seed=8)
+    convert(os.path.join(out, "small_pmp.ckpt"), os.path.join(out, "small_pmp_f32.rmap"), "--rig", rig_path)
+    write_expected(os.path.join(out, "pointmap_only"), pointmap_only)
 
     write_expected(out, policy)
     training = torch.load(os.path.join(out, "small.ckpt"), pickle_module=dill)["state_dicts"]["model"]

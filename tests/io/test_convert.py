@@ -277,6 +277,27 @@ class ConverterTest(unittest.TestCase):
         self.assertEqual(names["obs_encoder.key_model_map.xy_plane.backbone.pos_embed"], "f32")
         self.assertEqual(names["obs_encoder.key_model_map.xy_plane.backbone.blocks.0.ls1.gamma"], "f32")
 
+    def test_pointmap_only_checkpoint_converts_with_heads_and_no_rgb_networks(self):
+        """dp_pmp.yaml's encoder: no rgb key, each PointMap ViT's head read; the rgb model SpatialEncoder
+        builds anyway and the rgb planes' normalisers are skipped."""
+        status, out, err = run_converter(fixture("small_pmp.ckpt"), self.path("out.rmap"), "--rig", self.rig)
+        self.assertEqual(status, 0, err)
+        self.assertIn("the shared rgb model", out)
+        metadata, arrays = read_rmap(self.path("out.rmap"))
+        model = metadata["model"]
+        self.assertEqual(model["rgb_keys"], [])
+        self.assertNotIn("dino", model)
+        self.assertNotIn("fusion", model)
+        self.assertEqual(model["pointmap_vit"]["out_dim"], 256)
+        self.assertEqual(model["unet"]["global_cond_dim"], 2 * (3 * 256 + 28))
+        self.assertEqual(sorted(model["normalizer"]), ["action", "agent_pos", "pmp_xy_plane", "pmp_xz_plane",
+                                                       "pmp_yz_plane"])
+        expected = os.path.join(fixture("pointmap_only"), "expected")
+        self.assertEqual(sorted(arrays), sorted(name[:-len(".npy")] for name in os.listdir(expected)))
+        self.assertIn("obs_encoder.key_model_map.pmp_xy_plane.head.weight", arrays)
+        for name, value in arrays.items():
+            np.testing.assert_array_equal(value, np.load(os.path.join(expected, name + ".npy")), err_msg=name)
+
     def test_summary_names_what_was_skipped_and_shared(self):
         status, out, err = run_converter(fixture("small.ckpt"), self.path("out.rmap"), "--rig", self.rig)
         self.assertEqual(status, 0, err)

@@ -26,6 +26,8 @@ SCHEDULER = {"type": "ddpm", "num_train_timesteps": 100, "beta_schedule": "squar
              "clip_sample_range": 1.0, "prediction_type": "epsilon", "variance_type": "fixed_small",
              "num_inference_steps": 100}
 
+POINTMAP_HEAD_DIM = 256  # SpatialEncoder's PointMapViT default out_dim, which dp_pmp.yaml keeps
+
 # Network sizes: the published RoboTwin model, and a small one with the same structure for tests.
 SIZES = {
     "published": {
@@ -48,15 +50,23 @@ SIZES = {
 
 
 def model_config(size="small", agent_dim=28, action_dim=14, horizon=16, n_obs_steps=2, n_action_steps=8,
-                 channel_order="bgr"):
-    """A model config (docs/model-config.md) without normaliser values and rig: those come with weights."""
+                 channel_order="bgr", pointmap_only=False):
+    """A model config (docs/model-config.md) without normaliser values and rig: those come with weights.
+    `pointmap_only`: the published dp_pmp.yaml's encoder (no rgb key; each PointMap ViT's head)."""
     s = copy.deepcopy(SIZES[size])
-    frame = len(RGB_KEYS) * s["fusion"]["d_model"] + agent_dim
+    networks = {"pointmap_vit": s["pointmap_vit"]}
+    if pointmap_only:
+        s["pointmap_vit"]["out_dim"] = POINTMAP_HEAD_DIM
+        view = POINTMAP_HEAD_DIM
+    else:
+        networks.update(dino=s["dino"], fusion=s["fusion"])
+        view = s["fusion"]["d_model"]
+    frame = len(POINTMAP_KEYS) * view + agent_dim
     return {
         "horizon": horizon, "n_obs_steps": n_obs_steps, "n_action_steps": n_action_steps, "action_dim": action_dim,
-        "rgb_keys": list(RGB_KEYS), "pointmap_keys": list(POINTMAP_KEYS),
+        "rgb_keys": [] if pointmap_only else list(RGB_KEYS), "pointmap_keys": list(POINTMAP_KEYS),
         "lowdim_keys": ["agent_pos"], "lowdim_dims": [agent_dim],
-        "image_size": s["image_size"], "dino": s["dino"], "pointmap_vit": s["pointmap_vit"], "fusion": s["fusion"],
+        "image_size": s["image_size"], **networks,
         "unet": {"input_dim": action_dim, "global_cond_dim": n_obs_steps * frame, "step_embed_dim": s["step_embed_dim"],
                  "down_dims": s["down_dims"], "kernel_size": 5, "n_groups": s["n_groups"], "cond_predict_scale": True},
         "scheduler": dict(SCHEDULER),
@@ -112,7 +122,10 @@ def randomize(module, generator):
 
 def is_unused_published(name, model_cfg):
     """Whether `name` belongs to a published module the policy never reads (published-semantics.md §2): the
-    DINOv2 mask_token, the rgb wrapper's attn_pool and proj, the PointMap ViT's head."""
+    DINOv2 mask_token, the rgb wrapper's attn_pool and proj, the PointMap ViT's head; without rgb keys,
+    the rgb model SpatialEncoder builds and shares under `rgb` all the same."""
+    if not model_cfg["rgb_keys"]:
+        return name.startswith("obs_encoder.key_model_map.rgb.")
     for key in model_cfg["rgb_keys"]:
         p = f"obs_encoder.key_model_map.{key}."
         if name == p + "backbone.mask_token" or name.startswith((p + "attn_pool.", p + "proj.")):
@@ -120,9 +133,24 @@ def is_unused_published(name, model_cfg):
     return any(name.startswith(f"obs_encoder.key_model_map.{key}.head.") for key in model_cfg["pointmap_keys"])
 
 
+# Without rgb keys SpatialEncoder still builds the cfg's rgb model (dinov2_vits14) under `rgb`; a
+# stand-in of its first tensors, at the small DINOv2's width, is enough to be seen and skipped.
+SHARED_RGB_MODEL = {"backbone.cls_token": (1, 1, 32), "backbone.pos_embed": (1, 26, 32),
+                    "backbone.patch_embed.proj.weight": (32, 3, 14, 14), "backbone.norm.weight": (32,)}
+
+
 def unused_published_tensors(model_cfg, generator):
     """The unused tensors with the published names and shapes (attn_pool = Linear(D, 1) + Softmax,
-    proj = Linear(D, fusion width), head = Linear(E, fusion width))."""
+    proj = Linear(D, fusion width), head = Linear(E, fusion width); without rgb keys, the shared rgb
+    model)."""
+    if not model_cfg["rgb_keys"]:
+        extra = {f"obs_encoder.key_model_map.rgb.{name}": 0.02 * torch.randn(shape, generator=generator)
+                 for name, shape in SHARED_RGB_MODEL.items()}
+        for key in RGB_KEYS:  # the dataset's get_normalizer fits the rgb planes all the same
+            for field in ("scale", "offset", "input_stats.min", "input_stats.max", "input_stats.mean",
+                          "input_stats.std"):
+                extra[f"normalizer.params_dict.{key}.{field}"] = torch.rand(3, generator=generator)
+        return extra
     d = model_cfg["dino"]["embed_dim"]
     out = model_cfg["fusion"]["d_model"]
     e = model_cfg["pointmap_vit"]["embed_dim"]
@@ -145,9 +173,9 @@ def random_policy(model_cfg, seed=0):
     torch.manual_seed(seed)
     policy = ReMAPDPPolicy(copy.deepcopy(model_cfg))
     randomize(policy, torch.Generator().manual_seed(seed + 1))
-    first = policy.obs_encoder.key_model_map[policy.rgb_keys[0]]
     for key in policy.rgb_keys[1:]:  # frozen, same init
-        policy.obs_encoder.key_model_map[key].load_state_dict(first.state_dict())
+        policy.obs_encoder.key_model_map[key].load_state_dict(
+            policy.obs_encoder.key_model_map[policy.rgb_keys[0]].state_dict())
     fit_normalizer(policy, np.random.default_rng(seed))
     policy.model_cfg["normalizer"] = policy.normalizer.to_config()
     policy.eval()
@@ -219,6 +247,19 @@ def obs_encoder_cfg(m, shape_meta, published_sizes):
             "freeze_rgb": False, "pretrained_rgb_path": None, **extra}
 
 
+def pointmap_only_encoder_cfg(m, shape_meta):
+    """policy.obs_encoder of dp_pmp.yaml: SpatialEncoder's defaults, the rgb model it builds and never
+    runs, and the PointMap ViT through `pointmap_cfg` (its MLP ratio as an extra key)."""
+    pm = m["pointmap_vit"]
+    return {"_target_": "diffusion_policy.model.vision.spatial_encoder.SpatialEncoder",
+            "shape_meta": copy.deepcopy(shape_meta),
+            "rgb_model": {"_target_": "diffusion_policy.model.vision.model_getter.get_rgb_model",
+                          "name": "dinov2_vits14"},
+            "pointmap_cfg": {"model_type": "vit", "patch_size": pm["patch_size"], "embed_dim": pm["embed_dim"],
+                             "depth": pm["depth"], "num_heads": pm["num_heads"], "out_dim": pm["out_dim"],
+                             "mlp_ratio": pm["ff_dim"] / pm["embed_dim"]}}
+
+
 def task_cfg(m, shape_meta, device):
     """`task`: task/beat_block_hammer.yaml as dp.yaml's defaults list places it, resolved."""
     To, Ta = m["n_obs_steps"], m["n_action_steps"]
@@ -262,7 +303,8 @@ def workspace_cfg(model_cfg, use_ema=True, published_sizes=False):
                                 "beta_end": 0.02, "beta_schedule": sched["beta_schedule"],
                                 "variance_type": sched["variance_type"], "clip_sample": sched["clip_sample"],
                                 "prediction_type": sched["prediction_type"]},
-            "obs_encoder": obs_encoder_cfg(m, shape_meta, published_sizes),
+            "obs_encoder": (obs_encoder_cfg(m, shape_meta, published_sizes) if m["rgb_keys"]
+                            else pointmap_only_encoder_cfg(m, shape_meta)),
             "use_point_crop": False, "projection_mode": "perspective",
             "horizon": m["horizon"], "n_action_steps": m["n_action_steps"] + latency,
             "n_obs_steps": m["n_obs_steps"], "num_inference_steps": sched["num_inference_steps"],

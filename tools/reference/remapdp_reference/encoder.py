@@ -164,7 +164,8 @@ def post_norm_encoder(d_model, num_heads, ff_dim, depth, eps):
 
 
 class PointMapViT(nn.Module):
-    """Patch embedding + class token + pos_embed, post-norm TransformerEncoder, final norm."""
+    """Patch embedding + class token + pos_embed, post-norm TransformerEncoder, final norm; its
+    patch tokens (forward) or its head over the class token (global_feature)."""
 
     def __init__(self, cfg, image_size, out_dim):
         super().__init__()
@@ -175,25 +176,37 @@ class PointMapViT(nn.Module):
         self.pos_embed = nn.Parameter(torch.zeros(1, 1 + tokens, dim))
         self.blocks = post_norm_encoder(dim, cfg["num_heads"], cfg["ff_dim"], cfg["depth"], cfg["ln_eps"])
         self.norm = nn.LayerNorm(dim, eps=cfg["ln_eps"])
-        self.head = nn.Linear(dim, out_dim)  # unused by the published forward
+        self.head = nn.Linear(dim, out_dim)  # read only by global_feature
 
-    def forward(self, x):
+    def _tokens(self, x):
         x = self.patch_embed(x).flatten(2).transpose(1, 2)
         x = torch.cat((self.cls_token.expand(x.shape[0], -1, -1), x), dim=1) + self.pos_embed
-        return self.norm(self.blocks(x))[:, 1:]
+        return self.norm(self.blocks(x))
+
+    def forward(self, x):
+        return self._tokens(x)[:, 1:]
+
+    def global_feature(self, x):
+        return self.head(self._tokens(x)[:, 0])
 
 
 class ObsEncoder(nn.Module):
-    """The whole observation encoder: per view DINOv2 + PointMap ViT + fusion, then low-dim keys."""
+    """The whole observation encoder: per view DINOv2 + PointMap ViT + fusion (or, without rgb
+    keys, the PointMap ViT's head over its class token), then low-dim keys."""
 
     def __init__(self, model_cfg):
         super().__init__()
         self.rgb_keys = sorted(model_cfg["rgb_keys"])
         self.pointmap_keys = sorted(model_cfg["pointmap_keys"])
         self.lowdim_keys = list(model_cfg["lowdim_keys"])
-        dino, pmp, fusion = model_cfg["dino"], model_cfg["pointmap_vit"], model_cfg["fusion"]
-        d = fusion["d_model"]
+        pmp = model_cfg["pointmap_vit"]
         self.key_model_map = nn.ModuleDict()
+        if not self.rgb_keys:
+            for key in self.pointmap_keys:
+                self.key_model_map[key] = PointMapViT(pmp, model_cfg["image_size"], pmp["out_dim"])
+            return
+        dino, fusion = model_cfg["dino"], model_cfg["fusion"]
+        d = fusion["d_model"]
         for key in self.rgb_keys:
             self.key_model_map[key] = DinoV2Encoder(dino, d)
         for key in self.pointmap_keys:
@@ -211,6 +224,8 @@ class ObsEncoder(nn.Module):
 
     def forward(self, nobs):
         features = []
+        if not self.rgb_keys:
+            features = [self.key_model_map[key].global_feature(nobs[key]) for key in self.pointmap_keys]
         for rgb_key, pmp_key in zip(self.rgb_keys, self.pointmap_keys):
             rgb_tokens = self.key_model_map[rgb_key](nobs[rgb_key])
             pmp_tokens = self.key_model_map[pmp_key](nobs[pmp_key])
