@@ -137,7 +137,7 @@ class PolicyEngine {
   using Clock = std::chrono::steady_clock;
 
   struct FrameRecord {
-    std::vector<AlignedBuffer<float>> rgb;        // per rgb key (sorted): (3, H, W) raw 0..255 values
+    std::vector<AlignedBuffer<float>> rgb;        // per rgb key (sorted, if any): (3, H, W) raw 0..255 values
     std::vector<AlignedBuffer<float>> pointmaps;  // per pointmap key: (3, H, W)
     std::vector<float> state;
     std::vector<nn::RgbStatistics> statistics;    // per rgb key
@@ -164,19 +164,21 @@ class PolicyEngine {
     return rig;
   }
 
-  // Rig view NAME feeds keys NAME_plane and pmp_NAME_plane; the encoder takes keys sorted.
+  // Rig view NAME feeds keys pmp_NAME_plane and, if the model has rgb keys, NAME_plane; the
+  // encoder takes keys sorted.
   void map_views_to_keys(const std::string& model_path) {
     const auto& views = builder_.rig().views;
-    const auto& rgb_keys = encoder_.rgb_keys();
-    require(views.size() == rgb_keys.size(), model_path, ": the rig has ", views.size(), " views, the model ",
-            rgb_keys.size(), " rgb keys");
+    const auto& pointmap_keys = encoder_.pointmap_keys();
+    require(views.size() == pointmap_keys.size(), model_path, ": the rig has ", views.size(), " views, the model ",
+            pointmap_keys.size(), " pointmap keys");
     for (const geometry::RigView& view : views) {
-      const auto key = std::find(rgb_keys.begin(), rgb_keys.end(), view.name + "_plane");
-      require(key != rgb_keys.end(), model_path, ": rig view '", view.name, "' feeds no rgb key (expected '",
-              view.name, "_plane')");
-      const std::size_t k = static_cast<std::size_t>(key - rgb_keys.begin());
-      require(encoder_.pointmap_keys()[k] == "pmp_" + *key, model_path, ": rgb key '", *key,
-              "' is paired with pointmap key '", encoder_.pointmap_keys()[k], "', expected 'pmp_", *key, "'");
+      const auto key = std::find(pointmap_keys.begin(), pointmap_keys.end(), "pmp_" + view.name + "_plane");
+      require(key != pointmap_keys.end(), model_path, ": rig view '", view.name,
+              "' feeds no pointmap key (expected 'pmp_", view.name, "_plane')");
+      const std::size_t k = static_cast<std::size_t>(key - pointmap_keys.begin());
+      require(!encoder_.fuses_rgb() || encoder_.rgb_keys()[k] == view.name + "_plane", model_path,
+              ": pointmap key '", *key, "' is paired with rgb key '",
+              encoder_.fuses_rgb() ? encoder_.rgb_keys()[k] : "", "', expected '", view.name, "_plane'");
       key_of_view_.push_back(k);
     }
   }
@@ -184,17 +186,18 @@ class PolicyEngine {
   void allocate() {
     const std::size_t planes = 3 * encoder_.image_pixels();
     history_.resize(static_cast<std::size_t>(config_.n_obs_steps));
+    const std::size_t rgb_keys = encoder_.rgb_keys().size();
     for (FrameRecord& r : history_) {
-      r.rgb.resize(encoder_.views());
+      r.rgb.resize(rgb_keys);
       r.pointmaps.resize(encoder_.views());
       for (auto& b : r.rgb) b.resize(planes);
       for (auto& b : r.pointmaps) b.resize(planes);
       r.state.resize(state_dim_);
-      r.statistics.resize(encoder_.views());
-      r.decisions.resize(encoder_.views());
+      r.statistics.resize(rgb_keys);
+      r.decisions.resize(rgb_keys);
       r.feature.resize(encoder_.feature_dim());
     }
-    window_decisions_.resize(encoder_.views());
+    window_decisions_.resize(rgb_keys);
     condition_.resize(static_cast<std::size_t>(config_.n_obs_steps) * encoder_.feature_dim());
     sample_.resize(static_cast<std::size_t>(config_.horizon * config_.action_dim));
     held_.resize(static_cast<std::size_t>(config_.n_action_steps * config_.action_dim));
@@ -203,7 +206,7 @@ class PolicyEngine {
     chunk_.action_dim = config_.action_dim;
     chunk_.executed.resize(static_cast<std::size_t>(config_.n_action_steps * config_.action_dim));
     chunk_.trajectory.resize(sample_.size());
-    observation_.rgb.resize(encoder_.views());
+    observation_.rgb.resize(rgb_keys);
     observation_.pointmaps.resize(encoder_.views());
     observation_.lowdim.resize(encoder_.lowdim_keys().size());
   }
@@ -240,7 +243,7 @@ class PolicyEngine {
   }
 
   // HxWx3 interleaved images -> the encoder's (3, H, W) planes; rgb as its raw 0..255 values, which
-  // the published normaliser is fitted on and applied to.
+  // the published normaliser is fitted on and applied to (and not at all for a model without rgb keys).
   // Every view into the record's planes, views in parallel (each writes its own key's planes).
   template <typename View>
   void store_views(const std::vector<View>& views, FrameRecord& record) {
@@ -252,26 +255,23 @@ class PolicyEngine {
   void store_view(const cv::Mat& rgb, const cv::Mat& pointmap, std::size_t view, FrameRecord& record) const {
     const std::size_t key = key_of_view_[view];
     const std::size_t pixels = encoder_.image_pixels();
-    float* rgb_planes = record.rgb[key].data();
-    float* pmp_planes = record.pointmaps[key].data();
-    for (int r = 0; r < rgb.rows; ++r) {
-      const std::uint8_t* c = rgb.ptr<std::uint8_t>(r);
-      const float* p = pointmap.ptr<float>(r);
-      for (int x = 0; x < rgb.cols; ++x) {
-        const std::size_t at = static_cast<std::size_t>(r * rgb.cols + x);
-        for (std::size_t ch = 0; ch < 3; ++ch) {
-          rgb_planes[ch * pixels + at] = static_cast<float>(c[3 * x + ch]);
-          pmp_planes[ch * pixels + at] = p[3 * x + ch];
-        }
+    if (encoder_.fuses_rgb()) to_planes<std::uint8_t>(rgb, record.rgb[key].data(), pixels);
+    to_planes<float>(pointmap, record.pointmaps[key].data(), pixels);
+  }
+  template <typename T>
+  static void to_planes(const cv::Mat& image, float* planes, std::size_t pixels) {
+    for (int r = 0; r < image.rows; ++r) {
+      const T* c = image.ptr<T>(r);
+      for (int x = 0; x < image.cols; ++x) {
+        const std::size_t at = static_cast<std::size_t>(r * image.cols + x);
+        for (std::size_t ch = 0; ch < 3; ++ch) planes[ch * pixels + at] = static_cast<float>(c[3 * x + ch]);
       }
     }
   }
 
   nn::FrameObservation& observation_of(const FrameRecord& record) {
-    for (std::size_t k = 0; k < encoder_.views(); ++k) {
-      observation_.rgb[k] = record.rgb[k].data();
-      observation_.pointmaps[k] = record.pointmaps[k].data();
-    }
+    for (std::size_t k = 0; k < record.rgb.size(); ++k) observation_.rgb[k] = record.rgb[k].data();
+    for (std::size_t k = 0; k < encoder_.views(); ++k) observation_.pointmaps[k] = record.pointmaps[k].data();
     const float* state = record.state.data();
     for (std::size_t k = 0; k < encoder_.lowdim_keys().size(); ++k) {
       observation_.lowdim[k] = state;
@@ -288,7 +288,7 @@ class PolicyEngine {
     FrameRecord& newest = history_[(observed_ - 1) % history_.size()];
     encoder_.statistics(observation_of(newest), newest.statistics.data());
     const std::size_t window = std::min(observed_, history_.size());
-    for (std::size_t k = 0; k < encoder_.views(); ++k) {
+    for (std::size_t k = 0; k < window_decisions_.size(); ++k) {
       nn::RgbStatistics merged;
       for (std::size_t i = 0; i < window; ++i) merged = merged.merged(history_[i].statistics[k]);
       window_decisions_[k] = merged.decisions();

@@ -98,6 +98,36 @@ TEST(ModelSpec, RefusesANonMatrixStoredNarrowerThanF32) {
   expect_model_check_refused(path, "tensor 'model.final_conv.1.bias' is stored as bf16; only matrices may be narrower");
 }
 
+// dp_pmp.yaml's encoder, each PointMap ViT's head over its class token (make_io_fixtures.py).
+std::string pointmap_only_model() { return fixture("small_pmp_f32.rmap"); }
+
+TEST(ModelSpec, PointMapOnlyModelHasHeadsAndNoDinoOrFusion) {
+  const Weights w = Weights::open(pointmap_only_model());
+  const ModelConfig config = checked_model_config(w);
+  EXPECT_FALSE(config.fuses_rgb());
+  EXPECT_EQ(config.pointmap_vit.out_dim, 256u);
+  EXPECT_EQ(config.frame_feature_dim(), 3u * 256u + 28u);
+  EXPECT_TRUE(w.contains("obs_encoder.key_model_map.pmp_xy_plane.head.weight"));
+  for (const TensorSpec& s : model_tensor_specs(config)) {  // the PointMap ViTs, then the U-Net
+    EXPECT_TRUE(s.name.rfind("obs_encoder.key_model_map.pmp_", 0) == 0 || s.name.rfind("model.", 0) == 0) << s.name;
+  }
+}
+
+TEST(ModelSpec, RefusesAPointMapOnlyModelWithoutItsHeadWidth) {
+  nlohmann::json model = Weights::open(pointmap_only_model()).model_config();
+  model["pointmap_vit"].erase("out_dim");
+  EXPECT_THAT([&] { check_model_config(model); },
+              ::testing::ThrowsMessage<Error>(HasSubstr("model config: missing \"pointmap_vit.out_dim\"")));
+}
+
+TEST(ModelSpec, RefusesRgbKeysThatDoNotPairWithEveryView) {
+  nlohmann::json model = Weights::open(fixture("small_f32.rmap")).model_config();
+  model["rgb_keys"].erase(0);
+  EXPECT_THAT([&] { check_model_config(model); },
+              ::testing::ThrowsMessage<Error>(HasSubstr("2 rgb_keys and 3 pointmap_keys; each view needs a pointmap "
+                                                        "key, and an rgb key each or none")));
+}
+
 TEST(ModelSpec, RefusesAnInconsistentConfigurationNamingTheField) {
   const std::string path = rewritten(
       "global_cond", [](nlohmann::json& m) { m["model"]["unet"]["global_cond_dim"] = 199; }, copy_tensor);

@@ -19,9 +19,10 @@
 
 namespace remapdp::io {
 
-// A "dino" or "pointmap_vit" block: a ViT over patch_size patches, hidden_dim wide MLPs.
+// A "dino" or "pointmap_vit" block: a ViT over patch_size patches, hidden_dim wide MLPs; out_dim
+// the width of its head over the class token, 0 where its patch tokens are read instead.
 struct VitConfig {
-  std::size_t patch_size = 0, embed_dim = 0, depth = 0, num_heads = 0, hidden_dim = 0;
+  std::size_t patch_size = 0, embed_dim = 0, depth = 0, num_heads = 0, hidden_dim = 0, out_dim = 0;
   float ln_eps = 0;
 
   static VitConfig parse(const ConfigReader& cfg, const std::string& block, const std::string& hidden_key) {
@@ -120,6 +121,9 @@ struct NormalizerConfig {
   }
 };
 
+// Two encoders (published-semantics.md §2): with rgb keys, each view's DINOv2 and PointMap ViT
+// tokens fused (dp.yaml); without, each view's PointMap ViT class token through its head
+// (dp_pmp.yaml), and the file has no "dino" or "fusion" block.
 struct ModelConfig {
   std::vector<std::string> rgb_keys, pointmap_keys, lowdim_keys;  // as the file lists them
   std::vector<std::size_t> lowdim_dims;
@@ -137,9 +141,12 @@ struct ModelConfig {
     require(found != normalizers.end(), "model config: no normaliser for key '", key, "'");
     return found->second;
   }
-  // The width of one frame's feature: a fused token per view, then the low-dim keys.
+  bool fuses_rgb() const { return !rgb_keys.empty(); }
+  // The width of one view's feature: its fused token, or its PointMap ViT's head.
+  std::size_t view_feature_dim() const { return fuses_rgb() ? fusion.d_model : pointmap_vit.out_dim; }
+  // The width of one frame's feature: each view's, then the low-dim keys.
   std::size_t frame_feature_dim() const {
-    std::size_t width = rgb_keys.size() * fusion.d_model;
+    std::size_t width = pointmap_keys.size() * view_feature_dim();
     for (std::size_t d : lowdim_dims) width += d;
     return width;
   }
@@ -149,9 +156,13 @@ struct ModelConfig {
     ModelConfig c;
     c.read_keys(cfg);
     c.read_sizes(cfg);
-    c.dino = VitConfig::parse(cfg, "dino", "mlp_dim");
     c.pointmap_vit = VitConfig::parse(cfg, "pointmap_vit", "ff_dim");
-    c.fusion = FusionConfig::parse(cfg);
+    if (c.fuses_rgb()) {
+      c.dino = VitConfig::parse(cfg, "dino", "mlp_dim");
+      c.fusion = FusionConfig::parse(cfg);
+    } else {
+      c.pointmap_vit.out_dim = std::size_t(cfg.positive("pointmap_vit.out_dim"));
+    }
     c.unet = UnetConfig::parse(cfg);
     c.scheduler = diffusion::SchedulerConfig::parse(cfg);
     c.read_preprocess(cfg);
@@ -166,8 +177,9 @@ struct ModelConfig {
     pointmap_keys = cfg.strings("pointmap_keys");
     lowdim_keys = cfg.strings("lowdim_keys");
     for (std::int64_t d : cfg.positive_list("lowdim_dims")) lowdim_dims.push_back(std::size_t(d));
-    require(!rgb_keys.empty() && rgb_keys.size() == pointmap_keys.size(), "model config: ", rgb_keys.size(),
-            " rgb_keys and ", pointmap_keys.size(), " pointmap_keys; each view needs one of each");
+    require(!pointmap_keys.empty() && (rgb_keys.empty() || rgb_keys.size() == pointmap_keys.size()),
+            "model config: ", rgb_keys.size(), " rgb_keys and ", pointmap_keys.size(),
+            " pointmap_keys; each view needs a pointmap key, and an rgb key each or none");
     require(lowdim_keys.size() == lowdim_dims.size(), "model config: ", lowdim_keys.size(), " lowdim_keys but ",
             lowdim_dims.size(), " lowdim_dims");
   }
@@ -198,6 +210,7 @@ struct ModelConfig {
   }
   void check_against_each_other() const {
     for (const VitConfig* vit : {&dino, &pointmap_vit}) {
+      if (vit == &dino && !fuses_rgb()) continue;
       const char* net = vit == &dino ? "dino" : "pointmap_vit";
       require(image_height % int(vit->patch_size) == 0 && image_width % int(vit->patch_size) == 0,
               "model config: image_size [", image_height, ", ", image_width, "] is not a multiple of ", net,

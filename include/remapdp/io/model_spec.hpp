@@ -81,9 +81,9 @@ inline std::vector<TensorSpec> model_tensor_specs(const ModelConfig& cfg) {
   const auto n = [](std::size_t v) { return static_cast<std::int64_t>(v); };
 
   const std::int64_t D = n(cfg.dino.embed_dim);
-  const std::int64_t dino_patch = n(cfg.dino.patch_size);
-  const std::int64_t dino_tokens = 1 + (cfg.image_height / dino_patch) * (cfg.image_width / dino_patch);
   for (const auto& key : cfg.rgb_keys) {
+    const std::int64_t dino_patch = n(cfg.dino.patch_size);
+    const std::int64_t dino_tokens = 1 + (cfg.image_height / dino_patch) * (cfg.image_width / dino_patch);
     const VitNames vit = VitNames::dinov2(key);
     s.add(EncoderNames::rgb_mean(key), {1, 3, 1, 1});
     s.add(EncoderNames::rgb_std(key), {1, 3, 1, 1});
@@ -118,14 +118,17 @@ inline std::vector<TensorSpec> model_tensor_specs(const ModelConfig& cfg) {
       s.torch_encoder_layer({vit.block(i)}, E, n(cfg.pointmap_vit.hidden_dim));
     }
     s.norm(vit.norm(), E);
+    if (!cfg.fuses_rgb()) s.linear(vit.head(), E, n(cfg.pointmap_vit.out_dim));
   }
 
-  const std::int64_t F = n(cfg.fusion.d_model);
-  s.linear(EncoderNames::rgb_proj(), D, F);
-  s.linear(EncoderNames::pmp_proj(), E, F);
-  s.add(EncoderNames::modality_embed(), {1, 2, F});
-  for (std::size_t i = 0; i < cfg.fusion.depth; ++i) {
-    s.torch_encoder_layer({EncoderNames::fusion_layer(i)}, F, n(cfg.fusion.ff_dim));
+  if (cfg.fuses_rgb()) {
+    const std::int64_t F = n(cfg.fusion.d_model);
+    s.linear(EncoderNames::rgb_proj(), D, F);
+    s.linear(EncoderNames::pmp_proj(), E, F);
+    s.add(EncoderNames::modality_embed(), {1, 2, F});
+    for (std::size_t i = 0; i < cfg.fusion.depth; ++i) {
+      s.torch_encoder_layer({EncoderNames::fusion_layer(i)}, F, n(cfg.fusion.ff_dim));
+    }
   }
 
   const UnetConfig& u = cfg.unet;

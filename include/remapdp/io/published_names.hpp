@@ -48,6 +48,7 @@ struct VitNames {
   std::string patch_embed() const { return model + "." + patch_embed_path; }
   std::string block(std::size_t i) const { return model + "." + blocks_path + "." + std::to_string(i); }
   std::string norm() const { return model + ".norm"; }
+  std::string head() const { return model + ".head"; }  // the PointMap ViT's, over its class token
 };
 
 // A DINOv2 block named `block`: pre-norm attention and MLP, each followed by a LayerScale whose

@@ -1,12 +1,13 @@
 // ObservationEncoder: one frame's observations -> its feature (published-semantics.md §2), from a .rmap file.
 //
-//   feature = [fused view 0 | ... | fused view V-1 | normalised low-dim keys in order]
-//   fused view i = Fusion(DINOv2_i(RgbChain_i(rgb_i)), PointMapViT_i(normaliser(pointmap_i)))
+//   feature = [view 0 | ... | view V-1 | normalised low-dim keys in order]
+//   view i = Fusion(DINOv2_i(RgbChain_i(rgb_i)), PointMapViT_i(normaliser(pointmap_i)))    with rgb keys
+//   view i = head_i(PointMapViT_i's class token of normaliser(pointmap_i))              without (dp_pmp)
 //
 // Inputs are raw: the encoder applies the normaliser of every key itself (model config
 // "normalizer"). rgb: (3, H, W) float32 = the uint8 image's raw values, channels in the checkpoint's order;
 // pointmaps: (3, H, W) world coordinates; low-dim: the raw vector. Keys are taken in sorted order,
-// rgb key i paired with pointmap key i.
+// rgb key i paired with pointmap key i. A view is a pointmap key (and its rgb key, if the model has any).
 //
 // The RGB chain's two "max > 1" decisions are taken over all frames of a batch, so a caller that
 // encodes each frame once (and caches its feature) combines statistics() over its history, passes
@@ -19,7 +20,8 @@
 // With a pool of T <= V threads (V views), encode_frame() gives each thread an equal share of the
 // views' work, in steps that run on one thread with no dispatch or join inside them: a view is
 // the RGB chain and DINOv2's embedding, DINOv2's blocks one by one, then the rest (DINOv2's norm,
-// the PointMap ViT, the fusion), each step weighed by its FLOPs. The steps of all views, in view
+// the PointMap ViT, the fusion), each step weighed by its FLOPs; without rgb keys, the PointMap
+// ViT's embedding, its blocks, then its norm and head. The steps of all views, in view
 // order, are cut into T consecutive shares (McNaughton's wrap-around rule), so a view cut in two
 // starts at the front of one thread's share and ends at the back of the previous thread's, after
 // that thread's whole views: 3 views on 2 threads run as 1.5 views per thread where rounds of
@@ -82,22 +84,30 @@ class ObservationEncoder {
       pointmap_vit_.push_back(load_pointmap_vit(w, key, config));
     }
     for (const std::string& key : lowdim_keys_) lowdim_normalizers_.push_back(Normalizer::of(config.normalizer(key)));
-    const VitShape& rgb = dino_[0]->shape();
     const VitShape& pmp = pointmap_vit_[0].shape();
-    fusion_ = Fusion(w, Fusion::shape_of(config.fusion, rgb.patches(), rgb.width, pmp.patches(), pmp.width));
-    pixels_ = rgb.image_height * rgb.image_width;
-    plan_steps(rgb, pmp);
+    pixels_ = pmp.image_height * pmp.image_width;
     lanes_.resize(views());
-    for (ViewLane& lane : lanes_) lane.allocate(rgb, pmp, fusion_.shape(), packing);
-    frame_statistics_.resize(views());
-    batch_statistics_.resize(views());
-    batch_decisions_.resize(views());
+    if (fuses_rgb()) {
+      const VitShape& rgb = dino_[0]->shape();
+      fusion_ = Fusion(w, Fusion::shape_of(config.fusion, rgb.patches(), rgb.width, pmp.patches(), pmp.width));
+      view_width_ = fusion_.width();
+      plan_steps(rgb, pmp.flops() + fusion_.shape().flops());
+      for (ViewLane& lane : lanes_) lane.allocate(&rgb, pmp, &fusion_.shape(), packing);
+    } else {
+      view_width_ = pmp.out_dim;
+      plan_steps(pmp, pmp.flops() - pmp.embed_flops() - double(pmp.depth) * pmp.block().flops());
+      for (ViewLane& lane : lanes_) lane.allocate(nullptr, pmp, nullptr, packing);
+    }
+    frame_statistics_.resize(rgb_keys_.size());
+    batch_statistics_.resize(rgb_keys_.size());
+    batch_decisions_.resize(rgb_keys_.size());
   }
 
   const std::vector<std::string>& rgb_keys() const { return rgb_keys_; }
   const std::vector<std::string>& pointmap_keys() const { return pointmap_keys_; }
   const std::vector<std::string>& lowdim_keys() const { return lowdim_keys_; }
-  std::size_t views() const { return rgb_keys_.size(); }
+  std::size_t views() const { return pointmap_keys_.size(); }
+  bool fuses_rgb() const { return !rgb_keys_.empty(); }
   // Packed matrix bytes held, each shared DINOv2 once: what encoding a frame streams.
   std::size_t weight_bytes() const {
     std::size_t bytes = fusion_.weight_bytes();
@@ -109,7 +119,7 @@ class ObservationEncoder {
   }
   std::size_t image_pixels() const { return pixels_; }
   std::size_t feature_dim() const {
-    std::size_t d = views() * fusion_.width();
+    std::size_t d = views() * view_width_;
     for (std::size_t dim : lowdim_dims_) d += dim;
     return d;
   }
@@ -117,7 +127,7 @@ class ObservationEncoder {
   // One frame's RGB-chain maxima, one entry per rgb key (cheap: no network).
   void statistics(const FrameObservation& frame, RgbStatistics* out) const {
     check(frame);
-    for (std::size_t i = 0; i < views(); ++i) out[i] = chains_[i].statistics(frame.rgb[i], pixels_);
+    for (std::size_t i = 0; i < chains_.size(); ++i) out[i] = chains_[i].statistics(frame.rgb[i], pixels_);
   }
 
   // feature (feature_dim() values) of one frame, with the RGB chain's decisions given per rgb key.
@@ -134,7 +144,7 @@ class ObservationEncoder {
         run_share(frame, decisions, std::size_t(t), std::size_t(n), feature, Context{nullptr, ctx.isa});
       });
     }
-    float* lowdim = feature + views() * fusion_.width();
+    float* lowdim = feature + views() * view_width_;
     for (std::size_t k = 0; k < lowdim_keys_.size(); ++k) {
       lowdim_normalizers_[k].apply(frame.lowdim[k], lowdim);
       lowdim += lowdim_dims_[k];
@@ -149,30 +159,32 @@ class ObservationEncoder {
     std::fill(batch_statistics_.begin(), batch_statistics_.end(), RgbStatistics{});
     for (const FrameObservation& f : frames) {
       statistics(f, frame_statistics_.data());
-      for (std::size_t i = 0; i < views(); ++i)
+      for (std::size_t i = 0; i < chains_.size(); ++i)
         batch_statistics_[i] = batch_statistics_[i].merged(frame_statistics_[i]);
     }
-    for (std::size_t i = 0; i < views(); ++i) batch_decisions_[i] = batch_statistics_[i].decisions();
+    for (std::size_t i = 0; i < chains_.size(); ++i) batch_decisions_[i] = batch_statistics_[i].decisions();
     for (std::size_t f = 0; f < frames.size(); ++f)
       encode_frame(frames[f], batch_decisions_.data(), features.row(f), ctx);
   }
 
  private:
-  // The scratch one view's encoding writes.
+  // The scratch one view's encoding writes; rgb and fusion are null for a model without rgb keys.
   struct ViewLane {
-    void allocate(const VitShape& rgb, const VitShape& pmp, const FusionShape& fusion, const PackingOptions& packing) {
-      image.reshape({3 * rgb.image_height * rgb.image_width});
-      rgb_tokens.reshape({rgb.patches(), rgb.width});
+    void allocate(const VitShape* rgb, const VitShape& pmp, const FusionShape* fusion, const PackingOptions& packing) {
+      image.reshape({3 * pmp.image_height * pmp.image_width});
       pointmap_tokens.reshape({pmp.patches(), pmp.width});
-      dino = VitWorkspace(rgb, packing);
       pointmap = VitWorkspace(pmp, packing);
-      fusion_ws = FusionWorkspace(fusion, packing);
-      if (packing.format == WeightFormat::kBF16Dot) {
-        const std::size_t tokens = std::max({rgb.patches() + 1, pmp.patches() + 1, fusion.block.tokens});
-        const std::size_t depth = std::max({rgb.width, rgb.hidden, 3 * rgb.patch * rgb.patch, pmp.width, pmp.hidden,
-                                            3 * pmp.patch * pmp.patch, fusion.block.width, fusion.block.hidden});
-        bf16_activations.resize(tokens * (depth + 1));
+      std::size_t tokens = pmp.patches() + 1;
+      std::size_t depth = std::max({pmp.width, pmp.hidden, 3 * pmp.patch * pmp.patch});
+      if (rgb != nullptr) {
+        rgb_tokens.reshape({rgb->patches(), rgb->width});
+        dino = VitWorkspace(*rgb, packing);
+        fusion_ws = FusionWorkspace(*fusion, packing);
+        tokens = std::max({tokens, rgb->patches() + 1, fusion->block.tokens});
+        depth = std::max({depth, rgb->width, rgb->hidden, 3 * rgb->patch * rgb->patch, fusion->block.width,
+                          fusion->block.hidden});
       }
+      if (packing.format == WeightFormat::kBF16Dot) bf16_activations.resize(tokens * (depth + 1));
     }
     Tensor image;
     Tensor rgb_tokens;
@@ -183,14 +195,15 @@ class ObservationEncoder {
     AlignedBuffer<std::uint16_t> bf16_activations;
   };
 
-  // A view's steps: 0 the RGB chain and DINOv2's embedding, 1 .. depth DINOv2's blocks, then the
-  // rest. step_end_flops_[s]: the FLOPs of steps 0 .. s of a view (all views have the same shapes).
+  // A view's steps: 0 the input and the embedding of the ViT whose blocks are split (DINOv2, or
+  // the PointMap ViT without rgb keys), 1 .. depth its blocks, then the rest (`rest_flops`).
+  // step_end_flops_[s]: the FLOPs of steps 0 .. s of a view (all views have the same shapes).
   std::size_t steps_per_view() const { return step_end_flops_.size(); }
-  void plan_steps(const VitShape& rgb, const VitShape& pmp) {
-    double flops = rgb.embed_flops();
+  void plan_steps(const VitShape& split, double rest_flops) {
+    double flops = split.embed_flops();
     step_end_flops_.push_back(flops);
-    for (std::size_t b = 0; b < rgb.depth; ++b) step_end_flops_.push_back(flops += rgb.block().flops());
-    step_end_flops_.push_back(flops + pmp.flops() + fusion_.shape().flops());
+    for (std::size_t b = 0; b < split.depth; ++b) step_end_flops_.push_back(flops += split.block().flops());
+    step_end_flops_.push_back(flops + rest_flops);
     handoffs_ = std::make_unique<std::atomic<int>[]>(views());
   }
 
@@ -203,18 +216,31 @@ class ObservationEncoder {
     const std::size_t depth = steps_per_view() - 2;
     for (std::size_t s = first; s < end; ++s) {
       if (s == 0) {
-        chains_[i].apply(frame.rgb[i], pixels_, decisions[i], lane.image.data());
-        dino_[i]->embed(lane.image.data(), lane.dino, ctx);
+        embed_view(frame, decisions, i, lane, ctx);
       } else if (s <= depth) {
-        dino_[i]->run_blocks(s - 1, s, lane.dino, ctx);
+        if (fuses_rgb()) dino_[i]->run_blocks(s - 1, s, lane.dino, ctx);
+        else pointmap_vit_[i].run_blocks(s - 1, s, lane.pointmap, ctx);
       } else {
-        dino_[i]->finish(lane.rgb_tokens.matrix(), lane.dino, ctx);
-        pointmap_normalizers_[i].apply_planes(frame.pointmaps[i], pixels_, lane.image.data());
-        pointmap_vit_[i].forward(lane.image.data(), lane.pointmap_tokens.matrix(), lane.pointmap, ctx);
-        fusion_.forward(lane.rgb_tokens.matrix(), lane.pointmap_tokens.matrix(), feature + i * fusion_.width(),
-                        lane.fusion_ws, ctx);
+        finish_view(frame, i, lane, feature + i * view_width_, ctx);
       }
     }
+  }
+  void embed_view(const FrameObservation& frame, const RgbDecisions* decisions, std::size_t i, ViewLane& lane,
+                  const Context& ctx) const {
+    if (fuses_rgb()) {
+      chains_[i].apply(frame.rgb[i], pixels_, decisions[i], lane.image.data());
+      dino_[i]->embed(lane.image.data(), lane.dino, ctx);
+    } else {
+      pointmap_normalizers_[i].apply_planes(frame.pointmaps[i], pixels_, lane.image.data());
+      pointmap_vit_[i].embed(lane.image.data(), lane.pointmap, ctx);
+    }
+  }
+  void finish_view(const FrameObservation& frame, std::size_t i, ViewLane& lane, float* out, const Context& ctx) const {
+    if (!fuses_rgb()) return pointmap_vit_[i].finish_with_head(out, lane.pointmap, ctx);
+    dino_[i]->finish(lane.rgb_tokens.matrix(), lane.dino, ctx);
+    pointmap_normalizers_[i].apply_planes(frame.pointmaps[i], pixels_, lane.image.data());
+    pointmap_vit_[i].forward(lane.image.data(), lane.pointmap_tokens.matrix(), lane.pointmap, ctx);
+    fusion_.forward(lane.rgb_tokens.matrix(), lane.pointmap_tokens.matrix(), out, lane.fusion_ws, ctx);
   }
 
   // Thread t of n's share (n <= views(), so a share holds at least one view boundary): the global
@@ -283,10 +309,10 @@ class ObservationEncoder {
     return {v[0], v[1], v[2]};
   }
   void check(const FrameObservation& frame) const {
-    require(frame.rgb.size() == views() && frame.pointmaps.size() == views() &&
+    require(frame.rgb.size() == rgb_keys_.size() && frame.pointmaps.size() == views() &&
                 frame.lowdim.size() == lowdim_keys_.size(),
             "frame: ", frame.rgb.size(), " rgb, ", frame.pointmaps.size(), " pointmap and ", frame.lowdim.size(),
-            " low-dim inputs, expected ", views(), ", ", views(), " and ", lowdim_keys_.size());
+            " low-dim inputs, expected ", rgb_keys_.size(), ", ", views(), " and ", lowdim_keys_.size());
   }
 
   std::vector<std::string> rgb_keys_;
@@ -298,7 +324,8 @@ class ObservationEncoder {
   std::vector<Normalizer> pointmap_normalizers_;
   std::vector<PointMapViT> pointmap_vit_;
   std::vector<Normalizer> lowdim_normalizers_;
-  Fusion fusion_;
+  Fusion fusion_;  // empty without rgb keys
+  std::size_t view_width_ = 0;
   std::size_t pixels_ = 0;
   std::vector<double> step_end_flops_;
   // Per view, whether the first part of a view cut between two threads is done.

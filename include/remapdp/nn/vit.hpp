@@ -6,7 +6,8 @@
 //   PointMap ViT (pointmap keys, prefix ...key_model_map.<key>.): PyTorch's post-norm
 //     nn.TransformerEncoderLayer blocks, eps 1e-5.
 //
-// Both: tokens = norm(blocks([cls | patch_embed(image)] + pos_embed))[1:], image (3, H, W).
+// Both: tokens = norm(blocks([cls | patch_embed(image)] + pos_embed))[1:], image (3, H, W). The
+// PointMap ViT of a model without rgb keys gives head(norm(...)[0]) instead, its class token.
 // Sizes come from the model config ("dino" and "pointmap_vit" of docs/model-config.md).
 #pragma once
 
@@ -33,16 +34,17 @@ struct VitShape {
   std::size_t heads;
   std::size_t hidden;
   float eps;
+  std::size_t out_dim = 0;  // the head's width; 0: no head
 
   std::size_t patches() const { return (image_height / patch) * (image_width / patch); }
   BlockShape block() const { return BlockShape{patches() + 1, width, heads, hidden}; }
   // Multiply-adds in FLOPs: the patch embedding, and the whole forward.
   double embed_flops() const { return 2.0 * double(patches()) * double(3 * patch * patch) * double(width); }
-  double flops() const { return embed_flops() + double(depth) * block().flops(); }
+  double flops() const { return embed_flops() + double(depth) * block().flops() + 2.0 * double(width * out_dim); }
 
   // A "dino" or "pointmap_vit" config block over images of height x width.
   static VitShape of(const io::VitConfig& c, std::size_t height, std::size_t width) {
-    return VitShape{height, width, c.patch_size, c.embed_dim, c.depth, c.num_heads, c.hidden_dim, c.ln_eps};
+    return VitShape{height, width, c.patch_size, c.embed_dim, c.depth, c.num_heads, c.hidden_dim, c.ln_eps, c.out_dim};
   }
 };
 
@@ -50,9 +52,13 @@ struct VitShape {
 struct VitWorkspace {
   VitWorkspace() = default;
   VitWorkspace(const VitShape& s, const PackingOptions& packing)
-      : x{s.patches() + 1, s.width}, columns{s.patches(), 3 * s.patch * s.patch}, blocks(s.block(), packing) {}
+      : x{s.patches() + 1, s.width},
+        columns{s.patches(), 3 * s.patch * s.patch},
+        class_token{1, s.width},
+        blocks(s.block(), packing) {}
   Tensor x;
   Tensor columns;
+  Tensor class_token;  // normalised, the head's input
   TransformerWorkspace blocks;
 };
 
@@ -66,6 +72,7 @@ class VisionTransformer {
         cls_token_(w.values(names.cls_token(), {1, 1, std::int64_t(s.width)})),
         pos_embed_(w.values(names.pos_embed(), {1, std::int64_t(s.patches() + 1), std::int64_t(s.width)})),
         norm_(w.layer_norm(names.norm(), s.width, s.eps)) {
+    if (s.out_dim > 0) head_ = w.linear(names.head(), s.out_dim, s.width);
     for (std::size_t i = 0; i < s.depth; ++i)
       blocks_.emplace_back(w, typename Block::Names{names.block(i)}, s.block(), s.eps);
   }
@@ -73,7 +80,7 @@ class VisionTransformer {
   const VitShape& shape() const { return shape_; }
   // Packed matrix bytes (the patch embedding's and the blocks'), what a forward streams.
   std::size_t weight_bytes() const {
-    std::size_t bytes = patch_embed_.weight_bytes();
+    std::size_t bytes = patch_embed_.weight_bytes() + head_.weight_bytes();
     for (const Block& b : blocks_) bytes += b.weight_bytes();
     return bytes;
   }
@@ -103,6 +110,12 @@ class VisionTransformer {
             tokens.cols, ", expected ", shape_.patches(), "x", shape_.width);
     norm_.forward(ws.x.matrix().middle_rows(1, shape_.patches()), tokens, ctx);  // row-wise: the class row is skipped
   }
+  // finish()'s alternative for a ViT with a head: out_dim values from the class token alone.
+  void finish_with_head(float* out, VitWorkspace& ws, const Context& ctx) const {
+    require(shape_.out_dim > 0, "vit: finish_with_head on a ViT without a head");
+    norm_.forward(ws.x.matrix().middle_rows(0, 1), ws.class_token.matrix(), ctx);
+    head_.forward(ws.class_token.matrix(), MatrixRef(out, 1, shape_.out_dim), ctx);
+  }
 
  private:
   VitShape shape_{};
@@ -111,6 +124,7 @@ class VisionTransformer {
   std::vector<float> pos_embed_;
   std::vector<Block> blocks_;
   LayerNorm norm_;
+  Linear head_;
 };
 
 using DinoV2 = VisionTransformer<PreNormBlock>;
