@@ -1,6 +1,7 @@
-# The tabletop task's training cfg (docs/training.md). train_tabletop.py merges it over the published
-# dp.yaml, task/beat_block_hammer.yaml (under `task`) and train_dp_robotwin.yaml, in hydra's order,
-# so every key not named here is the published one.
+# The tabletop task's training cfg with the whole published architecture (docs/training.md):
+# train_tabletop.py merges it over the published dp.yaml, task/beat_block_hammer.yaml (under `task`)
+# and train_dp_robotwin.yaml, in hydra's order, so every key not named here is the published one.
+published_config: train_dp_robotwin
 name: tabletop-rgbpmp-frozen
 
 task:

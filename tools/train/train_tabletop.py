@@ -5,7 +5,7 @@
         --dataset tabletop.zarr --run-dir runs/tabletop [--seed S] [--minutes M] [--steps N]
 
 Run by hand, never by CI (docs/training.md). The policy is the published training workspace's,
-built from the published cfg with tools/train/tabletop.yaml merged over it; the dataset is read by
+built from the published cfg with a tools/train cfg merged over it; the dataset is read by
 the published ManiSkillDataset and its get_normalizer. The frozen DINOv2 stream's tokens are cached
 per distinct input (one dataset frame and view) instead of being recomputed every step.
 Checkpoints are the workspace's own (save_checkpoint: cfg, state_dicts, pickles), written to
@@ -31,16 +31,20 @@ from omegaconf import OmegaConf  # noqa: E402
 
 import published_cfg  # noqa: E402
 
-CONFIG = os.path.join(HERE, "tabletop.yaml")
+CONFIG = os.path.join(HERE, "tabletop_pmp.yaml")
 TASK = "beat_block_hammer"
 # What a resumed run must share with the run that wrote its checkpoint.
-RESUMED_AS_SAVED = ("task.dataset.zarr_path", "training.seed")
+RESUMED_AS_SAVED = ("task.dataset.zarr_path", "training.seed", "name")
 
 
-def compose_cfg(dataset, seed):
-    """The cfg hydra composes for `train.py --config-name=train_dp_robotwin task=TASK` with
-    tabletop.yaml merged last, resolved as train.py resolves it."""
-    cfg = published_cfg.compose_train_cfg(TASK, OmegaConf.load(CONFIG))
+def compose_cfg(config, dataset, seed):
+    """The cfg hydra composes for `train.py --config-name=C task=TASK`, C the config's
+    `published_config`, with the config merged last and its observation keys replacing the task
+    yaml's, resolved as train.py resolves it."""
+    overrides = OmegaConf.load(config)
+    base = overrides.pop("published_config")
+    cfg = published_cfg.compose_train_cfg(TASK, overrides, config_name=base)
+    cfg.task.shape_meta.obs = overrides.task.shape_meta.obs
     cfg.task.dataset.zarr_path = os.path.abspath(dataset)
     cfg.training.seed = seed
     return published_cfg.resolve(cfg, now=lambda pattern: time.strftime(pattern, time.gmtime()))
@@ -121,6 +125,11 @@ class Trainer:
         self.dataset = ManiSkillDataset(d.zarr_path, horizon=d.horizon, pad_before=d.pad_before,
                                         pad_after=d.pad_after, seed=d.seed, val_ratio=d.val_ratio,
                                         max_train_episodes=d.max_train_episodes)
+        # The sampler's own option to read only the observed frames of a key (the rest it fills
+        # with NaN, which the policy never reads); the uint8 planes, small and not NaN-able, are read whole.
+        buffer = self.dataset.replay_buffer
+        self.dataset.sampler.key_first_k = {key: int(cfg.n_obs_steps) for key in buffer.keys()
+                                            if key != "action" and buffer[key].dtype != np.uint8}
         self.batch_size = int(cfg.dataloader.batch_size)
         if len(self.dataset) < self.batch_size:
             sys.exit(f"train_tabletop: {d.zarr_path} has {len(self.dataset)} training samples, "
@@ -149,7 +158,12 @@ class Trainer:
         epoch, index = divmod(step, self.steps_per_epoch())
         order = np.random.default_rng([int(self.cfg.training.seed), epoch]).permutation(len(self.dataset))
         samples = [self.dataset[int(i)] for i in order[index * self.batch_size:(index + 1) * self.batch_size]]
-        return torch.utils.data.default_collate(samples)
+        batch = torch.utils.data.default_collate(samples)
+        # The policy normalises every key and frame it is given, then reads the cfg's keys and the
+        # first n_obs_steps frames: the rest are dropped first, which leaves the loss as it was.
+        n_obs = int(self.cfg.n_obs_steps)
+        batch["obs"] = {k: v[:, :n_obs] for k, v in batch["obs"].items() if k in self.cfg.shape_meta.obs}
+        return batch
 
     def loss(self, batch, step):
         self.seed_step(step)
@@ -259,6 +273,8 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dataset", required=True, help="zarr of `remapdp record-dataset`")
     parser.add_argument("--run-dir", required=True, help="checkpoints/latest.ckpt and train.log go here")
+    parser.add_argument("--config", default=CONFIG, help="the cfg merged over the published one "
+                        "(default: tools/train/tabletop_pmp.yaml; tabletop.yaml: the whole architecture)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--steps", type=int, help="stop at this global step (default: training.num_train_steps)")
     parser.add_argument("--minutes", type=float, help="time budget; a checkpoint is written when it ends")
@@ -276,7 +292,7 @@ def main():
     torch.set_num_threads(args.threads)
     os.makedirs(os.path.join(args.run_dir, "checkpoints"), exist_ok=True)
     log = logger(os.path.join(args.run_dir, "train.log"))
-    cfg = compose_cfg(args.dataset, args.seed)
+    cfg = compose_cfg(args.config, args.dataset, args.seed)
     trainer = Trainer(cfg, os.path.abspath(args.run_dir), log)
     if args.check_token_cache:
         cached, direct, supplied = check_token_cache(trainer, trainer.workspace.global_step)

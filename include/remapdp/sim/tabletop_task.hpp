@@ -27,7 +27,7 @@ struct TabletopLayout {
   static constexpr double kTableMinX = -0.55, kTableMaxX = 0.55, kTableMinY = -0.35, kTableMaxY = 0.30;
   static constexpr double kCubeSize = 0.04;      // edge
   static constexpr double kPadSize = 0.12;       // edge of the square pad
-  static constexpr double kPadThickness = 0.004;
+  static constexpr double kPadThickness = 0.02;  // raised, so that PointMaps show it
   // Cube and pad centres are drawn in this rectangle, at least kMinSeparation apart.
   static constexpr double kPlaceMinX = -0.25, kPlaceMaxX = 0.25, kPlaceMinY = -0.2, kPlaceMaxY = 0.15;
   static constexpr double kMinSeparation = 0.16;
