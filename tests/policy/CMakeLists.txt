@@ -12,7 +12,8 @@ remapdp_add_python_step(policy_replay_dataset SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}
 remapdp_add_test_program(policy_tests)
 remapdp_add_test(policy_parity SOURCES test_policy.cpp PROGRAM policy_tests GTEST_FILTER PolicyParity.*
                  FIXTURES policy_goldens_small)
-remapdp_add_test(policy_memory SOURCES test_policy_memory.cpp PROGRAM policy_tests GTEST_FILTER PolicyMemory.*)
+remapdp_add_test(policy_memory SOURCES test_policy_memory.cpp PROGRAM policy_tests GTEST_FILTER PolicyMemory.*
+                 FIXTURES policy_goldens_small)
 remapdp_add_test(policy_cli SOURCES test_cli_predict.cpp PROGRAM policy_tests GTEST_FILTER PredictCli.*
                  DEPENDS remapdp_cli FIXTURES policy_goldens_small policy_goldens_published)
 remapdp_add_test(policy_replay_cli SOURCES test_cli_replay.cpp PROGRAM policy_tests GTEST_FILTER ReplayCli.*

@@ -1,5 +1,6 @@
 // What a loaded policy keeps resident: its packed weights, not the file's pages, and one packed
-// DINOv2 for rgb keys whose frozen copies the file stores once (as the bundled policy's are).
+// DINOv2 for rgb keys whose frozen copies the file stores once (as the small policy's are: the
+// reference copies one seeded DINOv2 to every key, as the published training freezes them).
 #include <gtest/gtest.h>
 
 #include <cstddef>
@@ -20,6 +21,7 @@ namespace remapdp {
 namespace {
 
 std::string bundled_policy() { return test::source_path("examples/data/sim/tabletop_policy.rmap"); }
+std::string small_policy() { return test::test_data("policy/small/model.rmap"); }
 
 // `path` rewritten with every rgb key's DINOv2 but the first nudged, so that the file stores a copy each.
 std::string with_distinct_dinov2_copies(const std::string& path, const std::string& out) {
@@ -50,13 +52,13 @@ TEST(PolicyMemory, GivesTheFilePagesBackOnceTheWeightsArePacked) {
 
 TEST(PolicyMemory, PacksFrozenCopiesStoredOnceOnce) {
   const std::string distinct = with_distinct_dinov2_copies(
-      bundled_policy(), test::fresh_dir_for_this_test("policy/memory_") + "/distinct_dinov2.rmap");
-  const io::Weights weights = io::Weights::open(bundled_policy());
+      small_policy(), test::fresh_dir_for_this_test("policy/memory_") + "/distinct_dinov2.rmap");
+  const io::Weights weights = io::Weights::open(small_policy());
   const io::ModelConfig config = io::ModelConfig::parse(weights.model_config());
   ASSERT_EQ(config.rgb_keys.size(), 3u);
   const nn::WeightLoader loader(weights, nn::PackingOptions{});
   const std::size_t one_copy = nn::load_dinov2(loader, config.rgb_keys[0], config).weight_bytes();
-  EXPECT_EQ(Policy(distinct).weight_bytes(), Policy(bundled_policy()).weight_bytes() + 2 * one_copy);
+  EXPECT_EQ(Policy(distinct).weight_bytes(), Policy(small_policy()).weight_bytes() + 2 * one_copy);
 }
 
 }  // namespace
